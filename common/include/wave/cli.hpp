@@ -1,0 +1,54 @@
+// The command-line front end shared by the three solvers (scenes_and_contract.md §3):
+//   <solver> SCENE.toml -o RESULT.h5 [--spacing L] [--courant C] [--end T] [--threads N]
+//            [--quiet] [--force] + the solver's own options.
+// Exit codes: 0 done, 2 bad input, 3 blew up, 130 interrupted. A run that does not finish
+// leaves no results file.
+#pragma once
+
+#include <functional>
+#include <stdexcept>
+#include <string>
+
+namespace CLI {
+class App;
+}
+
+namespace wave {
+
+struct Scene;
+struct Results;
+
+enum ExitCode : int { exit_ok = 0, exit_bad_input = 2, exit_blew_up = 3, exit_interrupted = 130 };
+
+// Thrown by a solver for input that passed the scene checks but that it cannot run
+// (e.g. a resolution whose memory estimate exceeds the machine). The front end exits 2.
+class BadInput : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+struct RunContext {
+    int threads = 1;     // OpenMP threads in use
+    bool quiet = false;
+    bool force = false;  // run above the stability limit / courant > 1
+};
+
+struct SolverDescription {
+    std::string method;  // "mps" | "efit" | "fem"
+    std::string summary; // one line for --help
+    // Add the solver's own options to the app (they write into storage the solver owns).
+    std::function<void(CLI::App&)> add_options;
+    // Apply those options to the scene after it is read (before validation).
+    std::function<void(Scene&)> apply_options;
+    // Memory a run of this scene would need (bytes), checked against the machine before setup.
+    std::function<double(const Scene&)> estimate_memory_bytes;
+    // Run the scene; throws BlowUp, Interrupted, BadInput or std::exception.
+    std::function<Results(const Scene&, const RunContext&)> run;
+};
+
+// Parses the command line, reads and validates the scene, checks the output path and the memory
+// estimate, runs, writes the results file. Returns the process exit code; prints one line on
+// failure.
+[[nodiscard]] int solver_main(int argc, char** argv, const SolverDescription& solver);
+
+}  // namespace wave

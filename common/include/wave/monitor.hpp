@@ -1,0 +1,32 @@
+// Blow-up detection shared by the solvers (formulation.md §5): a non-finite value, or energy
+// growing past 10x its peak during the source, stops the run naming the step and time (exit 3).
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+
+namespace wave {
+
+class BlowUp : public std::runtime_error {
+public:
+    BlowUp(std::int64_t step, double t, const char* what);
+    std::int64_t step;
+    double time;
+};
+
+class BlowUpMonitor {
+public:
+    // Energy seen up to source_end is the reference; after it, energy above factor x that
+    // reference (or above factor x the running peak, whichever is larger, during it) is a blow-up.
+    explicit BlowUpMonitor(double source_end, double factor = 10.0)
+        : source_end_(source_end), factor_(factor) {}
+    // Throws BlowUp. `energy` may be any positive norm-like measure of the state.
+    void check(std::int64_t step, double t, double energy);
+
+private:
+    double source_end_;
+    double factor_;
+    double peak_ = 0.0;
+};
+
+}  // namespace wave

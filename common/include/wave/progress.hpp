@@ -1,0 +1,42 @@
+// Progress of a long run on stderr: one line updated in place on a terminal, a line every few
+// seconds otherwise, nothing with --quiet. Also the SIGINT flag the time loops poll.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+namespace wave {
+
+class Progress {
+public:
+    Progress(std::string label, std::int64_t total_steps, double end_time, bool quiet);
+    // Cheap: looks at the clock only every few steps.
+    void update(std::int64_t step, double t);
+    void finish();
+
+private:
+    using Clock = std::chrono::steady_clock;
+    std::string label_;
+    std::int64_t total_;
+    double end_time_;
+    bool quiet_;
+    bool tty_;
+    Clock::time_point start_;
+    Clock::time_point last_print_;
+    bool printed_ = false;
+};
+
+// Thrown by a time loop that saw SIGINT/SIGTERM; the front end exits 130 without writing results.
+class Interrupted : public std::runtime_error {
+public:
+    Interrupted() : std::runtime_error("interrupted") {}
+};
+
+void install_interrupt_handler();
+[[nodiscard]] bool interrupt_requested();
+// Throws Interrupted if a signal arrived.
+void check_interrupt();
+
+}  // namespace wave

@@ -1,0 +1,62 @@
+// The results file of ../shared/spec/scenes_and_contract.md §4, the same layout for all three
+// methods. Written to a temporary name and renamed at the end, so a failed or interrupted run
+// leaves no results file; an XDMF file beside it lets ParaView open the snapshots.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+namespace wave {
+
+struct Scene;
+
+using AttributeValue = std::variant<double, std::int64_t, std::string>;
+
+struct ReceiverTrace {
+    std::string name;
+    std::vector<double> t;
+    std::vector<double> u1;
+    std::vector<double> u3;
+};
+
+struct Snapshot {
+    double t = 0.0;
+    std::vector<double> u1;  // [n3][n1], row-major (x1 fastest)
+    std::vector<double> u3;
+};
+
+struct EnergyHistory {
+    std::vector<double> t;
+    std::vector<double> kinetic;
+    std::vector<double> strain;
+};
+
+struct Results {
+    std::string method;  // "mps" | "efit" | "fem"
+    // Root attributes beyond method, scene, scene_toml and version (which the writer adds).
+    // Required (the writer refuses a file without them): spacing, dt, n_steps, stable_dt, courant,
+    // wall_time_s, setup_time_s, threads, n_unknowns.
+    std::vector<std::pair<std::string, AttributeValue>> attributes;
+    std::vector<ReceiverTrace> receivers;
+    std::vector<double> snapshot_x1;
+    std::vector<double> snapshot_x3;
+    std::vector<Snapshot> snapshots;
+    EnergyHistory energy;  // empty unless the scene asked for it
+
+    void set(const std::string& key, AttributeValue value);
+};
+
+// The version string baked in at configure time (git describe).
+[[nodiscard]] const char* suite_version();
+
+// Write `results` for `scene` to `path` (+ `path` with .xdmf when there are snapshots).
+// Throws std::runtime_error on failure, leaving neither file behind.
+void write_results(const std::string& path, const Scene& scene, const Results& results);
+
+// Throws std::runtime_error naming the path if it cannot be created (checked before any work).
+void check_output_writable(const std::string& path);
+
+}  // namespace wave

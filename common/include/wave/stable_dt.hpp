@@ -1,0 +1,54 @@
+// Stability limit of an explicit scheme from its discrete operator (formulation.md §5):
+// power iteration on the linearised operator A = M^-1 K gives omega_max^2 = lambda_max(A), and
+// the central difference / leap-frog / symplectic Euler step is stable while dt omega_max < 2.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <vector>
+
+namespace wave {
+
+// y = A x. Must not keep references to x or y.
+using ApplyOperator = std::function<void(std::span<const double> x, std::span<double> y)>;
+
+struct PowerIterationOptions {
+    int max_iterations = 3000;
+    int min_iterations = 50;
+    double tolerance = 1e-6;  // relative change of the Rayleigh quotient over 10 iterations
+    // The predicted limit is 2/omega_max; power iteration approaches lambda_max from below, so the
+    // limit it returns is multiplied by this safety factor (reported in every results file).
+    double safety = 0.99;
+    std::uint64_t seed = 12345;
+    std::vector<double> start;   // optional start vector (e.g. a grid-scale mode)
+    std::vector<double> weights; // optional inner-product weights (the diagonal mass M)
+};
+
+struct StableDt {
+    double lambda_max = 0.0;  // estimated largest eigenvalue of M^-1 K (1/s^2)
+    double omega_max = 0.0;   // sqrt(lambda_max)
+    double dt_limit = 0.0;    // 2 / omega_max: the predicted blow-up threshold
+    double safety = 1.0;
+    double dt_max = 0.0;      // safety * dt_limit: what courant multiplies
+    int iterations = 0;
+    double rel_change = 0.0;  // last relative change of the estimate
+};
+
+[[nodiscard]] StableDt estimate_stable_dt(std::size_t n, const ApplyOperator& apply,
+                                          const PowerIterationOptions& options = {});
+
+// dt = courant * dt_max, rounded down so that the end time and every snapshot time fall on a
+// step (when the times share a common step not much below dt; otherwise snapshots take the
+// nearest step).
+struct TimePlan {
+    double dt = 0.0;
+    std::int64_t n_steps = 0;
+    std::vector<std::int64_t> snapshot_steps;
+};
+
+[[nodiscard]] TimePlan plan_time_steps(double dt_max, double courant, double end,
+                                       const std::vector<double>& snapshot_times);
+
+}  // namespace wave

@@ -1,0 +1,140 @@
+#include "wave/cli.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <omp.h>
+
+#include "wave/monitor.hpp"
+#include "wave/progress.hpp"
+#include "wave/results.hpp"
+#include "wave/scene.hpp"
+
+namespace wave {
+
+namespace {
+
+double& spacing_of(Scene& s, const std::string& method) {
+    if (method == "mps") return s.mps.spacing;
+    if (method == "efit") return s.efit.spacing;
+    return s.fem.cell_size;
+}
+
+double machine_memory_bytes() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES);
+    const long size = ::sysconf(_SC_PAGE_SIZE);
+    return pages > 0 && size > 0 ? static_cast<double>(pages) * static_cast<double>(size) : 8e9;
+}
+
+}  // namespace
+
+int solver_main(int argc, char** argv, const SolverDescription& solver) {
+    const std::string prog = solver.method + "_solver";
+    CLI::App app{solver.summary, prog};
+    std::string scene_path, output;
+    double spacing = NAN, courant = NAN, end = NAN;
+    int threads = 0;
+    bool quiet = false, force = false;
+    app.add_option("scene", scene_path, "Scene file (TOML)")->required();
+    app.add_option("-o,--output", output, "Results file (HDF5); written only when the run ends")
+        ->required();
+    app.add_option("--spacing", spacing, "Override the method's spacing (m)");
+    app.add_option("--courant", courant, "Override time.courant (fraction of the stable dt)");
+    app.add_option("--end", end, "Override time.end (s)");
+    app.add_option("--threads", threads, "OpenMP threads (default: all cores)");
+    app.add_flag("--quiet", quiet, "No progress output");
+    app.add_flag("--force", force, "Run above the stability limit (courant > 1)");
+    if (solver.add_options) solver.add_options(app);
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::fprintf(stderr, "%s: error: %s (see --help)\n", prog.c_str(), e.what());
+        return exit_bad_input;
+    }
+
+    auto bad = [&](const std::string& what) {
+        std::fprintf(stderr, "%s: error: %s\n", prog.c_str(), what.c_str());
+        return exit_bad_input;
+    };
+    if (app.count("--spacing") && !(spacing > 0.0 && std::isfinite(spacing)))
+        return bad("--spacing: must be a positive length in m");
+    if (app.count("--courant") && !(courant > 0.0 && std::isfinite(courant)))
+        return bad("--courant: must be > 0");
+    if (app.count("--courant") && courant > 1.0 && !force)
+        return bad("--courant: " + std::to_string(courant) + " is above 1; add --force to run it");
+    if (app.count("--end") && !(end > 0.0 && std::isfinite(end))) return bad("--end: must be > 0");
+    if (threads < 0) return bad("--threads: must be >= 0");
+
+    Scene scene;
+    try {
+        scene = parse_scene_file(scene_path);
+        if (app.count("--spacing")) spacing_of(scene, solver.method) = spacing;
+        if (app.count("--courant")) scene.time.courant = courant;
+        if (app.count("--end")) scene.time.end = end, scene.time.end_auto = false;
+        if (solver.apply_options) solver.apply_options(scene);
+        scene.validate(force);
+    } catch (const SceneError& e) {
+        return bad(e.what());
+    } catch (const BadInput& e) {
+        return bad(e.what());
+    }
+
+    try {
+        check_output_writable(output);
+    } catch (const std::exception& e) {
+        return bad(e.what());
+    }
+
+    if (solver.estimate_memory_bytes) {
+        const double need = solver.estimate_memory_bytes(scene);
+        const double have = machine_memory_bytes();
+        if (need > 0.8 * have) {
+            char buf[256];
+            std::snprintf(buf, sizeof buf,
+                          "--spacing / %s spacing %.4g m: the run needs about %.1f GiB, more than "
+                          "80%% of this machine's %.1f GiB",
+                          solver.method.c_str(), spacing_of(scene, solver.method),
+                          need / 1073741824.0, have / 1073741824.0);
+            return bad(buf);
+        }
+    }
+
+    if (threads > 0) omp_set_num_threads(threads);
+    RunContext ctx;
+    ctx.threads = omp_get_max_threads();
+    ctx.quiet = quiet;
+    ctx.force = force;
+    install_interrupt_handler();
+
+    try {
+        Results results = solver.run(scene, ctx);
+        check_interrupt();
+        write_results(output, scene, results);
+    } catch (const BlowUp& e) {
+        std::fprintf(stderr, "%s: error: %s\n", prog.c_str(), e.what());
+        return exit_blew_up;
+    } catch (const Interrupted&) {
+        std::fprintf(stderr, "%s: interrupted; no results written\n", prog.c_str());
+        return exit_interrupted;
+    } catch (const BadInput& e) {
+        return bad(e.what());
+    } catch (const SceneError& e) {
+        return bad(e.what());
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "%s: error: %s\n", prog.c_str(), e.what());
+        return 1;
+    }
+    return exit_ok;
+}
+
+}  // namespace wave

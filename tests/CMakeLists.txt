@@ -1,0 +1,32 @@
+# GoogleTest suites. Each test names its tier in its comment or name:
+#   kernel identities (~1e-12), regression against stored results (~1e-3),
+#   cross-method / analytic agreement (~1e-2).
+include(GoogleTest)
+
+# wave_add_gtest(NAME src... LIBS lib...): one test executable, its tests discovered by ctest.
+function(wave_add_gtest name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main wave::warnings)
+  target_compile_definitions(${name} PRIVATE
+    WAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" WAVE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+endfunction()
+
+wave_add_gtest(test_common
+  SOURCES test_material.cpp test_time_function.cpp test_stable_dt.cpp test_scene.cpp
+          test_results.cpp
+  LIBS wave::common wave::hdf5)
+
+# A tiny solver driven through the real front end, so the bad-input tests run the real
+# command line without needing any of the three solvers.
+add_executable(wave_frontend_probe frontend_probe.cpp)
+target_link_libraries(wave_frontend_probe PRIVATE wave::common wave::warnings)
+add_dependencies(test_common wave_frontend_probe)
+
+foreach(solver efit mps fem)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${solver}/CMakeLists.txt AND TARGET ${solver}_solver)
+    add_subdirectory(${solver})
+  endif()
+endforeach()

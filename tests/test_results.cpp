@@ -1,0 +1,70 @@
+// The results writer: the contract's layout (read back through the HDF5 C API) and no file on
+// failure. pytest reads the same kind of file through h5py.
+#include <gtest/gtest.h>
+
+#include <hdf5.h>
+
+#include <filesystem>
+
+#include "wave/results.hpp"
+#include "wave/scene.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+wave::Results sample() {
+    wave::Results r;
+    r.method = "efit";
+    r.receivers.push_back({"A", {0.0, 1.0, 2.0}, {0.1, 0.2, 0.3}, {1.0, 2.0, 3.0}});
+    r.snapshot_x1 = {0.0, 0.5, 1.0};
+    r.snapshot_x3 = {0.0, 0.5};
+    r.snapshots.push_back({2e-6, std::vector<double>(6, 1.0), std::vector<double>(6, 2.0)});
+    for (const char* k : {"spacing", "dt", "stable_dt", "courant", "wall_time_s", "setup_time_s"})
+        r.set(k, 0.5);
+    r.set("n_steps", std::int64_t{3});
+    r.set("threads", std::int64_t{2});
+    r.set("n_unknowns", std::int64_t{100});
+    return r;
+}
+wave::Scene scene() {
+    wave::Scene s;
+    s.name = "unit";
+    s.text = "name = \"unit\"\n";
+    return s;
+}
+}  // namespace
+
+TEST(Results, LayoutAndAttributes) {
+    const fs::path p = fs::path(testing::TempDir()) / "layout.h5";
+    wave::write_results(p.string(), scene(), sample());
+    ASSERT_TRUE(fs::exists(p));
+    EXPECT_TRUE(fs::exists(fs::path(p).replace_extension(".xdmf")));
+    hid_t f = H5Fopen(p.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    for (const char* a : {"method", "scene", "scene_toml", "version", "dt", "n_unknowns"})
+        EXPECT_GT(H5Aexists(f, a), 0) << a;
+    for (const char* d : {"/receivers/A/t", "/receivers/A/u1", "/receivers/A/u3", "/snapshots/x1",
+                          "/snapshots/0/u1"})
+        EXPECT_GT(H5Lexists(f, d, H5P_DEFAULT) >= 0 ? H5Oexists_by_name(f, d, H5P_DEFAULT) : 0, 0) << d;
+    double u3[3] = {};
+    hid_t ds = H5Dopen2(f, "/receivers/A/u3", H5P_DEFAULT);
+    H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, u3);
+    EXPECT_EQ(u3[2], 3.0);
+    H5Dclose(ds);
+    H5Fclose(f);
+    fs::remove(p);
+}
+
+TEST(Results, MissingRequiredAttributeWritesNothing) {
+    const fs::path p = fs::path(testing::TempDir()) / "incomplete.h5";
+    fs::remove(p);
+    wave::Results r = sample();
+    r.attributes.erase(r.attributes.begin());
+    EXPECT_THROW(wave::write_results(p.string(), scene(), r), std::logic_error);
+    EXPECT_FALSE(fs::exists(p));
+}
+
+TEST(Results, UnwritablePathThrowsAndLeavesNothing) {
+    EXPECT_THROW(wave::write_results("/nonexistent/dir/r.h5", scene(), sample()), std::runtime_error);
+    EXPECT_THROW(wave::check_output_writable("/nonexistent/dir/r.h5"), std::runtime_error);
+}
