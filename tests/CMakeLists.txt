@@ -3,15 +3,21 @@
 #   cross-method / analytic agreement (~1e-2).
 include(GoogleTest)
 
-# wave_add_gtest(NAME src... LIBS lib...): one test executable, its tests discovered by ctest.
+# wave_add_gtest(NAME SOURCES src... LIBS lib... [LABELS slow]): one test executable, its tests
+# discovered by ctest. `./suite test` (and so CI) runs `ctest -LE slow`; label long runs "slow".
 function(wave_add_gtest name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main wave::warnings)
   target_compile_definitions(${name} PRIVATE
     WAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" WAVE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  if(T_LABELS)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                         PROPERTIES LABELS "${T_LABELS}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  endif()
 endfunction()
 
 wave_add_gtest(test_common
