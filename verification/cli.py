@@ -1,0 +1,39 @@
+"""Command line of the harness: python3 -m verification COMMAND (./suite COMMAND calls it)."""
+from __future__ import annotations
+
+import argparse
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="suite", description="Verification suite for elastic-wave solvers")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("report", help="run the three solvers on the built-in scenes and write report/")
+    r.add_argument("--scene", dest="scenes", action="append", help="only this scene (repeatable)")
+    r.add_argument("--threads", type=int, default=None)
+    r.add_argument("--quiet", action="store_true", help="no solver progress lines")
+
+    g = sub.add_parser("regress", help="the CI regression check against stored baselines")
+    g.add_argument("--update", action="store_true", help="rewrite the baselines and say what moved")
+    g.add_argument("--threads", type=int, default=None)
+
+    c = sub.add_parser("convergence", help="error, wall time and observed order over spacings")
+    c.add_argument("--scene", required=True, help="scene name (steel_plate) or file")
+    c.add_argument("--method", required=True, choices=("mps", "efit", "fem"))
+    c.add_argument("--spacings", required=True, help="comma-separated spacings in m, e.g. 4e-4,2e-4,1e-4")
+    c.add_argument("--variant", action="append", default=[],
+                   help="OPTION=v1,v2: run the solver option --OPTION at each value side by side")
+    c.add_argument("--threads", type=int, default=None)
+    c.add_argument("--quiet", action="store_true")
+
+    args = p.parse_args(argv)
+    if args.command == "report":
+        from verification import report
+        return report.main(args)
+    if args.command == "regress":
+        from verification import regress
+        return regress.main(args)
+    if args.command == "convergence":
+        from verification import convergence
+        return convergence.main(args)
+    return 2

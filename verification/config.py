@@ -1,0 +1,54 @@
+"""Which runs the report makes for each built-in scene, and which one is the reference.
+
+The reference for a scene is the finest FEM run (formulation.md §5, contract §5): FEM at half the
+scene's cell size at the scene's degree. The independent cross-check is EFIT at half the scene's
+EFIT spacing. Their difference is the reference's own uncertainty, reported beside every error.
+"""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from verification.runner import METHODS, ROOT, RunSpec
+
+REPORT_SCENES = {
+    "steel_plate": "scenes/steel_plate.toml",
+    "cfrp_plate": "scenes/cfrp_plate.toml",
+}
+REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
+
+REFERENCE_REFINEMENT = 2  # reference and cross-check spacing = scene spacing / this
+
+
+def scene_table(scene_file: str) -> dict:
+    p = Path(scene_file)
+    return tomllib.loads((p if p.is_absolute() else ROOT / p).read_text())
+
+
+def scene_spacing(scene_file: str, method: str) -> float:
+    t = scene_table(scene_file)
+    defaults = {"mps": ("spacing", 0.1e-3), "efit": ("spacing", 0.05e-3), "fem": ("cell_size", 0.5e-3)}
+    key, default = defaults[method]
+    return float(t.get(method, {}).get(key, default))
+
+
+def scene_runs(scene_file: str) -> dict[str, RunSpec]:
+    """The three methods at the scene's own resolutions."""
+    return {m: RunSpec(m, scene_file) for m in METHODS}
+
+
+def reference_spec(scene_file: str) -> RunSpec:
+    h = scene_spacing(scene_file, "fem") / REFERENCE_REFINEMENT
+    return RunSpec("fem", scene_file, spacing=h)
+
+
+def crosscheck_spec(scene_file: str) -> RunSpec:
+    h = scene_spacing(scene_file, "efit") / REFERENCE_REFINEMENT
+    return RunSpec("efit", scene_file, spacing=h)
+
+
+def end_time(scene_file: str) -> float:
+    end = scene_table(scene_file)["time"]["end"]
+    if isinstance(end, str):
+        raise ValueError(f"{scene_file}: the report needs a numeric time.end")
+    return float(end)

@@ -1,0 +1,92 @@
+"""`./suite convergence --scene S --method M --spacings a,b,c`: each spacing run (cached), the error
+at every receiver against the scene's reference, the wall time, and the observed order from a
+least-squares fit of log error on log spacing; a table, a log-log plot and
+results/convergence_S_M.json. `--variant OPTION=v1,v2` runs solver options side by side."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from verification import config, figures
+from verification.metrics import compare, observed_order
+from verification.runner import ROOT, RunSpec, results_dir, run
+
+
+def resolve_scene(scene: str) -> tuple[str, str]:
+    if scene in config.REPORT_SCENES:
+        return scene, config.REPORT_SCENES[scene]
+    p = Path(scene)
+    if not (p if p.is_absolute() else ROOT / p).exists():
+        raise SystemExit(f"convergence: --scene: no scene named or at '{scene}'")
+    return config.scene_table(scene)["name"], scene
+
+
+def parse_variants(items: list[str]) -> list[tuple[str, tuple[str, ...]]]:
+    """[("rotation=polar", ("--rotation", "polar")), ...]; the empty variant when none given."""
+    if not items:
+        return [("default", ())]
+    out = []
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"convergence: --variant: expected OPTION=v1,v2, got '{item}'")
+        key, values = item.split("=", 1)
+        for v in values.split(","):
+            out.append((f"{key}={v}", (f"--{key}", v)))
+    return out
+
+
+def study(scene: str, method: str, spacings: list[float], variants, threads=None, quiet=False) -> dict:
+    name, scene_file = resolve_scene(scene)
+    end = config.end_time(scene_file)
+    ref = run(config.reference_spec(scene_file), threads=threads, show_progress=not quiet,
+              label="reference")
+    rows = []
+    for label, extra in variants:
+        for h in spacings:
+            spec = RunSpec(method, scene_file, spacing=h, extra=extra)
+            r = run(spec, threads=threads, show_progress=not quiet, label=f"{label} h={h:g}")
+            row = {"series": label, "spacing": h, "wall_time_s": r.attrs["wall_time_s"],
+                   "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"], "errors": {}}
+            for rec, tr in ref.receivers.items():
+                row["errors"][rec] = compare(r.receivers[rec], tr, end).as_dict()
+            row["rel_l2"] = row["errors"]["A"]["rel_l2"]
+            rows.append(row)
+    orders = {}
+    for label, _ in variants:
+        pts = [r for r in rows if r["series"] == label]
+        orders[label] = observed_order([p["spacing"] for p in pts], [p["rel_l2"] for p in pts]) \
+            if len(pts) >= 2 else None
+        for p in pts:
+            p["order"] = orders[label]
+    return {"scene": name, "method": method, "reference": {"method": "fem", "spacing": ref.attrs["spacing"],
+                                                          "degree": ref.attrs.get("degree")},
+            "rows": rows, "observed_order_A": orders}
+
+
+def main(args) -> int:
+    spacings = [float(s) for s in args.spacings.split(",") if s]
+    if not spacings or any(h <= 0 for h in spacings):
+        raise SystemExit("convergence: --spacings: give positive spacings in m, e.g. 4e-4,2e-4")
+    result = study(args.scene, args.method, spacings, parse_variants(args.variant), args.threads, args.quiet)
+    out = results_dir()
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"convergence_{result['scene']}_{args.method}"
+    (out / f"{stem}.json").write_text(json.dumps(result, indent=1))
+    lines = ["series,spacing_m,rel_l2_A,rel_l2_abs_A,peak_rel_A,shift_ns_A,wall_time_s,n_unknowns"]
+    print(f"{'series':>16} {'spacing':>9} {'rel-L2 A':>9} {'peak':>8} {'shift ns':>9} {'wall s':>8}")
+    for r in result["rows"]:
+        e = r["errors"]["A"]
+        lines.append(f"{r['series']},{r['spacing']:g},{e['rel_l2']:.6g},{e['rel_l2_abs']:.6g},"
+                     f"{e['peak_rel']:.6g},{e['shift_s'] * 1e9:.4g},{r['wall_time_s']:.4g},{r['n_unknowns']}")
+        print(f"{r['series']:>16} {r['spacing']:9.3g} {e['rel_l2']:9.4f} {e['peak_rel']:8.4f} "
+              f"{e['shift_s'] * 1e9:9.3f} {r['wall_time_s']:8.2f}")
+    (out / f"{stem}.csv").write_text("\n".join(lines) + "\n")
+    for label, order in result["observed_order_A"].items():
+        print(f"observed order at A ({label}): {order:.3f}" if order is not None else
+              f"observed order at A ({label}): needs two spacings")
+    first = next(iter(result["observed_order_A"].values()))
+    figures.convergence_figure(result["rows"], first, out / f"{stem}.png",
+                               f"{result['scene']}: {args.method} convergence at A")
+    print(f"wrote {out / stem}.json, .csv, .png", file=sys.stderr)
+    return 0

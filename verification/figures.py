@@ -1,0 +1,151 @@
+"""The report's figures (matplotlib, Agg). Each function takes data and a path and writes one PNG."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from verification.christoffel import Material, wave_surface  # noqa: E402
+from verification.results import RunResults  # noqa: E402
+
+COLOURS = {"mps": "tab:red", "efit": "tab:blue", "fem": "tab:green", "reference": "black",
+           "crosscheck": "tab:purple"}
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path, title: str) -> Path:
+    """|u|(t), u1(t), u3(t) at each receiver for every run (the seed's Fig. 2 in the first panel)."""
+    fig, axes = plt.subplots(len(receivers), 3, figsize=(13, 3.0 * len(receivers)), squeeze=False)
+    for row, name in enumerate(receivers):
+        for col, (label, fn) in enumerate((("|u|", lambda tr: tr.magnitude),
+                                           ("u1", lambda tr: tr.u1), ("u3", lambda tr: tr.u3))):
+            ax = axes[row][col]
+            for key, r in runs.items():
+                if name not in r.receivers:
+                    continue
+                tr = r.receivers[name]
+                style = dict(color=COLOURS.get(key.split(":")[0], None), lw=1.0)
+                if key == "reference":
+                    style.update(lw=1.8, alpha=0.5)
+                ax.plot(tr.t * 1e6, fn(tr) * 1e6, label=key, **style)
+            ax.set_title(f"{label} at {name}")
+            ax.set_xlabel("t (µs)")
+            ax.set_ylabel(f"{label} (µm)")
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def group_velocity_figure(material: Material, path: Path, title: str) -> Path:
+    """The seed's Fig. 1(b): qP and qS group-velocity curves."""
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    for mode, colour in (("qP", "tab:blue"), ("qS", "tab:orange")):
+        v1, v3 = wave_surface(material, mode)
+        ax.plot(v1 / 1e3, v3 / 1e3, color=colour, label=mode)
+    ax.set_aspect("equal")
+    ax.set_xlabel("V1 (km/s)")
+    ax.set_ylabel("V3 (km/s)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
+    return _save(fig, path)
+
+
+def snapshots_figure(runs: dict[str, RunResults], material: Material, source_x1: float,
+                     path: Path, title: str) -> Path:
+    """|u| snapshots (rows: methods, columns: times) with the Christoffel fronts t V(phi)."""
+    keys = [k for k, r in runs.items() if r.snapshots]
+    if not keys:
+        raise ValueError("no run has snapshots")
+    ncol = max(len(runs[k].snapshots) for k in keys)
+    fig, axes = plt.subplots(len(keys), ncol, figsize=(3.6 * ncol, 2.2 * len(keys) + 0.6), squeeze=False)
+    for row, key in enumerate(keys):
+        r = runs[key]
+        x1, x3 = r.snapshot_x1 * 1e3, r.snapshot_x3 * 1e3
+        for col, s in enumerate(r.snapshots):
+            ax = axes[row][col]
+            mag = s.magnitude
+            vmax = np.percentile(mag, 99.5) or 1.0
+            ax.imshow(mag, extent=(x1[0], x1[-1], x3[-1], x3[0]), cmap="viridis", vmin=0, vmax=vmax,
+                      aspect="equal", interpolation="nearest")
+            for mode, colour in (("qP", "white"), ("qS", "orange")):
+                v1, v3 = wave_surface(material, mode)
+                fx, fz = source_x1 * 1e3 + s.t * v1 * 1e3, s.t * v3 * 1e3
+                keep = fz >= 0
+                ax.plot(np.where(keep, fx, np.nan), np.where(keep, fz, np.nan), color=colour,
+                        lw=0.7, ls="--")
+            ax.set_xlim(x1[0], x1[-1])
+            ax.set_ylim(x3[-1], x3[0])
+            ax.set_title(f"{key}  t = {s.t * 1e6:.1f} µs", fontsize=9)
+            ax.tick_params(labelsize=7)
+    fig.suptitle(title + "  (dashed: Christoffel fronts t·V(φ) from the patch centre; white qP, orange qS)",
+                 fontsize=9)
+    return _save(fig, path)
+
+
+def difference_figure(runs: dict[str, RunResults], reference: str, path: Path, title: str) -> Path:
+    """|u|(method) - |u|(reference) at the last snapshot time, on the common grid."""
+    ref = runs[reference]
+    others = [k for k, r in runs.items() if k != reference and r.snapshots]
+    fig, axes = plt.subplots(1, max(1, len(others)), figsize=(4.2 * max(1, len(others)), 2.8), squeeze=False)
+    s_ref = ref.snapshots[-1]
+    x1, x3 = ref.snapshot_x1 * 1e3, ref.snapshot_x3 * 1e3
+    scale = np.abs(s_ref.magnitude).max() or 1.0
+    for ax, key in zip(axes[0], others):
+        d = runs[key].snapshots[-1].magnitude - s_ref.magnitude
+        im = ax.imshow(d / scale, extent=(x1[0], x1[-1], x3[-1], x3[0]), cmap="RdBu_r", vmin=-0.5,
+                       vmax=0.5, aspect="equal", interpolation="nearest")
+        ax.set_title(f"{key} − {reference}, t = {s_ref.t * 1e6:.1f} µs", fontsize=9)
+        fig.colorbar(im, ax=ax, shrink=0.8, label="/ max |u| of reference")
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def speed_error_figure(points: list[dict], path: Path, title: str) -> Path:
+    """Wall time against rel-L2 at A for every run in the cache, log-log, one colour a method."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    for method in sorted({p["method"] for p in points}):
+        pts = sorted((p for p in points if p["method"] == method), key=lambda p: p["wall_time_s"])
+        ax.loglog([p["rel_l2"] for p in pts], [p["wall_time_s"] for p in pts], "o-",
+                  color=COLOURS.get(method.split(":")[0]), label=method)
+        for p in pts:
+            ax.annotate(p["label"], (p["rel_l2"], p["wall_time_s"]), fontsize=7,
+                        textcoords="offset points", xytext=(3, 3))
+    for level in (0.03, 0.01, 0.003):
+        ax.axvline(level, color="grey", lw=0.6, ls=":")
+    ax.set_xlabel("rel-L2 error at A (vector u)")
+    ax.set_ylabel("wall time (s)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title(title)
+    return _save(fig, path)
+
+
+def convergence_figure(rows: list[dict], order: float | None, path: Path, title: str,
+                       series_key: str = "series") -> Path:
+    """Error at A against spacing, log-log, with the fitted slope."""
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for name in sorted({r[series_key] for r in rows}):
+        pts = sorted((r for r in rows if r[series_key] == name), key=lambda r: r["spacing"])
+        h = np.array([p["spacing"] for p in pts])
+        e = np.array([p["rel_l2"] for p in pts])
+        ax.loglog(h * 1e3, e, "o-", label=f"{name}" + (f" (order {p['order']:.2f})" if "order" in pts[0] and pts[0]["order"] is not None else ""))
+        if len(h) >= 2 and order is not None and name == rows[0][series_key]:
+            ax.loglog(h * 1e3, e[-1] * (h / h[-1]) ** order, "k:", lw=0.8, label=f"slope {order:.2f}")
+    ax.set_xlabel("spacing (mm)")
+    ax.set_ylabel("rel-L2 at A")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    return _save(fig, path)

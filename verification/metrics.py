@@ -1,0 +1,150 @@
+"""One comparison function for every trace (style.md §6).
+
+`compare(a, b, end)` returns the contract's error measures of run `a` against reference `b` at one
+receiver, both resampled onto one time axis over [0, end]:
+
+* rel_l2      ||a - b||_2 / ||b||_2 on the vector (u1, u3)
+* rel_l2_abs  the same on |u|
+* peak_rel    relative error of max |u|
+* shift_s     the lag that maximises the cross-correlation (positive: a arrives late),
+              refined below one sample by a parabola through the peak
+* correlation zero-lag normalised correlation of the vectors
+* envelope_misfit, phase_misfit   Kristekova et al. (2006) single-valued time-frequency misfits
+              (continuous Morlet wavelet transform, omega0 = 6), combined over u1 and u3.
+
+A missing receiver or a time axis that does not cover the window is an error, not a warning.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from verification.results import Trace
+
+
+class ComparisonError(ValueError):
+    """The two traces cannot be compared on the requested window."""
+
+
+@dataclasses.dataclass
+class Errors:
+    rel_l2: float
+    rel_l2_abs: float
+    peak_rel: float
+    shift_s: float
+    correlation: float
+    envelope_misfit: float
+    phase_misfit: float
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def common_axis(a: Trace, b: Trace, end: float, n: int | None = None) -> np.ndarray:
+    """The comparison time axis over [0, end]: the finer of the two sample steps."""
+    for name, tr in (("run", a), ("reference", b)):
+        if len(tr.t) < 2:
+            raise ComparisonError(f"{name} trace has fewer than two samples")
+        if tr.t[0] > 1e-12 * end or tr.t[-1] < end * (1 - 1e-9):
+            raise ComparisonError(
+                f"{name} trace covers [{tr.t[0]:.4g}, {tr.t[-1]:.4g}] s, not the window [0, {end:.4g}] s")
+    if n is None:
+        dt = min(np.min(np.diff(a.t)), np.min(np.diff(b.t)))
+        n = int(np.ceil(end / dt)) + 1
+    return np.linspace(0.0, end, n)
+
+
+def resample(tr: Trace, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return np.interp(t, tr.t, tr.u1), np.interp(t, tr.t, tr.u3)
+
+
+def cross_correlation_shift(a: np.ndarray, b: np.ndarray, dt: float) -> float:
+    """Lag (s) maximising sum_k a_k(t) b_k(t - lag) over the stacked components (rows)."""
+    a = np.atleast_2d(a)
+    b = np.atleast_2d(b)
+    n = a.shape[1]
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    spec = np.zeros(size // 2 + 1, dtype=complex)
+    for x, y in zip(a, b):
+        spec += np.fft.rfft(x, size) * np.conj(np.fft.rfft(y, size))
+    cc = np.fft.irfft(spec, size)
+    cc = np.concatenate([cc[-(n - 1):], cc[:n]])  # lags -(n-1) .. n-1
+    k = int(np.argmax(cc))
+    frac = 0.0
+    if 0 < k < len(cc) - 1:
+        y0, y1, y2 = cc[k - 1], cc[k], cc[k + 1]
+        denom = y0 - 2 * y1 + y2
+        if denom != 0:
+            frac = 0.5 * (y0 - y2) / denom
+    return (k - (n - 1) + frac) * dt
+
+
+def morlet_cwt(x: np.ndarray, dt: float, freqs: np.ndarray, omega0: float = 6.0) -> np.ndarray:
+    """Continuous wavelet transform W[f, t] with the analytic Morlet wavelet, via FFT."""
+    n = len(x)
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    X = np.fft.fft(x, size)
+    omega = 2 * np.pi * np.fft.fftfreq(size, dt)
+    out = np.empty((len(freqs), n), dtype=complex)
+    for i, f in enumerate(freqs):
+        scale = omega0 / (2 * np.pi * f)
+        psi_hat = np.where(omega > 0, np.exp(-0.5 * (scale * omega - omega0) ** 2), 0.0)
+        out[i] = np.fft.ifft(X * psi_hat * np.sqrt(scale))[:n]
+    return out
+
+
+def tf_misfits(a: np.ndarray, b: np.ndarray, dt: float, fmin: float, fmax: float,
+               nf: int = 48) -> tuple[float, float]:
+    """Kristekova et al. (2006) single-valued envelope (EM) and phase (PM) misfits of a against
+    reference b, summed over the stacked components (rows)."""
+    freqs = np.geomspace(fmin, fmax, nf)
+    num_e = num_p = den = 0.0
+    for x, y in zip(np.atleast_2d(a), np.atleast_2d(b)):
+        wa, wb = morlet_cwt(x, dt, freqs), morlet_cwt(y, dt, freqs)
+        ea, eb = np.abs(wa), np.abs(wb)
+        dphi = np.angle(wa * np.conj(wb))  # wrapped to (-pi, pi]
+        num_e += np.sum((ea - eb) ** 2)
+        num_p += np.sum((eb * dphi / np.pi) ** 2)
+        den += np.sum(eb ** 2)
+    if den == 0:
+        raise ComparisonError("reference trace is identically zero")
+    return float(np.sqrt(num_e / den)), float(np.sqrt(num_p / den))
+
+
+def compare(a: Trace, b: Trace, end: float, fmin: float = 0.2e6, fmax: float = 8e6) -> Errors:
+    """All error measures of run a against reference b over [0, end]."""
+    t = common_axis(a, b, end)
+    dt = t[1] - t[0]
+    a1, a3 = resample(a, t)
+    b1, b3 = resample(b, t)
+    ref = np.sqrt(np.sum(b1 ** 2 + b3 ** 2))
+    if ref == 0:
+        raise ComparisonError("reference trace is identically zero")
+    rel_l2 = np.sqrt(np.sum((a1 - b1) ** 2 + (a3 - b3) ** 2)) / ref
+    ma, mb = np.hypot(a1, a3), np.hypot(b1, b3)
+    rel_l2_abs = np.linalg.norm(ma - mb) / np.linalg.norm(mb)
+    peak_rel = (ma.max() - mb.max()) / mb.max()
+    shift = cross_correlation_shift(np.vstack([a1, a3]), np.vstack([b1, b3]), dt)
+    na = np.sqrt(np.sum(a1 ** 2 + a3 ** 2))
+    corr = float(np.sum(a1 * b1 + a3 * b3) / (na * ref)) if na > 0 else 0.0
+    fmax = min(fmax, 0.25 / dt)
+    em, pm = tf_misfits(np.vstack([a1, a3]), np.vstack([b1, b3]), dt, fmin, fmax)
+    return Errors(float(rel_l2), float(rel_l2_abs), float(peak_rel), float(shift), corr, em, pm)
+
+
+def observed_order(spacings, errors) -> float:
+    """Least-squares slope of log(error) on log(spacing)."""
+    h = np.log(np.asarray(spacings, dtype=float))
+    e = np.log(np.asarray(errors, dtype=float))
+    return float(np.polyfit(h, e, 1)[0])
+
+
+def first_arrival(t: np.ndarray, u: np.ndarray, fraction: float = 0.01) -> float:
+    """First time |u| crosses `fraction` of its peak, linearly interpolated."""
+    m = np.abs(u)
+    thr = fraction * m.max()
+    k = int(np.argmax(m >= thr))
+    if k == 0:
+        return float(t[0])
+    return float(t[k - 1] + (thr - m[k - 1]) / (m[k] - m[k - 1]) * (t[k] - t[k - 1]))

@@ -1,0 +1,155 @@
+"""Run the solvers through their command lines, with a cache of results files.
+
+A run is keyed by the scene text, the settings (spacing, end time, courant, extra arguments) and
+the solver's version -- the sha256 of its executable, which changes whenever its code does -- so
+a rerun with nothing changed only reads files.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+from verification.results import RunResults, read_results
+
+ROOT = Path(__file__).resolve().parents[1]
+METHODS = ("mps", "efit", "fem")
+
+
+def build_dir() -> Path:
+    b = Path(os.environ.get("WAVE_BUILD_DIR", "build"))
+    return b if b.is_absolute() else ROOT / b
+
+
+def results_dir() -> Path:
+    r = Path(os.environ.get("WAVE_RESULTS_DIR", "results"))
+    return r if r.is_absolute() else ROOT / r
+
+
+class SolverFailed(RuntimeError):
+    def __init__(self, spec: "RunSpec", code: int, message: str):
+        super().__init__(f"{spec.describe()}: exit {code}: {message}")
+        self.code = code
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    method: str
+    scene: str                      # path relative to the repository (or absolute)
+    spacing: float | None = None    # None: the scene's own
+    end: float | None = None
+    courant: float | None = None
+    extra: tuple[str, ...] = ()     # solver-specific arguments, e.g. ("--degree", "4")
+    ranks: int = 1                  # MPI ranks (FEM only)
+
+    @property
+    def scene_path(self) -> Path:
+        p = Path(self.scene)
+        return p if p.is_absolute() else ROOT / p
+
+    def scene_name(self) -> str:
+        return tomllib.loads(self.scene_path.read_text())["name"]
+
+    def describe(self) -> str:
+        parts = [self.method, self.scene_path.stem]
+        if self.spacing is not None:
+            parts.append(f"h={self.spacing:g}")
+        if self.end is not None:
+            parts.append(f"end={self.end:g}")
+        if self.courant is not None:
+            parts.append(f"courant={self.courant:g}")
+        parts += list(self.extra)
+        if self.ranks > 1:
+            parts.append(f"ranks={self.ranks}")
+        return " ".join(parts)
+
+    def executable(self) -> Path:
+        return build_dir() / "bin" / f"{self.method}_solver"
+
+    def command(self, output: Path, threads: int | None = None, quiet: bool = True) -> list[str]:
+        cmd = [str(self.executable()), str(self.scene_path), "-o", str(output)]
+        if self.spacing is not None:
+            cmd += ["--spacing", repr(self.spacing)]
+        if self.end is not None:
+            cmd += ["--end", repr(self.end)]
+        if self.courant is not None:
+            cmd += ["--courant", repr(self.courant)]
+        if threads:
+            cmd += ["--threads", str(threads)]
+        if quiet:
+            cmd.append("--quiet")
+        cmd += list(self.extra)
+        if self.ranks > 1:
+            cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(self.ranks)] + cmd
+        return cmd
+
+
+_binary_hashes: dict[Path, str] = {}
+
+
+def solver_version(method: str) -> str:
+    exe = build_dir() / "bin" / f"{method}_solver"
+    if not exe.exists():
+        raise FileNotFoundError(f"{exe} is not built (./suite build)")
+    if exe not in _binary_hashes:
+        _binary_hashes[exe] = hashlib.sha256(exe.read_bytes()).hexdigest()[:16]
+    return _binary_hashes[exe]
+
+
+def cache_key(spec: RunSpec) -> str:
+    h = hashlib.sha256()
+    h.update(spec.scene_path.read_bytes())
+    settings = dataclasses.asdict(spec)
+    settings.pop("scene")
+    h.update(json.dumps(settings, sort_keys=True).encode())
+    h.update(solver_version(spec.method).encode())
+    return h.hexdigest()[:20]
+
+
+def cache_path(spec: RunSpec) -> Path:
+    return results_dir() / "cache" / spec.scene_name() / f"{spec.method}_{cache_key(spec)}.h5"
+
+
+def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True,
+        label: str = "") -> RunResults:
+    """The results of `spec`, from the cache or by running the solver."""
+    out = cache_path(spec)
+    if out.exists():
+        return read_results(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    prefix = f"{label} " if label else ""
+    print(f"[harness] {prefix}running {spec.describe()}", file=sys.stderr, flush=True)
+    t0 = time.monotonic()
+    proc = subprocess.run(spec.command(out, threads=threads, quiet=not show_progress),
+                          stdout=subprocess.DEVNULL, stderr=None if show_progress else subprocess.PIPE,
+                          text=True)
+    if proc.returncode != 0:
+        msg = (proc.stderr or "").strip().splitlines()
+        raise SolverFailed(spec, proc.returncode, msg[-1] if msg else "see the output above")
+    meta = dataclasses.asdict(spec) | {"harness_wall_s": time.monotonic() - t0}
+    out.with_suffix(".json").write_text(json.dumps(meta, indent=1))
+    return read_results(out)
+
+
+def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
+    """Every run the cache holds for a scene (for the speed-against-error plot)."""
+    folder = results_dir() / "cache" / scene_name
+    found = []
+    for meta in sorted(folder.glob("*.json")):
+        h5 = meta.with_suffix(".h5")
+        if not h5.exists():
+            continue
+        d = json.loads(meta.read_text())
+        d.pop("harness_wall_s", None)
+        d["extra"] = tuple(d.get("extra", ()))
+        try:
+            found.append((RunSpec(**d), read_results(h5)))
+        except Exception:  # a stale or foreign file: the plot simply leaves it out
+            continue
+    return found

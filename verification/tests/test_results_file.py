@@ -1,0 +1,76 @@
+"""A results file written by the C++ writer (through the real front end of the probe solver),
+read back by h5py with the contract layout; a failed run leaves no file."""
+import subprocess
+
+import h5py
+import numpy as np
+import pytest
+
+from verification.results import REQUIRED_ATTRIBUTES, read_results
+from verification.tests.conftest import ROOT, executable
+
+
+def run_probe(tmp_path, *args, scene="steel_plate_ci.toml"):
+    out = tmp_path / "probe.h5"
+    cmd = [str(executable("wave_frontend_probe")), str(ROOT / "scenes" / scene), "-o", str(out),
+           "--quiet", *args]
+    return subprocess.run(cmd, capture_output=True, text=True), out
+
+
+def test_layout_read_back_by_h5py(tmp_path):
+    proc, out = run_probe(tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(out) as f:
+        for key in REQUIRED_ATTRIBUTES:
+            assert key in f.attrs, key
+        assert f.attrs["method"] == "probe"
+        assert "[material]" in f.attrs["scene_toml"]
+        assert set(f["receivers"]) == {"A", "B", "C"}
+        for name in ("A", "B", "C"):
+            g = f["receivers"][name]
+            assert g["t"].dtype == np.float64 and g["u1"].shape == g["t"].shape
+    r = read_results(out)
+    a = r.receivers["A"]
+    # The probe records s(t - d/c_max) at A (d = 25 mm straight below the patch centre, c_max =
+    # sqrt(C11/rho)): the reader must return exactly those samples.
+    assert a.t[0] == 0.0 and a.t[-1] == pytest.approx(10e-6, rel=1e-12)
+    c = np.sqrt(282.7e9 / 7850.0)
+    tau = a.t - 0.025 / c
+    s = np.where((tau >= 0) & (tau <= 0.5e-6), 0.5e-6 * (1 - np.cos(2 * np.pi * tau / 0.5e-6)), 0)
+    assert np.max(np.abs(a.u3 - s)) < 1e-12 * 1e-6
+    assert np.all(a.u1 == 0) and a.u3.max() > 0.5e-6
+
+
+def test_snapshots_and_xdmf(tmp_path):
+    proc, out = run_probe(tmp_path, scene="cfrp_plate.toml")
+    assert proc.returncode == 0, proc.stderr
+    r = read_results(out)
+    assert [s.t for s in r.snapshots] == pytest.approx([2e-6, 4e-6, 6e-6, 8e-6], rel=1e-12)
+    assert r.snapshots[0].u1.shape == (len(r.snapshot_x3), len(r.snapshot_x1))
+    assert r.snapshot_x1[-1] == pytest.approx(0.1) and r.snapshot_x3[-1] == pytest.approx(0.05)
+    xdmf = out.with_suffix(".xdmf").read_text()
+    assert "probe.h5:/snapshots/3/u3" in xdmf and 'CollectionType="Temporal"' in xdmf
+
+
+@pytest.mark.parametrize("args,code", [(["--fail-at-step", "3"], 1), (["--blow-up-at", "4"], 3)])
+def test_failed_run_leaves_no_file(tmp_path, args, code):
+    proc, out = run_probe(tmp_path, *args)
+    assert proc.returncode == code, proc.stderr
+    assert not out.exists()
+    assert not list(tmp_path.iterdir()), list(tmp_path.iterdir())  # no temporary left either
+
+
+def test_sigint_stops_quickly_and_leaves_no_file(tmp_path):
+    import signal
+    import time
+    out = tmp_path / "probe.h5"
+    p = subprocess.Popen([str(executable("wave_frontend_probe")),
+                          str(ROOT / "scenes" / "steel_plate_ci.toml"), "-o", str(out), "--quiet",
+                          "--sleep-per-step", "0.05"], stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=10)
+    assert time.monotonic() - t0 < 1.0
+    assert p.returncode == 130, err
+    assert not out.exists()
