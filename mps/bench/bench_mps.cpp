@@ -1,0 +1,82 @@
+// One full MPS step (three neighbour passes + the symplectic Euler update) on 1000 x 500
+// particles -- the steel scene at l0 = 0.1 mm -- for both neighbour paths and 1 and 2 threads,
+// with a STREAM-like triad measured in the same run for the bandwidth bound.
+//
+// What is counted (per particle-step, polar rotation, re = 2.1 l0: 12 neighbours):
+//  bytes: each array streamed once per pass that touches it, neighbours' values from cache
+//    pass 1 (rotation)      read u1 u3 (+ A^-1: 3)             write cm1 sn     ->  56 B
+//    pass 2 (strain/stress) read u1 u3 cm1 sn                  write P1 P3      ->  48 B
+//    pass 3 (acceleration)  read u1 u3 cm1 sn P1 P3            write a1 a3      ->  64 B
+//    update                 read a1 a3 v1 v3 u1 u3             write v1 v3 u1 u3 -> 80 B
+//    = 248 B (+ the list path's CSR: 3 passes x 12 x (4 B index + 4 x 8 B constants)).
+//  flops per neighbour pair: rotation 10, stress 14, acceleration 20 -> 44 x 12 = 528,
+//    plus ~40 per particle for the finalisations: ~570 flop.
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "mps/model.hpp"
+#include "wave/bandwidth.hpp"
+
+namespace {
+
+using namespace wave::mps;
+
+constexpr double bytes_stencil = 248.0;
+constexpr double flops_per_particle = 570.0;
+// Assumed peak: 2.0 GHz x 4 double flop/cycle (SSE2 add + mul, the portable build) per core.
+constexpr double peak_flops_per_core = 8.0e9;
+
+ModelSettings steel(NeighbourPath path) {
+    ModelSettings s;
+    s.n1 = 1000, s.n3 = 500, s.l0 = 1e-4, s.re_over_l0 = 2.1, s.path = path;
+    s.material = wave::Material{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
+    return s;
+}
+
+double triad_bandwidth(int threads) {
+    static double bw[3] = {0.0, 0.0, 0.0};
+    if (bw[threads] == 0.0) bw[threads] = wave::measure_triad_bandwidth(std::size_t{1} << 25, threads).bytes_per_s;
+    return bw[threads];
+}
+
+void bm_step(benchmark::State& state) {
+    const auto path = state.range(0) == 0 ? NeighbourPath::stencil : NeighbourPath::list;
+    const int threads = static_cast<int>(state.range(1));
+    omp_set_num_threads(threads);
+    Operator op(steel(path));
+    const auto n = static_cast<std::size_t>(op.size());
+    std::vector<double> u1(n), u3(n), v1(n, 0.0), v3(n, 0.0), a1(n), a3(n);
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> d(-1e-10, 1e-10);
+    for (std::size_t p = 0; p < n; ++p) u1[p] = d(rng), u3[p] = d(rng);
+    const double dt = 1e-12;  // tiny: the state stays a small perturbation over all iterations
+    for (auto _ : state) {
+        op.acceleration(u1, u3, a1, a3);
+        auto s = symplectic_euler(dt, a1, a3, v1, v3, u1, u3);
+        benchmark::DoNotOptimize(s);
+    }
+    const double bw = triad_bandwidth(threads);
+    const double pairs = static_cast<double>(op.n_pairs()) / static_cast<double>(n);
+    const double bytes = bytes_stencil + (path == NeighbourPath::list ? 3.0 * pairs * 36.0 : 0.0);
+    const double steps = static_cast<double>(state.iterations()) * static_cast<double>(n);
+    state.counters["particle_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
+    state.counters["bytes_per_particle_step"] = bytes;
+    state.counters["flops_per_particle_step"] = flops_per_particle;
+    state.counters["triad_GBps"] = bw / 1e9;
+    state.counters["bound_bw_particle_steps_per_s"] = bw / bytes;
+    state.counters["bound_flops_particle_steps_per_s"] = threads * peak_flops_per_core / flops_per_particle;
+    state.counters["peak_gflops_assumed"] = threads * peak_flops_per_core / 1e9;
+    state.counters["threads"] = threads;
+    state.SetLabel(path == NeighbourPath::stencil ? "stencil" : "list");
+}
+
+}  // namespace
+
+BENCHMARK(bm_step)->ArgsProduct({{0, 1}, {1, 2}})->ArgNames({"list", "threads"})->Unit(benchmark::kMillisecond)
+    ->UseRealTime()->MinTime(2.0);
+
+BENCHMARK_MAIN();

@@ -1,0 +1,117 @@
+// The MPS step of formulation.md §2 as kernels over spans of particle data (structure of arrays).
+// Each kernel is one pass over the particles: no state, no I/O, no allocation. Two neighbour
+// paths implement the same arithmetic: a fixed stencil of lattice offsets (the unjittered
+// lattice; the faces are handled by restricting each offset to the columns and rows where its
+// neighbour exists) and a general CSR neighbour list (cell lists, any particle set).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace wave::mps {
+
+enum class Rotation { polar, bond, none };
+
+// (S1): w(r) = re/r - 1 for 0 < r <= re, else 0.
+[[nodiscard]] inline double weight(double r, double re) { return (r > 0.0 && r <= re) ? re / r - 1.0 : 0.0; }
+
+// One lattice offset of the stencil with its per-pair constants (the same for every particle of
+// the unjittered lattice): r0_ij = (dx, dz), w = w(|r0_ij|), wl = w / |r0_ij|^2.
+struct Offset {
+    int di = 0;
+    int dk = 0;
+    double dx = 0.0;
+    double dz = 0.0;
+    double w = 0.0;
+    double wl = 0.0;
+};
+
+// Particles p = k n1 + i (x1 fastest), k the depth row (k = 0 is the top row).
+struct Stencil {
+    std::int64_t n1 = 0;
+    std::int64_t n3 = 0;
+    std::vector<Offset> offsets;
+};
+
+// CSR neighbour list built once on the initial configuration, with the same per-pair constants.
+struct NeighbourList {
+    std::vector<std::int64_t> start;  // n + 1
+    std::vector<std::int32_t> index;
+    std::vector<double> dx, dz, w, wl;
+};
+
+// Per-particle constants of the initial configuration.
+struct Geometry {
+    std::vector<double> n;                       // (S2) initial number density n_i
+    std::vector<double> ainv11, ainv13, ainv33;  // A_i^-1, A_i = sum_j w_ij r0_ij (x) r0_ij
+};
+
+// Constants of the step (formulation.md §2, d = 2).
+struct Coefficients {
+    double div_scale = 0.0;   // d / n0                       (S3)
+    double acc_scale = 0.0;   // 2d / (n0 rho)                (S4, S5, S12)
+    double q11 = 0.0;         // P1 = q11 e11 + q13 e33,  q11 = C11 - 2 C55
+    double q13 = 0.0;         //                          q13 = C13
+    double q33 = 0.0;         // P3 = q13 e11 + q33 e33,  q33 = C33 - 2 C55
+    double c55x2 = 0.0;       // 2 C55                         (S12 Laplacian term)
+    Rotation rotation = Rotation::polar;
+};
+
+// Rotation of each particle, stored as (cos theta - 1, sin theta): cos - 1 = -sin^2/(1 + cos)
+// keeps the small rotations of a wave (~1e-4) accurate to round-off of the strain.
+struct RotationView {
+    std::span<double> cm1;
+    std::span<double> sn;
+};
+
+// Rotation-removed relative displacement u_ij = r_ij - 1/2 (R_i + R_j) r0_ij (S6 with the sign
+// misprint corrected), written with du = u_j - u_i, cs = (cos_i - 1) + (cos_j - 1),
+// ss = sin_i + sin_j, so that no large position enters the difference.
+inline void relative_displacement(double du1, double du3, double dx, double dz, double cs, double ss,
+                                  double& q1, double& q3) {
+    q1 = du1 - 0.5 * (cs * dx - ss * dz);
+    q3 = du3 - 0.5 * (cs * dz + ss * dx);
+}
+
+// Pass 1, (S6-S7) with formulation.md's three options: theta_i from the current displacements.
+// polar: F_i = I + [sum_j w du (x) r0] A_i^-1, theta = atan2(F31 - F13, F11 + F33);
+// bond:  theta = atan2(sum_j wl r0 x r, sum_j wl r0 . r); none: theta = 0.
+// cos and sin are the normalised atan2 arguments (no trigonometry). `scratch` holds 4 n1 doubles
+// per OpenMP thread (stencil path only).
+void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
+                      std::span<const double> u3, RotationView out, std::span<double> scratch);
+void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std::span<const double> u1,
+                   std::span<const double> u3, RotationView out);
+
+// Pass 2, (S3) with d = 2 and (S12)'s particle "stress": e11 = (d/n0) sum wl u_ij,1 r0_1,
+// e33 = (d/n0) sum wl u_ij,3 r0_3; P1 = q11 e11 + q13 e33, P3 = q13 e11 + q33 e33.
+void stress_stencil(const Stencil& st, const Coefficients& c, std::span<const double> u1,
+                    std::span<const double> u3, std::span<const double> cm1, std::span<const double> sn,
+                    std::span<double> p1, std::span<double> p3);
+void stress_list(const NeighbourList& nl, const Coefficients& c, std::span<const double> u1,
+                 std::span<const double> u3, std::span<const double> cm1, std::span<const double> sn,
+                 std::span<double> p1, std::span<double> p3);
+
+// Pass 3, (S12) with (S5) and (S4): rho a_i = (2d/n0) sum wl [1/2 (S_i + S_j) r0_ij]
+// + 2 C55 (2d/n0) sum wl u_ij. Both pair terms are antisymmetric in (i, j).
+void acceleration_stencil(const Stencil& st, const Coefficients& c, std::span<const double> u1,
+                          std::span<const double> u3, std::span<const double> cm1,
+                          std::span<const double> sn, std::span<const double> p1,
+                          std::span<const double> p3, std::span<double> a1, std::span<double> a3);
+void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span<const double> u1,
+                       std::span<const double> u3, std::span<const double> cm1,
+                       std::span<const double> sn, std::span<const double> p1,
+                       std::span<const double> p3, std::span<double> a1, std::span<double> a3);
+
+// (S13-S14) symplectic Euler, v <- v + dt a; u <- u + dt v. Returns, for the energy history, the
+// sums over particles of |v|^2 before the update and of u.a (the state the acceleration came from).
+struct UpdateSums {
+    double v2 = 0.0;
+    double ua = 0.0;
+};
+UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<const double> a3,
+                            std::span<double> v1, std::span<double> v3, std::span<double> u1,
+                            std::span<double> u3);
+
+}  // namespace wave::mps

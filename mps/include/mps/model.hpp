@@ -1,0 +1,102 @@
+// The MPS particle model of formulation.md §2 built once on the initial configuration: particles,
+// neighbour structure (stencil or CSR list), per-particle constants, n0, and the acceleration
+// operator a(u) that the time loop, the stable-dt power iteration, the tests and the benchmark
+// all apply.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "mps/kernels.hpp"
+#include "wave/material.hpp"
+
+namespace wave::mps {
+
+enum class NeighbourPath { stencil, list };
+
+struct ModelSettings {
+    std::int64_t n1 = 0;     // particles along x1
+    std::int64_t n3 = 0;     // particles along x3 (depth)
+    double l0 = 0.0;         // lattice spacing (m)
+    double re_over_l0 = 2.1; // (S1) influence radius re = re_over_l0 l0
+    double jitter = 0.0;     // uniform jitter of each coordinate in [-jitter, jitter] l0
+    std::uint64_t seed = 1;
+    NeighbourPath path = NeighbourPath::stencil;
+    bool n0_interior = false;  // false: mean of the initial n_i over all particles (the seed)
+    Rotation rotation = Rotation::polar;
+    Material material;
+};
+
+[[nodiscard]] Rotation parse_rotation(const std::string& s);
+[[nodiscard]] const char* to_string(Rotation r);
+
+// The lattice offsets within re (in units of l0) with their (S1) weights: the stencil of an
+// interior particle of the unjittered lattice.
+[[nodiscard]] std::vector<Offset> lattice_offsets(double l0, double re_over_l0);
+
+// General neighbour list by cell lists (cells of size re) on arbitrary initial positions: every
+// j != i with 0 < |r0_ij| <= re, sorted by j.
+[[nodiscard]] NeighbourList build_neighbour_list(std::span<const double> x1, std::span<const double> x3,
+                                                 double re);
+
+class Operator {
+public:
+    explicit Operator(const ModelSettings& s);
+
+    // a = acceleration of the displacement field u (passes S6-S7, S3, S12 with S4/S5).
+    void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                      std::span<double> a3);
+
+    [[nodiscard]] const ModelSettings& settings() const { return s_; }
+    [[nodiscard]] std::int64_t size() const { return s_.n1 * s_.n3; }
+    [[nodiscard]] std::span<const double> x1() const { return x1_; }  // initial positions
+    [[nodiscard]] std::span<const double> x3() const { return x3_; }
+    [[nodiscard]] double n0() const { return n0_; }
+    [[nodiscard]] double n0_interior_value() const { return n0_interior_; }
+    [[nodiscard]] double n0_mean_value() const { return n0_mean_; }
+    [[nodiscard]] const Coefficients& coefficients() const { return c_; }
+    [[nodiscard]] const Geometry& geometry() const { return g_; }
+    [[nodiscard]] const Stencil& stencil() const { return st_; }
+    [[nodiscard]] const NeighbourList& list() const { return nl_; }
+    [[nodiscard]] std::int64_t n_pairs() const;
+    // The intermediate fields of the last acceleration() call (for tests).
+    [[nodiscard]] std::span<const double> cm1() const { return cm1_; }
+    [[nodiscard]] std::span<const double> sn() const { return sn_; }
+    [[nodiscard]] std::span<const double> p1() const { return p1_; }
+    [[nodiscard]] std::span<const double> p3() const { return p3_; }
+
+private:
+    ModelSettings s_;
+    std::vector<double> x1_, x3_;
+    Stencil st_;
+    NeighbourList nl_;
+    Geometry g_;
+    Coefficients c_;
+    double n0_ = 0.0, n0_interior_ = 0.0, n0_mean_ = 0.0;
+    std::vector<double> cm1_, sn_, p1_, p3_, scratch_;
+};
+
+// Bytes the model needs per particle (for the memory estimate before setup).
+[[nodiscard]] double bytes_per_particle(const ModelSettings& s);
+
+// Interpolation of particle fields to fixed points, a CSR of (particle, weight): bilinear on the
+// unjittered lattice, weighted least squares (linear fit) in general.
+struct Interpolator {
+    std::vector<std::int64_t> start;
+    std::vector<std::int64_t> index;
+    std::vector<double> weight;
+
+    [[nodiscard]] std::size_t points() const { return start.empty() ? 0 : start.size() - 1; }
+    [[nodiscard]] double apply(std::size_t k, std::span<const double> field) const {
+        double s = 0.0;
+        for (std::int64_t e = start[k]; e < start[k + 1]; ++e) s += weight[e] * field[index[e]];
+        return s;
+    }
+};
+
+[[nodiscard]] Interpolator make_interpolator(const Operator& op, std::span<const double> px1,
+                                             std::span<const double> px3);
+
+}  // namespace wave::mps

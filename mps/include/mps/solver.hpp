@@ -1,0 +1,63 @@
+// The MPS solver of a scene: setup() builds the model once, advance(dt) takes one symplectic
+// Euler step (S13-S14) with the source imposed, sample_receivers() interpolates the particle
+// displacements, run() is the whole time loop and returns the results for the front end.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "mps/model.hpp"
+#include "wave/cli.hpp"
+#include "wave/results.hpp"
+#include "wave/scene.hpp"
+#include "wave/stable_dt.hpp"
+
+namespace wave::mps {
+
+// The model settings a scene asks for (lattice from mps.spacing, path from mps.neighbours).
+[[nodiscard]] ModelSettings settings_from_scene(const Scene& scene);
+
+// Power iteration (wave::estimate_stable_dt) on the linearised step: y = -a(eps x)/eps = M^-1 K x.
+// The lattice is capped at `cap` particles per side (same l0, re, faces and corners): the spectral
+// radius is that of the grid-scale modes and does not depend on the plate's size once it spans a
+// few stencils; `cap` <= 0 uses the full lattice.
+struct StableDtResult {
+    StableDt dt;
+    std::int64_t n1 = 0, n3 = 0;  // the lattice it was computed on
+};
+[[nodiscard]] StableDtResult stable_dt(const ModelSettings& s, std::int64_t cap = 192);
+
+class Solver {
+public:
+    Solver(const Scene& scene, const RunContext& ctx);
+
+    void setup();
+    // One step from t to t + dt: a(u^n), v^{n+1} = v^n + dt a, u^{n+1} = u^n + dt v^{n+1}, then the
+    // source particles' r3 and v3 set to the source at t + dt.
+    void advance(double dt, double t);
+    void sample_receivers(double t);
+    [[nodiscard]] Results run();
+
+    [[nodiscard]] Operator& model() { return *op_; }
+
+private:
+    void impose_source(double t);
+    void take_snapshot(double t);
+
+    const Scene& scene_;
+    RunContext ctx_;
+    ModelSettings ms_;
+    std::unique_ptr<Operator> op_;
+    std::vector<double> u1_, u3_, v1_, v3_, a1_, a3_;
+    std::vector<std::int64_t> source_index_;
+    std::vector<double> source_profile_;
+    Interpolator receivers_, snapshot_points_;
+    Results results_;
+    StableDtResult sdt_;
+    TimePlan plan_;
+    UpdateSums last_sums_;
+    double setup_time_ = 0.0;
+};
+
+}  // namespace wave::mps

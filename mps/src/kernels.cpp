@@ -1,0 +1,290 @@
+#include "mps/kernels.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace wave::mps {
+
+namespace {
+
+// cos and sin from the (unnormalised) atan2 arguments, without trigonometry; see RotationView.
+inline void store_rotation(double carg, double sarg, double& cm1, double& sn) {
+    const double h = std::sqrt(carg * carg + sarg * sarg);
+    const double c = carg / h;
+    const double s = sarg / h;
+    sn = s;
+    cm1 = -s * s / (1.0 + c);
+}
+
+// polar: the atan2 arguments of F = I + M, M = G A^-1, G = sum_j w du (x) r0.
+inline void polar_arguments(double g11, double g13, double g31, double g33, double a11, double a13,
+                            double a33, double& carg, double& sarg) {
+    const double m11 = g11 * a11 + g13 * a13;
+    const double m13 = g11 * a13 + g13 * a33;
+    const double m31 = g31 * a11 + g33 * a13;
+    const double m33 = g31 * a13 + g33 * a33;
+    carg = 2.0 + m11 + m33;  // F11 + F33
+    sarg = m31 - m13;        // F31 - F13
+}
+
+// The stencil offset o exists for columns [lo, hi) of a row whose neighbour row is inside.
+inline void column_range(std::int64_t n1, int di, std::int64_t& lo, std::int64_t& hi) {
+    lo = std::max<std::int64_t>(0, -di);
+    hi = std::min<std::int64_t>(n1, n1 - di);
+}
+
+}  // namespace
+
+void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
+                      std::span<const double> u3, RotationView out, std::span<double> scratch) {
+    const std::int64_t n1 = st.n1, n3 = st.n3;
+    if (rot == Rotation::none) {
+#pragma omp parallel for schedule(static)
+        for (std::int64_t p = 0; p < n1 * n3; ++p) out.cm1[p] = out.sn[p] = 0.0;
+        return;
+    }
+#pragma omp parallel
+    {
+        double* acc = scratch.data() + static_cast<std::int64_t>(omp_get_thread_num()) * 4 * n1;
+        double* __restrict a0 = acc;
+        double* __restrict a1 = acc + n1;
+        double* __restrict a2 = acc + 2 * n1;
+        double* __restrict a3 = acc + 3 * n1;
+#pragma omp for schedule(static)
+        for (std::int64_t k = 0; k < n3; ++k) {
+            std::fill(acc, acc + 4 * n1, 0.0);
+            const double* __restrict u1i = u1.data() + k * n1;
+            const double* __restrict u3i = u3.data() + k * n1;
+            for (const Offset& o : st.offsets) {
+                const std::int64_t kk = k + o.dk;
+                if (kk < 0 || kk >= n3) continue;
+                std::int64_t lo = 0, hi = 0;
+                column_range(n1, o.di, lo, hi);
+                const double* __restrict u1j = u1.data() + kk * n1 + o.di;
+                const double* __restrict u3j = u3.data() + kk * n1 + o.di;
+                if (rot == Rotation::polar) {
+                    const double wdx = o.w * o.dx, wdz = o.w * o.dz;
+#pragma omp simd
+                    for (std::int64_t i = lo; i < hi; ++i) {
+                        const double du1 = u1j[i] - u1i[i], du3 = u3j[i] - u3i[i];
+                        a0[i] += du1 * wdx;
+                        a1[i] += du1 * wdz;
+                        a2[i] += du3 * wdx;
+                        a3[i] += du3 * wdz;
+                    }
+                } else {
+                    const double wdx = o.wl * o.dx, wdz = o.wl * o.dz;
+#pragma omp simd
+                    for (std::int64_t i = lo; i < hi; ++i) {
+                        const double du1 = u1j[i] - u1i[i], du3 = u3j[i] - u3i[i];
+                        a0[i] += wdx * du3 - wdz * du1;  // r0 x r / |r0|^2 (r0 x r0 = 0)
+                        a1[i] += wdx * du1 + wdz * du3;  // r0 . r / |r0|^2 minus the 1 in w
+                    }
+                }
+            }
+            for (std::int64_t i = 0; i < n1; ++i) {
+                const std::int64_t p = k * n1 + i;
+                double carg = 0.0, sarg = 0.0;
+                if (rot == Rotation::polar) {
+                    polar_arguments(a0[i], a1[i], a2[i], a3[i], g.ainv11[p], g.ainv13[p], g.ainv33[p],
+                                    carg, sarg);
+                } else {
+                    carg = g.n[p] + a1[i];
+                    sarg = a0[i];
+                }
+                store_rotation(carg, sarg, out.cm1[p], out.sn[p]);
+            }
+        }
+    }
+}
+
+void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std::span<const double> u1,
+                   std::span<const double> u3, RotationView out) {
+    const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        if (rot == Rotation::none) {
+            out.cm1[p] = out.sn[p] = 0.0;
+            continue;
+        }
+        double b0 = 0.0, b1 = 0.0, b2 = 0.0, b3 = 0.0;
+        for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
+            const std::int32_t j = nl.index[e];
+            const double du1 = u1[j] - u1[p], du3 = u3[j] - u3[p];
+            if (rot == Rotation::polar) {
+                const double wdx = nl.w[e] * nl.dx[e], wdz = nl.w[e] * nl.dz[e];
+                b0 += du1 * wdx;
+                b1 += du1 * wdz;
+                b2 += du3 * wdx;
+                b3 += du3 * wdz;
+            } else {
+                const double wdx = nl.wl[e] * nl.dx[e], wdz = nl.wl[e] * nl.dz[e];
+                b0 += wdx * du3 - wdz * du1;
+                b1 += wdx * du1 + wdz * du3;
+            }
+        }
+        double carg = 0.0, sarg = 0.0;
+        if (rot == Rotation::polar) {
+            polar_arguments(b0, b1, b2, b3, g.ainv11[p], g.ainv13[p], g.ainv33[p], carg, sarg);
+        } else {
+            carg = g.n[p] + b1;
+            sarg = b0;
+        }
+        store_rotation(carg, sarg, out.cm1[p], out.sn[p]);
+    }
+}
+
+void stress_stencil(const Stencil& st, const Coefficients& c, std::span<const double> u1,
+                    std::span<const double> u3, std::span<const double> cm1, std::span<const double> sn,
+                    std::span<double> p1, std::span<double> p3) {
+    const std::int64_t n1 = st.n1, n3 = st.n3;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t k = 0; k < n3; ++k) {
+        double* __restrict e11 = p1.data() + k * n1;
+        double* __restrict e33 = p3.data() + k * n1;
+        std::fill(e11, e11 + n1, 0.0);
+        std::fill(e33, e33 + n1, 0.0);
+        const double* __restrict u1i = u1.data() + k * n1;
+        const double* __restrict u3i = u3.data() + k * n1;
+        const double* __restrict ci = cm1.data() + k * n1;
+        const double* __restrict si = sn.data() + k * n1;
+        for (const Offset& o : st.offsets) {
+            const std::int64_t kk = k + o.dk;
+            if (kk < 0 || kk >= n3) continue;
+            std::int64_t lo = 0, hi = 0;
+            column_range(n1, o.di, lo, hi);
+            const std::int64_t off = kk * n1 + o.di;
+            const double* __restrict u1j = u1.data() + off;
+            const double* __restrict u3j = u3.data() + off;
+            const double* __restrict cj = cm1.data() + off;
+            const double* __restrict sj = sn.data() + off;
+            const double dx = o.dx, dz = o.dz, wdx = o.wl * o.dx, wdz = o.wl * o.dz;
+#pragma omp simd
+            for (std::int64_t i = lo; i < hi; ++i) {
+                double q1, q3;
+                relative_displacement(u1j[i] - u1i[i], u3j[i] - u3i[i], dx, dz, ci[i] + cj[i],
+                                      si[i] + sj[i], q1, q3);
+                e11[i] += wdx * q1;
+                e33[i] += wdz * q3;
+            }
+        }
+        for (std::int64_t i = 0; i < n1; ++i) {
+            const double a = c.div_scale * e11[i], b = c.div_scale * e33[i];
+            e11[i] = c.q11 * a + c.q13 * b;
+            e33[i] = c.q13 * a + c.q33 * b;
+        }
+    }
+}
+
+void stress_list(const NeighbourList& nl, const Coefficients& c, std::span<const double> u1,
+                 std::span<const double> u3, std::span<const double> cm1, std::span<const double> sn,
+                 std::span<double> p1, std::span<double> p3) {
+    const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        double e11 = 0.0, e33 = 0.0;
+        for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
+            const std::int32_t j = nl.index[e];
+            double q1, q3;
+            relative_displacement(u1[j] - u1[p], u3[j] - u3[p], nl.dx[e], nl.dz[e], cm1[p] + cm1[j],
+                                  sn[p] + sn[j], q1, q3);
+            e11 += nl.wl[e] * nl.dx[e] * q1;
+            e33 += nl.wl[e] * nl.dz[e] * q3;
+        }
+        const double a = c.div_scale * e11, b = c.div_scale * e33;
+        p1[p] = c.q11 * a + c.q13 * b;
+        p3[p] = c.q13 * a + c.q33 * b;
+    }
+}
+
+void acceleration_stencil(const Stencil& st, const Coefficients& c, std::span<const double> u1,
+                          std::span<const double> u3, std::span<const double> cm1,
+                          std::span<const double> sn, std::span<const double> p1,
+                          std::span<const double> p3, std::span<double> a1, std::span<double> a3) {
+    const std::int64_t n1 = st.n1, n3 = st.n3;
+    const double g = c.c55x2;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t k = 0; k < n3; ++k) {
+        double* __restrict f1 = a1.data() + k * n1;
+        double* __restrict f3 = a3.data() + k * n1;
+        std::fill(f1, f1 + n1, 0.0);
+        std::fill(f3, f3 + n1, 0.0);
+        const double* __restrict u1i = u1.data() + k * n1;
+        const double* __restrict u3i = u3.data() + k * n1;
+        const double* __restrict ci = cm1.data() + k * n1;
+        const double* __restrict si = sn.data() + k * n1;
+        const double* __restrict p1i = p1.data() + k * n1;
+        const double* __restrict p3i = p3.data() + k * n1;
+        for (const Offset& o : st.offsets) {
+            const std::int64_t kk = k + o.dk;
+            if (kk < 0 || kk >= n3) continue;
+            std::int64_t lo = 0, hi = 0;
+            column_range(n1, o.di, lo, hi);
+            const std::int64_t off = kk * n1 + o.di;
+            const double* __restrict u1j = u1.data() + off;
+            const double* __restrict u3j = u3.data() + off;
+            const double* __restrict cj = cm1.data() + off;
+            const double* __restrict sj = sn.data() + off;
+            const double* __restrict p1j = p1.data() + off;
+            const double* __restrict p3j = p3.data() + off;
+            const double dx = o.dx, dz = o.dz, wl = o.wl, hwdx = 0.5 * o.wl * o.dx,
+                         hwdz = 0.5 * o.wl * o.dz;
+#pragma omp simd
+            for (std::int64_t i = lo; i < hi; ++i) {
+                double q1, q3;
+                relative_displacement(u1j[i] - u1i[i], u3j[i] - u3i[i], dx, dz, ci[i] + cj[i],
+                                      si[i] + sj[i], q1, q3);
+                f1[i] += hwdx * (p1i[i] + p1j[i]) + wl * g * q1;
+                f3[i] += hwdz * (p3i[i] + p3j[i]) + wl * g * q3;
+            }
+        }
+        for (std::int64_t i = 0; i < n1; ++i) {
+            f1[i] *= c.acc_scale;
+            f3[i] *= c.acc_scale;
+        }
+    }
+}
+
+void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span<const double> u1,
+                       std::span<const double> u3, std::span<const double> cm1,
+                       std::span<const double> sn, std::span<const double> p1,
+                       std::span<const double> p3, std::span<double> a1, std::span<double> a3) {
+    const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
+    const double g = c.c55x2;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        double f1 = 0.0, f3 = 0.0;
+        for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
+            const std::int32_t j = nl.index[e];
+            double q1, q3;
+            relative_displacement(u1[j] - u1[p], u3[j] - u3[p], nl.dx[e], nl.dz[e], cm1[p] + cm1[j],
+                                  sn[p] + sn[j], q1, q3);
+            const double wl = nl.wl[e];
+            f1 += 0.5 * wl * nl.dx[e] * (p1[p] + p1[j]) + wl * g * q1;
+            f3 += 0.5 * wl * nl.dz[e] * (p3[p] + p3[j]) + wl * g * q3;
+        }
+        a1[p] = c.acc_scale * f1;
+        a3[p] = c.acc_scale * f3;
+    }
+}
+
+UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<const double> a3,
+                            std::span<double> v1, std::span<double> v3, std::span<double> u1,
+                            std::span<double> u3) {
+    const auto n = static_cast<std::int64_t>(u1.size());
+    double v2 = 0.0, ua = 0.0;
+#pragma omp parallel for simd schedule(static) reduction(+ : v2, ua)
+    for (std::int64_t p = 0; p < n; ++p) {
+        v2 += v1[p] * v1[p] + v3[p] * v3[p];
+        ua += u1[p] * a1[p] + u3[p] * a3[p];
+        v1[p] += dt * a1[p];  // (S13)
+        v3[p] += dt * a3[p];
+        u1[p] += dt * v1[p];  // (S14)
+        u3[p] += dt * v3[p];
+    }
+    return {v2, ua};
+}
+
+}  // namespace wave::mps

@@ -1,0 +1,50 @@
+// mps_solver: the seed's MPS formulation (formulation.md §2) behind the suite's common front end.
+#include <CLI/CLI.hpp>
+
+#include "mps/solver.hpp"
+#include "wave/cli.hpp"
+#include "wave/scene.hpp"
+
+namespace {
+struct Options {
+    double re = 0.0;
+    std::string n0, rotation, neighbours;
+    double jitter = -1.0;
+};
+Options opt;
+}  // namespace
+
+int main(int argc, char** argv) {
+    wave::SolverDescription d;
+    d.method = "mps";
+    d.summary = "MPS particle method for 2-D orthotropic elastic waves (Noguchi & Saitoh)";
+    d.add_options = [](CLI::App& app) {
+        app.add_option("--re", opt.re, "Influence radius re / l0 (scene mps.re_over_l0)");
+        app.add_option("--n0", opt.n0, "n0: mean | interior (scene mps.n0)")
+            ->check(CLI::IsMember({"mean", "interior"}));
+        app.add_option("--rotation", opt.rotation, "Rotation removal: polar | bond | none")
+            ->check(CLI::IsMember({"polar", "bond", "none"}));
+        app.add_option("--neighbours", opt.neighbours, "Neighbour path: auto | stencil | list")
+            ->check(CLI::IsMember({"auto", "stencil", "list"}));
+        app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");
+    };
+    d.apply_options = [](wave::Scene& s) {
+        if (opt.re != 0.0) s.mps.re_over_l0 = opt.re;
+        if (!opt.n0.empty()) s.mps.n0 = opt.n0;
+        if (!opt.rotation.empty()) s.mps.rotation = opt.rotation;
+        if (!opt.neighbours.empty()) s.mps.neighbours = opt.neighbours;
+        if (opt.jitter >= 0.0) s.mps.jitter = opt.jitter;
+    };
+    d.estimate_memory_bytes = [](const wave::Scene& s) {
+        const wave::mps::ModelSettings m = wave::mps::settings_from_scene(s);
+        const double n = static_cast<double>(m.n1 * m.n3);
+        const double snap = static_cast<double>(s.snapshots.times.size()) * 16.0 *
+                            (s.width / s.snapshots.spacing + 1) * (s.height / s.snapshots.spacing + 1);
+        return n * wave::mps::bytes_per_particle(m) + snap;
+    };
+    d.run = [](const wave::Scene& s, const wave::RunContext& ctx) {
+        wave::mps::Solver solver(s, ctx);
+        return solver.run();
+    };
+    return wave::solver_main(argc, argv, d);
+}

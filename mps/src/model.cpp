@@ -1,0 +1,270 @@
+#include "mps/model.hpp"
+
+#include <omp.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+
+#include "wave/cli.hpp"
+#include "wave/sampling.hpp"
+
+namespace wave::mps {
+
+Rotation parse_rotation(const std::string& s) {
+    if (s == "polar") return Rotation::polar;
+    if (s == "bond") return Rotation::bond;
+    if (s == "none") return Rotation::none;
+    throw BadInput("mps.rotation: \"" + s + "\" is not one of polar, bond, none");
+}
+
+const char* to_string(Rotation r) {
+    switch (r) {
+        case Rotation::polar: return "polar";
+        case Rotation::bond: return "bond";
+        case Rotation::none: return "none";
+    }
+    return "?";
+}
+
+std::vector<Offset> lattice_offsets(double l0, double re_over_l0) {
+    std::vector<Offset> out;
+    const int R = static_cast<int>(std::floor(re_over_l0 + 1e-12));
+    const double re = re_over_l0 * l0;
+    for (int dk = -R; dk <= R; ++dk)
+        for (int di = -R; di <= R; ++di) {
+            const double r = l0 * std::sqrt(static_cast<double>(di * di + dk * dk));
+            const double w = weight(r, re);
+            if (w <= 0.0) continue;  // w(re) = 0: such a pair carries nothing
+            out.push_back({di, dk, di * l0, dk * l0, w, w / (r * r)});
+        }
+    return out;
+}
+
+NeighbourList build_neighbour_list(std::span<const double> x1, std::span<const double> x3, double re) {
+    const auto n = static_cast<std::int64_t>(x1.size());
+    if (n >= std::int64_t{1} << 31) throw BadInput("mps: too many particles for the neighbour list");
+    double lo1 = x1[0], hi1 = x1[0], lo3 = x3[0], hi3 = x3[0];
+    for (std::int64_t p = 0; p < n; ++p) {
+        lo1 = std::min(lo1, x1[p]), hi1 = std::max(hi1, x1[p]);
+        lo3 = std::min(lo3, x3[p]), hi3 = std::max(hi3, x3[p]);
+    }
+    const auto c1 = static_cast<std::int64_t>((hi1 - lo1) / re) + 1;
+    const auto c3 = static_cast<std::int64_t>((hi3 - lo3) / re) + 1;
+    auto cell_of = [&](std::int64_t p, std::int64_t& a, std::int64_t& b) {
+        a = std::min(c1 - 1, static_cast<std::int64_t>((x1[p] - lo1) / re));
+        b = std::min(c3 - 1, static_cast<std::int64_t>((x3[p] - lo3) / re));
+    };
+    // Counting sort of the particles into cells.
+    std::vector<std::int64_t> cell_start(c1 * c3 + 1, 0), order(n);
+    for (std::int64_t p = 0; p < n; ++p) {
+        std::int64_t a = 0, b = 0;
+        cell_of(p, a, b);
+        ++cell_start[b * c1 + a + 1];
+    }
+    std::partial_sum(cell_start.begin(), cell_start.end(), cell_start.begin());
+    {
+        std::vector<std::int64_t> fill(cell_start.begin(), cell_start.end() - 1);
+        for (std::int64_t p = 0; p < n; ++p) {
+            std::int64_t a = 0, b = 0;
+            cell_of(p, a, b);
+            order[fill[b * c1 + a]++] = p;
+        }
+    }
+    NeighbourList nl;
+    nl.start.assign(n + 1, 0);
+    // Two sweeps (count, fill) so the CSR arrays are allocated once.
+    auto visit = [&](std::int64_t p, auto&& f) {
+        std::int64_t a = 0, b = 0;
+        cell_of(p, a, b);
+        for (std::int64_t bb = std::max<std::int64_t>(0, b - 1); bb <= std::min(c3 - 1, b + 1); ++bb)
+            for (std::int64_t aa = std::max<std::int64_t>(0, a - 1); aa <= std::min(c1 - 1, a + 1); ++aa)
+                for (std::int64_t e = cell_start[bb * c1 + aa]; e < cell_start[bb * c1 + aa + 1]; ++e) {
+                    const std::int64_t j = order[e];
+                    if (j == p) continue;
+                    const double dx = x1[j] - x1[p], dz = x3[j] - x3[p];
+                    const double w = weight(std::sqrt(dx * dx + dz * dz), re);
+                    if (w > 0.0) f(j, dx, dz, w);
+                }
+    };
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        std::int64_t count = 0;
+        visit(p, [&](std::int64_t, double, double, double) { ++count; });
+        nl.start[p + 1] = count;
+    }
+    std::partial_sum(nl.start.begin(), nl.start.end(), nl.start.begin());
+    const std::int64_t m = nl.start[n];
+    nl.index.resize(m);
+    nl.dx.resize(m), nl.dz.resize(m), nl.w.resize(m), nl.wl.resize(m);
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        std::vector<std::pair<std::int64_t, std::array<double, 3>>> row;
+        visit(p, [&](std::int64_t j, double dx, double dz, double w) { row.push_back({j, {dx, dz, w}}); });
+        std::sort(row.begin(), row.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        std::int64_t e = nl.start[p];
+        for (const auto& [j, v] : row) {
+            nl.index[e] = static_cast<std::int32_t>(j);
+            nl.dx[e] = v[0], nl.dz[e] = v[1], nl.w[e] = v[2];
+            nl.wl[e] = v[2] / (v[0] * v[0] + v[1] * v[1]);
+            ++e;
+        }
+    }
+    return nl;
+}
+
+Operator::Operator(const ModelSettings& s) : s_(s) {
+    if (s.n1 < 2 || s.n3 < 2) throw BadInput("mps.spacing: fewer than 2 particles along a side");
+    const std::int64_t n = size();
+    const double l0 = s.l0, re = s.re_over_l0 * l0;
+    x1_.resize(n), x3_.resize(n);
+    std::mt19937_64 rng(s.seed);
+    std::uniform_real_distribution<double> jit(-1.0, 1.0);
+    for (std::int64_t k = 0; k < s.n3; ++k)
+        for (std::int64_t i = 0; i < s.n1; ++i) {
+            const std::int64_t p = k * s.n1 + i;
+            x1_[p] = (static_cast<double>(i) + 0.5) * l0;
+            x3_[p] = (static_cast<double>(k) + 0.5) * l0;
+            if (s.jitter > 0.0) {
+                x1_[p] += s.jitter * l0 * jit(rng);
+                x3_[p] += s.jitter * l0 * jit(rng);
+            }
+        }
+    if (s.path == NeighbourPath::stencil && s.jitter > 0.0)
+        throw BadInput("mps.neighbours: \"stencil\" needs the unjittered lattice (mps.jitter = 0)");
+
+    const std::vector<Offset> offsets = lattice_offsets(l0, s.re_over_l0);
+    n0_interior_ = 0.0;
+    for (const Offset& o : offsets) n0_interior_ += o.w;
+    st_ = Stencil{s.n1, s.n3, offsets};
+    if (s.path == NeighbourPath::list) nl_ = build_neighbour_list(x1_, x3_, re);
+
+    // (S2) n_i and A_i on the initial configuration, from whichever structure the step uses.
+    g_.n.assign(n, 0.0), g_.ainv11.assign(n, 0.0), g_.ainv13.assign(n, 0.0), g_.ainv33.assign(n, 0.0);
+    bool singular = false;
+#pragma omp parallel for schedule(static) reduction(|| : singular)
+    for (std::int64_t p = 0; p < n; ++p) {
+        double sw = 0.0, a11 = 0.0, a13 = 0.0, a33 = 0.0;
+        auto add = [&](double dx, double dz, double w) {
+            sw += w, a11 += w * dx * dx, a13 += w * dx * dz, a33 += w * dz * dz;
+        };
+        if (s.path == NeighbourPath::list) {
+            for (std::int64_t e = nl_.start[p]; e < nl_.start[p + 1]; ++e) add(nl_.dx[e], nl_.dz[e], nl_.w[e]);
+        } else {
+            const std::int64_t i = p % s.n1, k = p / s.n1;
+            for (const Offset& o : offsets) {
+                const std::int64_t ii = i + o.di, kk = k + o.dk;
+                if (ii >= 0 && ii < s.n1 && kk >= 0 && kk < s.n3) add(o.dx, o.dz, o.w);
+            }
+        }
+        const double det = a11 * a33 - a13 * a13;
+        if (!(det > 1e-12 * (a11 + a33) * (a11 + a33))) singular = true;
+        g_.n[p] = sw;
+        g_.ainv11[p] = a33 / det, g_.ainv13[p] = -a13 / det, g_.ainv33[p] = a11 / det;
+    }
+    if (singular && s.rotation == Rotation::polar)
+        throw BadInput("mps.re_over_l0: a particle's neighbourhood does not span the plane (A_i singular)");
+    n0_mean_ = std::accumulate(g_.n.begin(), g_.n.end(), 0.0) / static_cast<double>(n);
+    n0_ = s.n0_interior ? n0_interior_ : n0_mean_;
+
+    const Material& m = s.material;
+    c_.div_scale = 2.0 / n0_;
+    c_.acc_scale = 4.0 / (n0_ * m.rho);
+    c_.q11 = m.C11 - 2.0 * m.C55;
+    c_.q13 = m.C13;
+    c_.q33 = m.C33 - 2.0 * m.C55;
+    c_.c55x2 = 2.0 * m.C55;
+    c_.rotation = s.rotation;
+
+    cm1_.assign(n, 0.0), sn_.assign(n, 0.0), p1_.assign(n, 0.0), p3_.assign(n, 0.0);
+    scratch_.assign(static_cast<std::size_t>(omp_get_max_threads()) * 4 * s.n1, 0.0);
+}
+
+std::int64_t Operator::n_pairs() const {
+    if (s_.path == NeighbourPath::list) return nl_.start.back();
+    std::int64_t c = 0;
+    for (const Offset& o : st_.offsets) c += (s_.n1 - std::abs(o.di)) * (s_.n3 - std::abs(o.dk));
+    return c;
+}
+
+void Operator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                            std::span<double> a3) {
+    const RotationView rv{cm1_, sn_};
+    if (s_.path == NeighbourPath::stencil) {
+        rotation_stencil(st_, s_.rotation, g_, u1, u3, rv, scratch_);
+        stress_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_);
+        acceleration_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_, a1, a3);
+    } else {
+        rotation_list(nl_, s_.rotation, g_, u1, u3, rv);
+        stress_list(nl_, c_, u1, u3, cm1_, sn_, p1_, p3_);
+        acceleration_list(nl_, c_, u1, u3, cm1_, sn_, p1_, p3_, a1, a3);
+    }
+}
+
+double bytes_per_particle(const ModelSettings& s) {
+    // u, v, a (6), rotation and stress (4), n and A^-1 (4), initial positions (2).
+    double b = 16.0 * 8.0;
+    if (s.path == NeighbourPath::list) {
+        const double pairs = 3.14159265358979 * s.re_over_l0 * s.re_over_l0 + 4.0;
+        b += pairs * (4.0 + 4.0 * 8.0) * 1.5;  // CSR entry; 1.5 for the build's temporaries
+    }
+    return b;
+}
+
+Interpolator make_interpolator(const Operator& op, std::span<const double> px1,
+                               std::span<const double> px3) {
+    const ModelSettings& s = op.settings();
+    Interpolator it;
+    it.start.push_back(0);
+    if (s.jitter == 0.0) {
+        // Bilinear on the particle lattice: nodes at ((i + 1/2) l0, (k + 1/2) l0), clamped
+        // (constant) over the half spacing between the outer row and the face.
+        const RegularGrid grid{0.5 * s.l0, 0.5 * s.l0, s.l0, s.l0, s.n1, s.n3};
+        for (std::size_t q = 0; q < px1.size(); ++q) {
+            const BilinearStencil b = grid.stencil(px1[q], px3[q]);
+            for (int e = 0; e < 4; ++e) {
+                it.index.push_back(b.index[e]);
+                it.weight.push_back(b.weight[e]);
+            }
+            it.start.push_back(static_cast<std::int64_t>(it.index.size()));
+        }
+        return it;
+    }
+    // Weighted least squares fit of a linear field a + b (x - x_q) to the particles within re of
+    // the point, weight (1 - (r/re)^2)^2 (smooth and finite at r = 0, unlike (S1)); the value at
+    // x_q is then a fixed linear combination of particle values.
+    const double re = s.re_over_l0 * s.l0;
+    const auto R = static_cast<std::int64_t>(std::ceil(s.re_over_l0)) + 1;
+    for (std::size_t q = 0; q < px1.size(); ++q) {
+        const auto ic = static_cast<std::int64_t>(std::floor(px1[q] / s.l0));
+        const auto kc = static_cast<std::int64_t>(std::floor(px3[q] / s.l0));
+        std::vector<std::pair<std::int64_t, Eigen::Vector3d>> cand;
+        std::vector<double> wts;
+        Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+        for (std::int64_t k = std::max<std::int64_t>(0, kc - R); k <= std::min(s.n3 - 1, kc + R); ++k)
+            for (std::int64_t i = std::max<std::int64_t>(0, ic - R); i <= std::min(s.n1 - 1, ic + R); ++i) {
+                const std::int64_t p = k * s.n1 + i;
+                const double dx = op.x1()[p] - px1[q], dz = op.x3()[p] - px3[q];
+                const double r2 = (dx * dx + dz * dz) / (re * re);
+                if (r2 >= 1.0) continue;
+                const double w = (1.0 - r2) * (1.0 - r2);
+                const Eigen::Vector3d phi(1.0, dx / s.l0, dz / s.l0);
+                M += w * phi * phi.transpose();
+                cand.push_back({p, phi});
+                wts.push_back(w);
+            }
+        const Eigen::Vector3d row = M.inverse().row(0).transpose();
+        for (std::size_t e = 0; e < cand.size(); ++e) {
+            it.index.push_back(cand[e].first);
+            it.weight.push_back(wts[e] * row.dot(cand[e].second));
+        }
+        it.start.push_back(static_cast<std::int64_t>(it.index.size()));
+    }
+    return it;
+}
+
+}  // namespace wave::mps

@@ -1,0 +1,230 @@
+#include "mps/solver.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "wave/monitor.hpp"
+#include "wave/progress.hpp"
+#include "wave/sampling.hpp"
+
+namespace wave::mps {
+
+namespace {
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+std::int64_t particles_along(double length, double l0, const char* key) {
+    const double n = length / l0;
+    const auto k = static_cast<std::int64_t>(std::llround(n));
+    if (k < 2 || std::abs(n - static_cast<double>(k)) > 1e-6 * n)
+        throw BadInput(std::string("mps.spacing: does not divide the domain's ") + key);
+    return k;
+}
+}  // namespace
+
+ModelSettings settings_from_scene(const Scene& scene) {
+    ModelSettings s;
+    s.l0 = scene.mps.spacing;
+    s.n1 = particles_along(scene.width, s.l0, "width");
+    s.n3 = particles_along(scene.height, s.l0, "height");
+    s.re_over_l0 = scene.mps.re_over_l0;
+    s.jitter = scene.mps.jitter;
+    s.seed = static_cast<std::uint64_t>(scene.mps.seed);
+    s.n0_interior = scene.mps.n0 == "interior";
+    s.rotation = parse_rotation(scene.mps.rotation);
+    s.material = scene.material;
+    const std::string& nb = scene.mps.neighbours;
+    if (nb == "stencil" && s.jitter > 0.0)
+        throw BadInput("mps.neighbours: \"stencil\" needs mps.jitter = 0 (jitter forces the list)");
+    s.path = (nb == "list" || (nb == "auto" && s.jitter > 0.0)) ? NeighbourPath::list
+                                                                 : NeighbourPath::stencil;
+    return s;
+}
+
+StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap) {
+    ModelSettings s = full;
+    if (cap > 0) s.n1 = std::min(s.n1, cap), s.n3 = std::min(s.n3, cap);
+    Operator op(s);
+    const auto n = static_cast<std::size_t>(op.size());
+    std::vector<double> u(2 * n), a(2 * n);
+    // Amplitude of the probe displacement: 1e-6 l0 keeps the geometric non-linearity of the
+    // rotation (relative O(theta)) far below the estimate's tolerance.
+    const double amp = 1e-6 * s.l0;
+    auto apply = [&](std::span<const double> x, std::span<double> y) {
+        double xmax = 0.0;
+        for (double v : x) xmax = std::max(xmax, std::abs(v));
+        const double eps = amp / xmax;
+        for (std::size_t i = 0; i < 2 * n; ++i) u[i] = eps * x[i];
+        op.acceleration(std::span(u).first(n), std::span(u).last(n), std::span(a).first(n),
+                        std::span(a).last(n));
+        for (std::size_t i = 0; i < 2 * n; ++i) y[i] = -a[i] / eps;
+    };
+    PowerIterationOptions o;
+    o.max_iterations = 4000;
+    return {estimate_stable_dt(2 * n, apply, o), s.n1, s.n3};
+}
+
+Solver::Solver(const Scene& scene, const RunContext& ctx) : scene_(scene), ctx_(ctx) {}
+
+void Solver::setup() {
+    const auto t0 = std::chrono::steady_clock::now();
+    ms_ = settings_from_scene(scene_);
+    op_ = std::make_unique<Operator>(ms_);
+    const auto n = static_cast<std::size_t>(op_->size());
+    u1_.assign(n, 0.0), u3_.assign(n, 0.0), v1_.assign(n, 0.0), v3_.assign(n, 0.0);
+    a1_.assign(n, 0.0), a3_.assign(n, 0.0);
+
+    // Source particles: the top row's particles whose centre lies on the patch.
+    for (std::int64_t i = 0; i < ms_.n1; ++i) {
+        const double x = op_->x1()[i];
+        if (scene_.source.on_patch(x)) {
+            source_index_.push_back(i);
+            source_profile_.push_back(scene_.source.profile_at(x));
+        }
+    }
+    if (source_index_.empty()) throw BadInput("source.width: no particle centre lies on the patch");
+
+    std::vector<double> rx1, rx3;
+    for (const auto& r : scene_.receivers) rx1.push_back(r.x1), rx3.push_back(r.x3);
+    receivers_ = make_interpolator(*op_, rx1, rx3);
+    for (const auto& r : scene_.receivers) results_.receivers.push_back({r.name, {}, {}, {}});
+
+    const SnapshotGrid grid = make_snapshot_grid(scene_);
+    results_.snapshot_x1 = grid.x1;
+    results_.snapshot_x3 = grid.x3;
+    if (!scene_.snapshots.times.empty()) {
+        std::vector<double> sx1, sx3;
+        for (double z : grid.x3)
+            for (double x : grid.x1) sx1.push_back(x), sx3.push_back(z);
+        snapshot_points_ = make_interpolator(*op_, sx1, sx3);
+    }
+
+    sdt_ = stable_dt(ms_);
+    plan_ = plan_time_steps(sdt_.dt.dt_max, scene_.time.courant, scene_.time.end, scene_.snapshots.times);
+    if (plan_.dt > sdt_.dt.dt_max * (1.0 + 1e-12) && !ctx_.force)
+        throw BadInput("time.courant: the step is above the stability limit; add --force to run it");
+    const std::int64_t interval = scene_.output.receiver_interval;
+    for (auto& r : results_.receivers) {
+        const auto m = static_cast<std::size_t>(plan_.n_steps / interval + 1);
+        r.t.reserve(m), r.u1.reserve(m), r.u3.reserve(m);
+    }
+    setup_time_ = seconds_since(t0);
+}
+
+void Solver::impose_source(double t) {
+    if (scene_.source.kind != SourceKind::displacement) return;
+    const TimeFunction& f = scene_.source.time_function;
+    const double s = f.value(t), ds = f.derivative(t);
+    for (std::size_t e = 0; e < source_index_.size(); ++e) {
+        u3_[source_index_[e]] = s * source_profile_[e];  // r3 = r3^0 + s(t) profile (S15)
+        v3_[source_index_[e]] = ds * source_profile_[e];
+    }
+}
+
+void Solver::advance(double dt, double t) {
+    op_->acceleration(u1_, u3_, a1_, a3_);
+    if (scene_.source.kind == SourceKind::traction) {
+        // sigma33 = -p on the patch of the face x3 = 0 (outward normal -e3): the traction on the
+        // body is +p e3, a force p l0 per unit thickness on each patch particle of mass rho l0^2.
+        const double g = scene_.source.time_function.value(t) / (scene_.material.rho * ms_.l0);
+        for (std::size_t e = 0; e < source_index_.size(); ++e) a3_[source_index_[e]] += g * source_profile_[e];
+    }
+    last_sums_ = symplectic_euler(dt, a1_, a3_, v1_, v3_, u1_, u3_);
+    impose_source(t + dt);
+}
+
+void Solver::sample_receivers(double t) {
+    for (std::size_t k = 0; k < results_.receivers.size(); ++k) {
+        results_.receivers[k].t.push_back(t);
+        results_.receivers[k].u1.push_back(receivers_.apply(k, u1_));
+        results_.receivers[k].u3.push_back(receivers_.apply(k, u3_));
+    }
+}
+
+void Solver::take_snapshot(double t) {
+    Snapshot s;
+    s.t = t;
+    const std::size_t m = snapshot_points_.points();
+    s.u1.resize(m), s.u3.resize(m);
+#pragma omp parallel for schedule(static)
+    for (std::size_t q = 0; q < m; ++q) {
+        s.u1[q] = snapshot_points_.apply(q, u1_);
+        s.u3[q] = snapshot_points_.apply(q, u3_);
+    }
+    results_.snapshots.push_back(std::move(s));
+}
+
+Results Solver::run() {
+    setup();
+    const auto t0 = std::chrono::steady_clock::now();
+    const double dt = plan_.dt;
+    const double mass = scene_.material.rho * ms_.l0 * ms_.l0;
+    Progress progress("mps", plan_.n_steps, scene_.time.end, ctx_.quiet);
+    BlowUpMonitor monitor(scene_.source.time_function.support_end());
+    std::size_t next_snapshot = 0;
+    const std::int64_t rint = scene_.output.receiver_interval, eint = scene_.output.energy_interval;
+    for (std::int64_t n = 0; n <= plan_.n_steps; ++n) {
+        const double t = static_cast<double>(n) * dt;
+        check_interrupt();
+        if (n % rint == 0 || n == plan_.n_steps) sample_receivers(t);
+        while (next_snapshot < plan_.snapshot_steps.size() && plan_.snapshot_steps[next_snapshot] == n) {
+            take_snapshot(t);
+            ++next_snapshot;
+        }
+        if (n == plan_.n_steps) break;
+        advance(dt, t);
+        // Energy of step n: kinetic 1/2 m |v^n|^2 (v^n, the velocity that led to u^n, lives at
+        // t_n - dt/2 in the symplectic Euler scheme) and strain -1/2 m u^n . a(u^n), the quadratic
+        // form of the linearised operator.
+        const double kinetic = 0.5 * mass * last_sums_.v2;
+        const double strain = -0.5 * mass * last_sums_.ua;
+        if (scene_.output.energy && n % eint == 0) {
+            results_.energy.t.push_back(t);
+            results_.energy.kinetic.push_back(kinetic);
+            results_.energy.strain.push_back(strain);
+        }
+        monitor.check(n, t, kinetic + std::abs(strain));
+        progress.update(n, t);
+    }
+    progress.finish();
+    const double wall = seconds_since(t0);
+
+    Results& r = results_;
+    r.method = "mps";
+    r.set("spacing", ms_.l0);
+    r.set("dt", dt);
+    r.set("n_steps", plan_.n_steps);
+    r.set("stable_dt", sdt_.dt.dt_max);
+    r.set("stable_dt_limit", sdt_.dt.dt_limit);
+    r.set("stable_dt_safety", sdt_.dt.safety);
+    r.set("stable_dt_iterations", static_cast<std::int64_t>(sdt_.dt.iterations));
+    r.set("stable_dt_lattice", std::to_string(sdt_.n1) + "x" + std::to_string(sdt_.n3));
+    r.set("courant", scene_.time.courant);
+    r.set("wall_time_s", wall);
+    r.set("setup_time_s", setup_time_);
+    r.set("threads", static_cast<std::int64_t>(ctx_.threads));
+    r.set("n_unknowns", 2 * op_->size());
+    r.set("n_particles", op_->size());
+    r.set("n1", ms_.n1);
+    r.set("n3", ms_.n3);
+    r.set("n_pairs", op_->n_pairs());
+    r.set("re_over_l0", ms_.re_over_l0);
+    r.set("n0", op_->n0());
+    r.set("n0_kind", ms_.n0_interior ? std::string("interior") : std::string("mean"));
+    r.set("n0_mean", op_->n0_mean_value());
+    r.set("n0_interior", op_->n0_interior_value());
+    r.set("rotation", std::string(to_string(ms_.rotation)));
+    r.set("neighbours", std::string(ms_.path == NeighbourPath::stencil ? "stencil" : "list"));
+    r.set("jitter", ms_.jitter);
+    r.set("seed", static_cast<std::int64_t>(ms_.seed));
+    r.set("variant", scene_.mps.variant);
+    r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
+    r.set("receiver_interpolation", std::string(ms_.jitter == 0.0 ? "bilinear" : "weighted_least_squares"));
+    r.set("energy_measure",
+          std::string("kinetic 1/2 m|v^n|^2 (v at t_n - dt/2); strain -1/2 m u.a(u), linearised operator"));
+    r.set("particle_steps_per_s", static_cast<double>(op_->size()) * static_cast<double>(plan_.n_steps) / wall);
+    return std::move(results_);
+}
+
+}  // namespace wave::mps

@@ -1,0 +1,211 @@
+// Kernel identities of the MPS operator (tier: kernel identities, ~1e-12) and conservation of
+// linear momentum through a run of the real kernels.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "mps/model.hpp"
+#include "mps/solver.hpp"
+#include "mps_test_util.hpp"
+
+using namespace wave::mps;
+using namespace wave::mps::testing;
+
+namespace {
+
+// Particles at least `margin` lattice steps from every face (full support through `margin`
+// chained neighbour passes).
+bool interior(const ModelSettings& s, std::int64_t p, int margin) {
+    const std::int64_t i = p % s.n1, k = p / s.n1;
+    const int R = static_cast<int>(std::floor(s.re_over_l0));
+    return i >= margin * R && i < s.n1 - margin * R && k >= margin * R && k < s.n3 - margin * R;
+}
+
+}  // namespace
+
+// (S3): the MPS divergence (the particle strains) of a linear field is exact on interior
+// particles when n0 is the interior value n0 = sum_j w_ij. With the seed's n0 (the mean over all
+// particles, surface included) it is off by n0_interior / n0_mean on the same particles: that
+// factor is printed, not hidden.
+TEST(MpsKernels, StrainOfLinearFieldExactInterior) {
+    for (auto path : {NeighbourPath::stencil, NeighbourPath::list}) {
+        ModelSettings s = lattice(20, 16, path, Rotation::none);
+        s.n0_interior = true;
+        Operator op(s);
+        const auto n = static_cast<std::size_t>(op.size());
+        const double g11 = 3e-4, g13 = -2e-4, g31 = 1.5e-4, g33 = -5e-4;  // u_a = g_ab x_b
+        std::vector<double> u1(n), u3(n), zero(n, 0.0), p1(n), p3(n);
+        for (std::size_t p = 0; p < n; ++p) {
+            u1[p] = g11 * op.x1()[p] + g13 * op.x3()[p];
+            u3[p] = g31 * op.x1()[p] + g33 * op.x3()[p];
+        }
+        Coefficients c = op.coefficients();
+        c.q11 = 1.0, c.q13 = 0.0, c.q33 = 0.0;  // P1 = e11
+        stress_stencil(op.stencil(), c, u1, u3, zero, zero, p1, p3);
+        if (path == NeighbourPath::list) stress_list(op.list(), c, u1, u3, zero, zero, p1, p3);
+        Coefficients c3 = c;
+        c3.q11 = 0.0, c3.q33 = 1.0;  // P3 = e33
+        std::vector<double> q1(n), q3(n);
+        if (path == NeighbourPath::list)
+            stress_list(op.list(), c3, u1, u3, zero, zero, q1, q3);
+        else
+            stress_stencil(op.stencil(), c3, u1, u3, zero, zero, q1, q3);
+        int checked = 0;
+        for (std::size_t p = 0; p < n; ++p) {
+            if (!interior(s, static_cast<std::int64_t>(p), 1)) continue;
+            EXPECT_NEAR(p1[p], g11, 1e-12 * std::abs(g11));
+            EXPECT_NEAR(q3[p], g33, 1e-12 * std::abs(g33));
+            ++checked;
+        }
+        EXPECT_GT(checked, 100);
+    }
+    Operator mean(lattice(20, 16, NeighbourPath::stencil));
+    std::printf("[ info ] n0 mean %.6f, interior %.6f: with n0 = mean the interior strain is %.4f x exact\n",
+                mean.n0_mean_value(), mean.n0_interior_value(),
+                mean.n0_interior_value() / mean.n0_mean_value());
+}
+
+// (S5): the midpoint divergence of a linear particle stress field diag(P1, P3) gives
+// rho a = (dP1/dx1, dP3/dx3) exactly on interior particles (u = 0 isolates the term).
+TEST(MpsKernels, MidpointDivergenceOfLinearStressExactInterior) {
+    for (auto path : {NeighbourPath::stencil, NeighbourPath::list}) {
+        ModelSettings s = lattice(20, 16, path, Rotation::none);
+        s.n0_interior = true;
+        Operator op(s);
+        const auto n = static_cast<std::size_t>(op.size());
+        std::vector<double> zero(n, 0.0), p1(n), p3(n), a1(n), a3(n);
+        const double b1 = 7e9, b3 = -4e9;  // Pa per m
+        for (std::size_t p = 0; p < n; ++p) {
+            p1[p] = 1e5 + b1 * op.x1()[p] - 3e9 * op.x3()[p];
+            p3[p] = -2e5 + 5e9 * op.x1()[p] + b3 * op.x3()[p];
+        }
+        const Coefficients& c = op.coefficients();
+        if (path == NeighbourPath::list)
+            acceleration_list(op.list(), c, zero, zero, zero, zero, p1, p3, a1, a3);
+        else
+            acceleration_stencil(op.stencil(), c, zero, zero, zero, zero, p1, p3, a1, a3);
+        const double rho = s.material.rho;
+        for (std::size_t p = 0; p < n; ++p) {
+            if (!interior(s, static_cast<std::int64_t>(p), 1)) continue;
+            EXPECT_NEAR(rho * a1[p], b1, 1e-12 * std::abs(b1));
+            EXPECT_NEAR(rho * a3[p], b3, 1e-12 * std::abs(b3));
+        }
+    }
+}
+
+// (S4): the Laplacian term of a quadratic field is exact on interior particles. With
+// C11 = C33 = 2 C55 and C13 = 0 the particle stress vanishes, so rho a = 2 C55 lap(u).
+TEST(MpsKernels, LaplacianOfQuadraticFieldExactInterior) {
+    for (auto path : {NeighbourPath::stencil, NeighbourPath::list}) {
+        ModelSettings s = lattice(20, 16, path, Rotation::none, wave::Material{1000.0, 2e9, 0.0, 2e9, 1e9});
+        s.n0_interior = true;
+        Operator op(s);
+        const auto n = static_cast<std::size_t>(op.size());
+        std::vector<double> u1(n), u3(n), a1(n), a3(n);
+        // u1 = 3 x1^2 + 2 x1 x3 - x3^2 (lap = 4), u3 = x1^2 + 5 x3^2 + 1e-3 x1 (lap = 12), in 1/m.
+        for (std::size_t p = 0; p < n; ++p) {
+            const double x = op.x1()[p], z = op.x3()[p];
+            u1[p] = 3 * x * x + 2 * x * z - z * z;
+            u3[p] = x * x + 5 * z * z + 1e-3 * x;
+        }
+        op.acceleration(u1, u3, a1, a3);
+        const double g = 2.0 * s.material.C55 / s.material.rho;
+        for (std::size_t p = 0; p < n; ++p) {
+            if (!interior(s, static_cast<std::int64_t>(p), 1)) continue;
+            EXPECT_NEAR(a1[p], g * 4.0, 1e-11 * g * 4.0);
+            EXPECT_NEAR(a3[p], g * 12.0, 1e-11 * g * 12.0);
+        }
+    }
+}
+
+// A rigid translation and a rigid rotation by 30 degrees give zero acceleration on every
+// particle, surface and corners included, for polar and bond, on both paths and on a jittered
+// particle set. Scale: C11 / (rho l0), the acceleration of a unit strain change over one spacing.
+TEST(MpsKernels, RigidMotionGivesZeroAccelerationEverywhere) {
+    struct Case {
+        NeighbourPath path;
+        double jitter;
+    };
+    for (Case cs : {Case{NeighbourPath::stencil, 0.0}, Case{NeighbourPath::list, 0.0},
+                    Case{NeighbourPath::list, 0.3}}) {
+        for (Rotation rot : {Rotation::polar, Rotation::bond}) {
+            ModelSettings s = lattice(17, 11, cs.path, rot);
+            s.jitter = cs.jitter;
+            Operator op(s);
+            const auto n = static_cast<std::size_t>(op.size());
+            const double th = std::numbers::pi / 6.0, c = std::cos(th), sn = std::sin(th);
+            const double xc = 0.7e-3, zc = 0.4e-3, t1 = 3e-5, t3 = -2e-5;
+            std::vector<double> u1(n), u3(n), a1(n), a3(n);
+            for (std::size_t p = 0; p < n; ++p) {
+                const double x = op.x1()[p] - xc, z = op.x3()[p] - zc;
+                u1[p] = (c - 1.0) * x - sn * z + t1;
+                u3[p] = sn * x + (c - 1.0) * z + t3;
+            }
+            op.acceleration(u1, u3, a1, a3);
+            const double scale = s.material.C11 / (s.material.rho * s.l0);
+            EXPECT_LT(max_abs(a1) / scale, 1e-12) << to_string(rot) << " jitter " << cs.jitter;
+            EXPECT_LT(max_abs(a3) / scale, 1e-12) << to_string(rot) << " jitter " << cs.jitter;
+            // The rotation the kernel found is the imposed one, on every particle.
+            for (std::size_t p = 0; p < n; ++p) ASSERT_NEAR(op.sn()[p], sn, 1e-13);
+            for (double& v : u1) v = t1;
+            for (double& v : u3) v = t3;
+            op.acceleration(u1, u3, a1, a3);
+            EXPECT_EQ(max_abs(a1), 0.0);
+            EXPECT_EQ(max_abs(a3), 0.0);
+        }
+    }
+}
+
+// Stencil and neighbour-list paths give the same accelerations to round-off on the same lattice,
+// for every rotation option, on a random displacement field of wave-like size (1e-4 l0).
+TEST(MpsKernels, StencilAndListAgree) {
+    for (Rotation rot : {Rotation::polar, Rotation::bond, Rotation::none}) {
+        Operator st(lattice(31, 23, NeighbourPath::stencil, rot));
+        Operator nl(lattice(31, 23, NeighbourPath::list, rot));
+        ASSERT_EQ(st.n_pairs(), nl.n_pairs());
+        EXPECT_NEAR(st.n0(), nl.n0(), 1e-14 * st.n0());
+        const auto n = static_cast<std::size_t>(st.size());
+        std::vector<double> u1(n), u3(n), a1(n), a3(n), b1(n), b3(n);
+        random_field(u1, 1e-8, 1), random_field(u3, 1e-8, 2);
+        st.acceleration(u1, u3, a1, a3);
+        nl.acceleration(u1, u3, b1, b3);
+        const double scale = std::max(max_abs(a1), max_abs(a3));
+        double diff = 0.0;
+        for (std::size_t p = 0; p < n; ++p)
+            diff = std::max({diff, std::abs(a1[p] - b1[p]), std::abs(a3[p] - b3[p])});
+        EXPECT_LT(diff / scale, 1e-12) << to_string(rot);
+        std::printf("[ info ] %s: stencil vs list max |da| / max |a| = %.2e\n", to_string(rot), diff / scale);
+    }
+}
+
+// Both pair terms are antisymmetric in (i, j) and every particle has the same mass: total linear
+// momentum keeps its initial value through a run with no source (tier: kernel, 1e-12 relative to
+// the momentum scale m sum |v|).
+TEST(MpsKernels, LinearMomentumConserved) {
+    for (auto path : {NeighbourPath::stencil, NeighbourPath::list}) {
+        ModelSettings s = lattice(30, 20, path);
+        Operator op(s);
+        const auto n = static_cast<std::size_t>(op.size());
+        std::vector<double> u1(n), u3(n), v1(n), v3(n), a1(n), a3(n);
+        random_field(u1, 1e-8, 3), random_field(u3, 1e-8, 4);
+        random_field(v1, 1e-2, 5), random_field(v3, 1e-2, 6);
+        auto momentum = [&](double& m1, double& m3, double& scale) {
+            m1 = m3 = scale = 0.0;
+            for (std::size_t p = 0; p < n; ++p) m1 += v1[p], m3 += v3[p], scale += std::hypot(v1[p], v3[p]);
+        };
+        double m1_0, m3_0, sc0;
+        momentum(m1_0, m3_0, sc0);
+        const double dt = 0.5 * stable_dt(s).dt.dt_max;
+        for (int step = 0; step < 1000; ++step) {
+            op.acceleration(u1, u3, a1, a3);
+            (void)symplectic_euler(dt, a1, a3, v1, v3, u1, u3);
+        }
+        double m1, m3, sc;
+        momentum(m1, m3, sc);
+        EXPECT_LT(std::abs(m1 - m1_0) / sc, 1e-12);
+        EXPECT_LT(std::abs(m3 - m3_0) / sc, 1e-12);
+        std::printf("[ info ] momentum drift after 1000 steps: %.2e, %.2e (relative to sum |v|)\n",
+                    std::abs(m1 - m1_0) / sc, std::abs(m3 - m3_0) / sc);
+    }
+}
