@@ -1,0 +1,76 @@
+// The EFIT update kernels (formulation.md §3): staggered-grid velocity-stress finite integration
+// (Fellinger et al., Wave Motion 21, 1995) for the orthotropic equations of formulation.md §1.
+//
+// Grid of n1 x n3 square cells of side h over [0, W] x [0, H] (x3 is depth, x3 = 0 the top face):
+//   T11, T33  at cell centres ((i + 1/2) h, (k + 1/2) h)   [n3][n1]
+//   T13       at cell corners (i h, k h)                   [n3 + 1][n1 + 1]
+//   v1        on vertical faces (i h, (k + 1/2) h)         [n3][n1 + 1]
+//   v3        on horizontal faces ((i + 1/2) h, k h)       [n3 + 1][n1]
+// all row-major with x1 fastest. The four faces of the body are cell faces, so the stress-free
+// condition is exact there: T13 on the boundary corners is identically zero (never updated; the
+// harmonic mean of C55 with a vacuum cell is zero), and a boundary velocity node integrates the
+// momentum balance over its half cell with zero normal stress outside (the vacuum / image rule).
+//
+// Kernels are functions over spans: no state, no I/O, no allocation; OpenMP over rows.
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+namespace efit {
+
+struct Layout {
+    std::int64_t n1 = 0;  // cells along x1
+    std::int64_t n3 = 0;  // cells along x3
+    [[nodiscard]] std::int64_t normal_size() const { return n1 * n3; }
+    [[nodiscard]] std::int64_t shear_size() const { return (n1 + 1) * (n3 + 1); }
+    [[nodiscard]] std::int64_t v1_size() const { return (n1 + 1) * n3; }
+    [[nodiscard]] std::int64_t v3_size() const { return n1 * (n3 + 1); }
+};
+
+struct Stiffness {
+    double C11 = 0.0, C13 = 0.0, C33 = 0.0, C55 = 0.0;
+};
+
+// What the top face x3 = 0 does on the source patch, for the top-row v3 nodes
+// [begin, begin + size): either an applied normal stress (traction source: sigma33 = -p), or
+// prescribed velocities (the hard displacement source), or neither (both spans empty).
+struct TopBoundary {
+    std::int64_t begin = 0;
+    std::span<const double> sigma33;  // applied T33 at x3 = 0 (Pa)
+    std::span<const double> hard_v3;  // v3 overwritten with these (m/s)
+};
+
+// Sums over the velocity nodes, with weight 1/2 on the half-cell boundary nodes; multiply by
+// rho h^2 / 2 for an energy per unit thickness.
+struct VelocitySums {
+    double old_dot_new = 0.0;  // sum w v^{n-1/2} . v^{n+1/2}: the leap-frog's conserved kinetic form
+    double new_sq = 0.0;       // sum w |v^{n+1/2}|^2: a positive norm for the blow-up monitor
+};
+
+// Stress half of the leap-frog, T^{n+1} = T^n + dt C : grad v^{n+1/2} (Hooke's law of §1 in rate
+// form, centred differences on the staggered grid):
+//   T11 += dt/h [C11 (v1(i+1,k) - v1(i,k)) + C13 (v3(i,k+1) - v3(i,k))]
+//   T33 += dt/h [C13 (v1(i+1,k) - v1(i,k)) + C33 (v3(i,k+1) - v3(i,k))]
+//   T13 += dt/h C55 [(v1(i,k) - v1(i,k-1)) + (v3(i,k) - v3(i-1,k))]   (interior corners only)
+// With want_energy, returns sum over cells and corners of T : C^-1 : T of the updated stresses
+// (multiply by h^2 / 2 for the strain energy per unit thickness); otherwise 0.
+double update_stress(const Layout& g, const Stiffness& c, double dt_over_h,
+                     std::span<const double> v1, std::span<const double> v3, std::span<double> t11,
+                     std::span<double> t33, std::span<double> t13, bool want_energy);
+
+// Velocity half, rho (v^{n+1/2} - v^{n-1/2}) = dt div T^n (the momentum balance of §1):
+//   v1 += dt/(rho h) [(T11(i,k) - T11(i-1,k)) + (T13(i,k+1) - T13(i,k))]
+//   v3 += dt/(rho h) [(T13(i+1,k) - T13(i,k)) + (T33(i,k) - T33(i,k-1))]
+// On a face the node's control volume is half a cell: the missing normal stress outside is zero
+// (or the applied sigma33 on the patch) and the increment is doubled. Hard-source nodes are then
+// overwritten. With want_sums, returns the VelocitySums of the update; otherwise zeros.
+VelocitySums update_velocity(const Layout& g, double dt_over_rho_h, std::span<const double> t11,
+                             std::span<const double> t33, std::span<const double> t13,
+                             const TopBoundary& top, std::span<double> v1, std::span<double> v3,
+                             bool want_sums);
+
+// u += dt v over a whole field (displacement as the time integral of velocity).
+void accumulate(double dt, std::span<const double> v, std::span<double> u);
+
+}  // namespace efit

@@ -1,0 +1,97 @@
+// The EFIT reference solver (formulation.md §3): setup() builds the staggered grid and the time
+// plan, advance(dt) is one leap-frog step, sample_receivers() records the receiver displacements,
+// run() does the whole scene and returns the contract's Results.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "efit/kernels.hpp"
+#include "wave/cli.hpp"
+#include "wave/results.hpp"
+#include "wave/sampling.hpp"
+#include "wave/scene.hpp"
+#include "wave/stable_dt.hpp"
+
+namespace efit {
+
+// Cells along one side of length `length` at spacing h; throws wave::BadInput unless the length
+// is a whole number of cells (the free faces must be cell faces).
+[[nodiscard]] std::int64_t cells_along(double length, double h, const char* what);
+
+// Power iteration on the discrete operator M^-1 K of the second-order form of the scheme
+// (v'' = M^-1 D C D^T v, what the leap-frog integrates), via wave::estimate_stable_dt.
+[[nodiscard]] wave::StableDt estimate_efit_stable_dt(const Layout& g, const Stiffness& c, double rho,
+                                                    double h);
+
+// Bytes a run of `scene` needs: the five fields, the displacement fields while snapshots are
+// pending, and the snapshot storage.
+[[nodiscard]] double estimate_memory_bytes(const wave::Scene& scene);
+
+// A bilinear stencil on a node grid that extrapolates linearly (instead of clamping) over the
+// up-to-half-cell strip between the outermost nodes and a face, so that values on the faces stay
+// second-order accurate.
+[[nodiscard]] wave::BilinearStencil face_stencil(const wave::RegularGrid& grid, double x1, double x3);
+
+class EfitSolver {
+public:
+    EfitSolver(const wave::Scene& scene, const wave::RunContext& ctx);
+
+    void setup();
+    // One leap-frog step from t_n to t_{n+1} = t_n + dt (n = step()).
+    void advance(double dt);
+    // Append u(t_n) at every receiver to the traces.
+    void sample_receivers();
+    wave::Results run();
+
+    [[nodiscard]] const wave::StableDt& stable() const { return stable_; }
+    [[nodiscard]] const wave::TimePlan& plan() const { return plan_; }
+    [[nodiscard]] const Layout& layout() const { return g_; }
+    [[nodiscard]] std::int64_t step() const { return step_; }
+
+private:
+    void update_source(double t_n, double dt);
+    void take_snapshot(std::size_t index);
+
+    const wave::Scene& scene_;
+    wave::RunContext ctx_;
+    double h_ = 0.0;
+    Layout g_;
+    Stiffness c_;
+    double rho_ = 0.0;
+    wave::StableDt stable_;
+    wave::TimePlan plan_;
+
+    // The five fields (structure of arrays) and, while snapshots are pending, the displacements.
+    std::vector<double> t11_, t33_, t13_, v1_, v3_;
+    std::vector<double> u1_, u3_;
+    bool track_fields_ = false;
+
+    // Source patch: top-row v3 nodes [patch_begin_, patch_begin_ + profile_.size()).
+    std::int64_t patch_begin_ = 0;
+    std::vector<double> profile_;
+    std::vector<double> source_values_;  // sigma33 (traction) or v3 (displacement) this step
+
+    // Receivers: stencils on the v1 and v3 grids and the running displacement integrals.
+    std::vector<wave::BilinearStencil> rec1_, rec3_;
+    std::vector<double> rec_u1_, rec_u3_;
+    // Snapshot sampling stencils on the common grid.
+    std::vector<wave::BilinearStencil> snap1_, snap3_;
+
+    std::int64_t step_ = 0;
+    double strain_sum_ = 0.0;       // sum T : C^-1 : T of T^{step}
+    VelocitySums last_sums_;        // from the latest velocity update (when requested)
+    struct EnergySample {
+        double t = 0.0, kinetic = 0.0, strain = 0.0;
+        double positive = 0.0;  // (1/2)|v^{n+1/2}|_M^2 + strain: a norm for the blow-up monitor
+    };
+    EnergySample last_energy_;
+    bool have_energy_ = false;  // the latest advance() produced an energy sample
+    int energy_interval_ = 10;
+    wave::Results results_;
+    std::int64_t receivers_recorded_ = 0;
+};
+
+[[nodiscard]] wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx);
+
+}  // namespace efit

@@ -1,0 +1,378 @@
+#include "efit/solver.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+
+#include "wave/monitor.hpp"
+#include "wave/progress.hpp"
+
+namespace efit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string fmt(double x) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.6g", x);
+    return buf;
+}
+
+// Node grids of the two velocity components (and of the displacements integrated from them).
+wave::RegularGrid v1_grid(const Layout& g, double h) {
+    return {0.0, 0.5 * h, h, h, g.n1 + 1, g.n3};
+}
+wave::RegularGrid v3_grid(const Layout& g, double h) {
+    return {0.5 * h, 0.0, h, h, g.n1, g.n3 + 1};
+}
+
+// Quadrature weight of each velocity node: 1, or 1/2 on a face (half a control volume).
+std::vector<double> node_weights(const Layout& g) {
+    std::vector<double> w;
+    w.reserve(static_cast<std::size_t>(g.v1_size() + g.v3_size()));
+    for (std::int64_t k = 0; k < g.n3; ++k)
+        for (std::int64_t i = 0; i <= g.n1; ++i) w.push_back(i == 0 || i == g.n1 ? 0.5 : 1.0);
+    for (std::int64_t k = 0; k <= g.n3; ++k)
+        for (std::int64_t i = 0; i < g.n1; ++i) w.push_back(k == 0 || k == g.n3 ? 0.5 : 1.0);
+    return w;
+}
+
+}  // namespace
+
+std::int64_t cells_along(double length, double h, const char* what) {
+    const double r = length / h;
+    const auto n = static_cast<std::int64_t>(std::llround(r));
+    if (n < 2 || std::abs(r - static_cast<double>(n)) > 1e-6 * std::max(1.0, r))
+        throw wave::BadInput(std::string("efit.spacing / --spacing: ") + fmt(h) + " m does not divide " +
+                             what + " = " + fmt(length) +
+                             " m into a whole number (>= 2) of cells; the free faces must be cell faces");
+    return n;
+}
+
+wave::BilinearStencil face_stencil(const wave::RegularGrid& grid, double x1, double x3) {
+    auto axis = [](double x, double origin, double h, std::int64_t n, std::int64_t& i, double& f) {
+        const double s = (x - origin) / h;
+        i = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(s)), 0, n - 2);
+        f = s - static_cast<double>(i);  // outside [0, 1] only within half a cell of a face
+    };
+    std::int64_t i = 0, k = 0;
+    double f1 = 0.0, f3 = 0.0;
+    axis(x1, grid.origin1, grid.h1, grid.n1, i, f1);
+    axis(x3, grid.origin3, grid.h3, grid.n3, k, f3);
+    wave::BilinearStencil s;
+    const std::int64_t base = k * grid.n1 + i;
+    s.index = {base, base + 1, base + grid.n1, base + grid.n1 + 1};
+    s.weight = {(1 - f1) * (1 - f3), f1 * (1 - f3), (1 - f1) * f3, f1 * f3};
+    return s;
+}
+
+wave::StableDt estimate_efit_stable_dt(const Layout& g, const Stiffness& c, double rho, double h) {
+    const auto n_v1 = static_cast<std::size_t>(g.v1_size());
+    const auto n_v3 = static_cast<std::size_t>(g.v3_size());
+    const std::size_t n = n_v1 + n_v3;
+    std::vector<double> t11(static_cast<std::size_t>(g.normal_size())), t33(t11.size()),
+        t13(static_cast<std::size_t>(g.shear_size()));
+    // y = M^-1 K x with K = D^T C D the stiffness of the second-order form: the stress kernel with
+    // dt = 1 from T = 0 gives C D x, the velocity kernel with dt = 1 from v = 0 gives -M^-1 K x.
+    // x and y hold [v1 | v3], the layout of the two velocity fields.
+    const wave::ApplyOperator apply = [&](std::span<const double> x, std::span<double> y) {
+        std::fill(t11.begin(), t11.end(), 0.0);
+        std::fill(t33.begin(), t33.end(), 0.0);
+        std::fill(t13.begin(), t13.end(), 0.0);
+        (void)update_stress(g, c, 1.0 / h, x.first(n_v1), x.subspan(n_v1), t11, t33, t13, false);
+        std::fill(y.begin(), y.end(), 0.0);
+        (void)update_velocity(g, -1.0 / (rho * h), t11, t33, t13, TopBoundary{}, y.first(n_v1),
+                              y.subspan(n_v1), false);
+    };
+    wave::PowerIterationOptions o;
+    o.weights = node_weights(g);  // the operator is self-adjoint in the mass inner product
+    // Start near the top of the spectrum: the grid-scale (checkerboard) mode of both components,
+    // with the v3 sign that gives the larger Rayleigh quotient, plus 10 % noise so that no
+    // eigenvector is missing from the start.
+    std::mt19937_64 rng(o.seed);
+    std::uniform_real_distribution<double> u(-0.1, 0.1);
+    std::vector<double> noise(n);
+    for (double& v : noise) v = u(rng);
+    auto start = [&](double sign) {
+        std::vector<double> x(n);
+        std::size_t p = 0;
+        for (std::int64_t k = 0; k < g.n3; ++k)
+            for (std::int64_t i = 0; i <= g.n1; ++i, ++p) x[p] = ((i + k) % 2 ? -1.0 : 1.0) + noise[p];
+        for (std::int64_t k = 0; k <= g.n3; ++k)
+            for (std::int64_t i = 0; i < g.n1; ++i, ++p)
+                x[p] = sign * ((i + k) % 2 ? -1.0 : 1.0) + noise[p];
+        return x;
+    };
+    auto rayleigh = [&](const std::vector<double>& x) {
+        std::vector<double> y(n);
+        apply(x, y);
+        double num = 0.0, den = 0.0;
+        for (std::size_t i = 0; i < n; ++i) {
+            num += o.weights[i] * x[i] * y[i];
+            den += o.weights[i] * x[i] * x[i];
+        }
+        return num / den;
+    };
+    std::vector<double> plus = start(1.0), minus = start(-1.0);
+    o.start = rayleigh(plus) >= rayleigh(minus) ? std::move(plus) : std::move(minus);
+    return wave::estimate_stable_dt(n, apply, o);
+}
+
+double estimate_memory_bytes(const wave::Scene& s) {
+    const double h = s.efit.spacing;
+    const double n1 = std::ceil(s.width / h), n3 = std::ceil(s.height / h);
+    const double fields = 2 * n1 * n3 + (n1 + 1) * (n3 + 1) + (n1 + 1) * n3 + n1 * (n3 + 1);
+    const double velocities = (n1 + 1) * n3 + n1 * (n3 + 1);
+    double bytes = 8.0 * fields;
+    // Power iteration: its own stress fields plus about six vectors of the velocity size.
+    bytes += 8.0 * fields + 8.0 * 6 * velocities;
+    if (!s.snapshots.times.empty()) {
+        const wave::SnapshotGrid sg = wave::make_snapshot_grid(s);
+        const double pts = static_cast<double>(sg.x1.size() * sg.x3.size());
+        bytes += 8.0 * velocities + pts * 2 * sizeof(wave::BilinearStencil) +
+                 16.0 * pts * static_cast<double>(s.snapshots.times.size());
+    }
+    const double steps = 2.0 * s.time.end * s.material.c_max() * std::sqrt(2.0) / h + 2;
+    bytes += 24.0 * steps * static_cast<double>(s.receivers.size()) /
+             std::max(1, s.output.receiver_interval);
+    return bytes;
+}
+
+EfitSolver::EfitSolver(const wave::Scene& scene, const wave::RunContext& ctx)
+    : scene_(scene), ctx_(ctx) {}
+
+void EfitSolver::setup() {
+    h_ = scene_.efit.spacing;
+    g_.n1 = cells_along(scene_.width, h_, "domain.width");
+    g_.n3 = cells_along(scene_.height, h_, "domain.height");
+    const wave::Material& m = scene_.material;
+    c_ = {m.C11, m.C13, m.C33, m.C55};
+    rho_ = m.rho;
+
+    stable_ = estimate_efit_stable_dt(g_, c_, rho_, h_);
+    plan_ = wave::plan_time_steps(stable_.dt_max, scene_.time.courant, scene_.time.end,
+                                  scene_.snapshots.times);
+
+    auto sz = [](std::int64_t n) { return static_cast<std::size_t>(n); };
+    t11_.assign(sz(g_.normal_size()), 0.0);
+    t33_.assign(sz(g_.normal_size()), 0.0);
+    t13_.assign(sz(g_.shear_size()), 0.0);
+    v1_.assign(sz(g_.v1_size()), 0.0);
+    v3_.assign(sz(g_.v3_size()), 0.0);
+    track_fields_ = !plan_.snapshot_steps.empty();
+    if (track_fields_) {
+        u1_.assign(v1_.size(), 0.0);
+        u3_.assign(v3_.size(), 0.0);
+    }
+
+    // Source patch: the top-face v3 nodes ((i + 1/2) h, 0) on the patch, with their profile weight.
+    profile_.clear();
+    patch_begin_ = -1;
+    for (std::int64_t i = 0; i < g_.n1; ++i) {
+        const double x1 = (static_cast<double>(i) + 0.5) * h_;
+        if (!scene_.source.on_patch(x1)) continue;
+        if (patch_begin_ < 0) patch_begin_ = i;
+        profile_.push_back(scene_.source.profile_at(x1));
+    }
+    if (patch_begin_ < 0)
+        throw wave::BadInput("source.width: the patch covers no top-face node at efit.spacing " +
+                             fmt(h_) + " m");
+    source_values_.assign(profile_.size(), 0.0);
+
+    const wave::RegularGrid g1 = v1_grid(g_, h_), g3 = v3_grid(g_, h_);
+    rec1_.clear();
+    rec3_.clear();
+    for (const auto& r : scene_.receivers) {
+        rec1_.push_back(face_stencil(g1, r.x1, r.x3));
+        rec3_.push_back(face_stencil(g3, r.x1, r.x3));
+    }
+    rec_u1_.assign(scene_.receivers.size(), 0.0);
+    rec_u3_.assign(scene_.receivers.size(), 0.0);
+
+    results_ = wave::Results{};
+    results_.method = "efit";
+    const int every = std::max(1, scene_.output.receiver_interval);
+    const auto samples = static_cast<std::size_t>(plan_.n_steps / every + 2);
+    for (const auto& r : scene_.receivers) {
+        wave::ReceiverTrace tr{r.name, {}, {}, {}};
+        tr.t.reserve(samples);
+        tr.u1.reserve(samples);
+        tr.u3.reserve(samples);
+        results_.receivers.push_back(std::move(tr));
+    }
+    energy_interval_ = std::max(1, scene_.output.energy_interval);
+    if (scene_.output.energy) {
+        const auto ne = static_cast<std::size_t>(plan_.n_steps / energy_interval_ + 2);
+        results_.energy.t.reserve(ne);
+        results_.energy.kinetic.reserve(ne);
+        results_.energy.strain.reserve(ne);
+    }
+    if (!plan_.snapshot_steps.empty()) {
+        const wave::SnapshotGrid sg = wave::make_snapshot_grid(scene_);
+        results_.snapshot_x1 = sg.x1;
+        results_.snapshot_x3 = sg.x3;
+        snap1_.clear();
+        snap3_.clear();
+        for (double x3 : sg.x3)
+            for (double x1 : sg.x1) {
+                snap1_.push_back(face_stencil(g1, x1, x3));
+                snap3_.push_back(face_stencil(g3, x1, x3));
+            }
+        for (std::size_t k = 0; k < plan_.snapshot_steps.size(); ++k)
+            results_.snapshots.push_back(wave::Snapshot{
+                static_cast<double>(plan_.snapshot_steps[k]) * plan_.dt,
+                std::vector<double>(snap1_.size(), 0.0), std::vector<double>(snap1_.size(), 0.0)});
+    }
+    step_ = 0;
+    strain_sum_ = 0.0;
+    receivers_recorded_ = 0;
+}
+
+void EfitSolver::update_source(double t_n, double dt) {
+    const wave::TimeFunction& f = scene_.source.time_function;
+    if (scene_.source.kind == wave::SourceKind::traction) {
+        // sigma33 = -p(t_n) on the patch, at the stress time level of this velocity update.
+        const double p = f.value(t_n);
+        for (std::size_t j = 0; j < profile_.size(); ++j) source_values_[j] = -p * profile_[j];
+    } else {
+        // Hard source: v3 = s'(t_{n+1/2}) on the patch (velocities live at half steps).
+        const double sd = f.derivative(t_n + 0.5 * dt);
+        for (std::size_t j = 0; j < profile_.size(); ++j) source_values_[j] = sd * profile_[j];
+    }
+}
+
+void EfitSolver::advance(double dt) {
+    const std::int64_t n = step_;
+    const double t_n = static_cast<double>(n) * dt;
+    update_source(t_n, dt);
+    TopBoundary top;
+    top.begin = patch_begin_;
+    if (scene_.source.kind == wave::SourceKind::traction)
+        top.sigma33 = source_values_;
+    else
+        top.hard_v3 = source_values_;
+    const bool energy_now = n % energy_interval_ == 0;
+    last_sums_ = update_velocity(g_, dt / (rho_ * h_), t11_, t33_, t13_, top, v1_, v3_, energy_now);
+    if (energy_now) {
+        // Energy at t_n: the leap-frog invariant (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n.
+        const double area = h_ * h_;
+        last_energy_ = {t_n, 0.5 * rho_ * area * last_sums_.old_dot_new, 0.5 * area * strain_sum_,
+                        0.5 * rho_ * area * last_sums_.new_sq + 0.5 * area * strain_sum_};
+    }
+    have_energy_ = energy_now;
+
+    // Displacement u^{n+1} = u^n + dt v^{n+1/2}: at the integer steps, like the stresses.
+    for (std::size_t r = 0; r < rec1_.size(); ++r) {
+        rec_u1_[r] += dt * rec1_[r].apply(v1_);
+        rec_u3_[r] += dt * rec3_[r].apply(v3_);
+    }
+    if (track_fields_) {
+        accumulate(dt, v1_, u1_);
+        accumulate(dt, v3_, u3_);
+    }
+    const bool strain_next = (n + 1) % energy_interval_ == 0;
+    const double e = update_stress(g_, c_, dt / h_, v1_, v3_, t11_, t33_, t13_, strain_next);
+    if (strain_next) strain_sum_ = e;
+    step_ = n + 1;
+}
+
+void EfitSolver::sample_receivers() {
+    const double t = static_cast<double>(step_) * plan_.dt;
+    for (std::size_t r = 0; r < results_.receivers.size(); ++r) {
+        results_.receivers[r].t.push_back(t);
+        results_.receivers[r].u1.push_back(rec_u1_[r]);
+        results_.receivers[r].u3.push_back(rec_u3_[r]);
+    }
+    ++receivers_recorded_;
+}
+
+void EfitSolver::take_snapshot(std::size_t index) {
+    wave::Snapshot& s = results_.snapshots[index];
+    const auto np = static_cast<std::int64_t>(snap1_.size());
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < np; ++p) {
+        const auto q = static_cast<std::size_t>(p);
+        s.u1[q] = snap1_[q].apply(u1_);
+        s.u3[q] = snap3_[q].apply(u3_);
+    }
+}
+
+wave::Results EfitSolver::run() {
+    const auto t0 = Clock::now();
+    setup();
+    const double setup_time = seconds_since(t0);
+
+    const double dt = plan_.dt;
+    const int every = std::max(1, scene_.output.receiver_interval);
+    const std::int64_t last_snapshot =
+        plan_.snapshot_steps.empty()
+            ? -1
+            : *std::max_element(plan_.snapshot_steps.begin(), plan_.snapshot_steps.end());
+    auto snapshots_due = [&]() {
+        for (std::size_t k = 0; k < plan_.snapshot_steps.size(); ++k)
+            if (plan_.snapshot_steps[k] == step_) take_snapshot(k);
+        if (step_ >= last_snapshot) track_fields_ = false;
+    };
+    wave::Progress progress("efit", plan_.n_steps, scene_.time.end, ctx_.quiet);
+    wave::BlowUpMonitor monitor(scene_.source.time_function.support_end());
+
+    sample_receivers();
+    snapshots_due();
+    while (step_ < plan_.n_steps) {
+        wave::check_interrupt();
+        const std::int64_t n = step_;
+        advance(dt);
+        if (have_energy_) {
+            if (scene_.output.energy) {
+                results_.energy.t.push_back(last_energy_.t);
+                results_.energy.kinetic.push_back(last_energy_.kinetic);
+                results_.energy.strain.push_back(last_energy_.strain);
+            }
+            monitor.check(n, last_energy_.t, last_energy_.positive);
+        }
+        if (step_ % every == 0 || step_ == plan_.n_steps) sample_receivers();
+        snapshots_due();
+        progress.update(step_, static_cast<double>(step_) * dt);
+    }
+    progress.finish();
+    const double wall = seconds_since(t0);
+
+    wave::Results r = std::move(results_);
+    r.set("spacing", h_);
+    r.set("dt", dt);
+    r.set("n_steps", plan_.n_steps);
+    r.set("stable_dt", stable_.dt_max);
+    r.set("courant", scene_.time.courant);
+    r.set("wall_time_s", wall);
+    r.set("setup_time_s", setup_time);
+    r.set("threads", static_cast<std::int64_t>(ctx_.threads));
+    r.set("n_unknowns", 2 * g_.normal_size() + (g_.n1 - 1) * (g_.n3 - 1) + g_.v1_size() + g_.v3_size());
+    r.set("dt_limit", stable_.dt_limit);
+    r.set("stability_safety", stable_.safety);
+    r.set("omega_max", stable_.omega_max);
+    r.set("power_iterations", static_cast<std::int64_t>(stable_.iterations));
+    r.set("power_rel_change", stable_.rel_change);
+    r.set("cells_x1", g_.n1);
+    r.set("cells_x3", g_.n3);
+    r.set("source_nodes", static_cast<std::int64_t>(profile_.size()));
+    r.set("free_faces", std::string("half-cell velocity nodes, zero T13 on faces (vacuum/image rule)"));
+    r.set("energy_kinetic_form", std::string("(1/2) v^{n-1/2} . M v^{n+1/2} (leap-frog invariant)"));
+    r.set("receiver_interpolation",
+          std::string("bilinear on each staggered grid, linear extrapolation to faces"));
+    return r;
+}
+
+wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx) {
+    EfitSolver solver(scene, ctx);
+    return solver.run();
+}
+
+}  // namespace efit
