@@ -1,0 +1,759 @@
+// The FEM reference problem (formulation.md §4): mesh, DoFs, lumped mass, source, the stability
+// estimate, the central-difference time loop, receivers and snapshots, on a
+// parallel::distributed::Triangulation (one or more MPI ranks, threads on each).
+#include "fem/fem_reference.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+#include <deal.II/base/index_set.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/base/multithread_info.h>
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/distributed/tria.h>
+#include <deal.II/dofs/dof_handler.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_q.h>
+#include <deal.II/fe/fe_system.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/fe/mapping_q.h>
+#include <deal.II/grid/grid_generator.h>
+#include <deal.II/lac/affine_constraints.h>
+#include <deal.II/lac/dynamic_sparsity_pattern.h>
+#include <deal.II/lac/sparse_matrix.h>
+#include <deal.II/lac/sparsity_pattern.h>
+#include <deal.II/lac/vector.h>
+
+#include "central_difference.hpp"
+#include "elastic_operator.h"
+#include "wave/monitor.hpp"
+#include "wave/progress.hpp"
+#include "wave/sampling.hpp"
+
+namespace wave::fem {
+
+namespace dl = dealii;
+
+// ---------------------------------------------------------------------------------------------
+// MPI session
+
+struct MpiSession::Impl {
+    Impl(int& argc, char**& argv) : init(argc, argv, dl::numbers::invalid_unsigned_int) {}
+    dl::Utilities::MPI::MPI_InitFinalize init;
+};
+
+MpiSession::MpiSession(int& argc, char**& argv) : impl_(std::make_unique<Impl>(argc, argv)) {}
+MpiSession::~MpiSession() = default;
+int MpiSession::rank() { return static_cast<int>(dl::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD)); }
+int MpiSession::size() { return static_cast<int>(dl::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD)); }
+
+// ---------------------------------------------------------------------------------------------
+// Mesh size
+
+namespace {
+
+// x / h is a whole number (to round-off): the faces at multiples of h contain x.
+bool whole_cells(double x, double h, long& k) {
+    const double r = x / h;
+    k = std::lround(r);
+    return std::abs(r - static_cast<double>(k)) <= 1e-9 * std::max(1.0, std::abs(r));
+}
+
+std::string fmt(double v) {
+    std::ostringstream s;
+    s.precision(6);
+    s << v;
+    return s.str();
+}
+
+}  // namespace
+
+MeshSize check_mesh(const Scene& s) {
+    const double h = s.fem.cell_size;
+    const std::string key = s.path + ": fem.cell_size: " + fmt(h) + " m ";
+    long n1 = 0, n3 = 0, left = 0, right = 0;
+    if (!whole_cells(s.width, h, n1) || n1 < 1)
+        throw BadInput(key + "does not divide the width " + fmt(s.width) + " m into whole cells");
+    if (!whole_cells(s.height, h, n3) || n3 < 1)
+        throw BadInput(key + "does not divide the height " + fmt(s.height) + " m into whole cells");
+    const double a = s.source.center - 0.5 * s.source.width;
+    const double b = s.source.center + 0.5 * s.source.width;
+    if (!whole_cells(a, h, left) || !whole_cells(b, h, right))
+        throw BadInput(key + "does not put cell faces at the source patch edges x1 = " + fmt(a) +
+                       " and " + fmt(b) + " m (the patch must be a union of boundary faces)");
+    if (n1 > 200000 || n3 > 200000 || static_cast<double>(n1) * static_cast<double>(n3) > 4e8)
+        throw BadInput(key + "gives too many cells (" + std::to_string(n1) + " x " +
+                       std::to_string(n3) + ")");
+    return {static_cast<unsigned>(n1), static_cast<unsigned>(n3)};
+}
+
+std::int64_t count_dofs(const Scene& s) {
+    const MeshSize m = check_mesh(s);
+    const std::int64_t p = s.fem.degree;
+    return 2 * (static_cast<std::int64_t>(m.n1) * p + 1) * (static_cast<std::int64_t>(m.n3) * p + 1);
+}
+
+double estimate_memory_bytes(const Scene& s) {
+    // Six vectors (u, u_prev, K u, mass, 1/mass, load) with ghosts, MatrixFree's index and
+    // metric data (~4 bytes per cell DoF), the DoFHandler (~16 bytes per DoF), and the
+    // snapshot weights ((p+1)^2 doubles per sampling point).
+    const double dofs = static_cast<double>(count_dofs(s));
+    const SnapshotGrid g = make_snapshot_grid(s);
+    const double q = (s.fem.degree + 1.0) * (s.fem.degree + 1.0);
+    const double points = s.snapshots.times.empty()
+                              ? 0.0
+                              : static_cast<double>(g.x1.size()) * static_cast<double>(g.x3.size());
+    return dofs * (6 * 8 + 4 * 2 + 16 + 32) + points * (q * 8 + 8) + 64e6;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The problem
+
+namespace {
+
+// A value in [-1, 1) from the bits of (x, y, component): the same for a DoF whatever the MPI
+// partition and DoF numbering, so one and two ranks start the power iteration identically.
+double hashed_unit(double x, double y, unsigned comp) {
+    std::uint64_t h = std::bit_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull;
+    h ^= std::bit_cast<std::uint64_t>(y) + 0x632BE59BD9B4E019ull + (h << 6) + (h >> 2);
+    h ^= comp + 0x85EBCA77C2B2AE63ull + (h << 6) + (h >> 2);
+    // splitmix64 finaliser
+    h ^= h >> 30;
+    h *= 0xBF58476D1CE4E5B9ull;
+    h ^= h >> 27;
+    h *= 0x94D049BB133111EBull;
+    h ^= h >> 31;
+    return static_cast<double>(h >> 11) * 0x1.0p-52 - 1.0;
+}
+
+void sum_over_ranks(std::vector<double>& v, MPI_Comm comm) {
+    if (!v.empty() && dl::Utilities::MPI::n_mpi_processes(comm) > 1)
+        MPI_Allreduce(MPI_IN_PLACE, v.data(), static_cast<int>(v.size()), MPI_DOUBLE, MPI_SUM, comm);
+}
+
+std::span<double> owned(Vector& v) { return {v.begin(), v.locally_owned_size()}; }
+std::span<const double> owned(const Vector& v) { return {v.begin(), v.locally_owned_size()}; }
+
+// Fixed points evaluated through the FE shape functions of the cell that contains them: the cell
+// and the shape values at the point's reference coordinates are found once; each sample is then a
+// dot product with the DoF values (formulation.md §4: never point_value per step).
+struct PointSampler {
+    std::size_t n_shape = 0;
+    std::vector<int> slot;        // per point: owned cell slot, -1 if another rank evaluates it
+    std::vector<double> weights;  // per point: n_shape scalar shape values
+
+    // Adds u1, u3 at point k to (a1, a3); `dofs` is [slot][component][n_shape] local indices.
+    void evaluate(std::size_t k, const Vector& u, const std::vector<unsigned>& dofs, double& a1,
+                  double& a3) const {
+        const int c = slot[k];
+        if (c < 0) return;
+        const unsigned* d1 = dofs.data() + static_cast<std::size_t>(c) * 2 * n_shape;
+        const unsigned* d3 = d1 + n_shape;
+        const double* w = weights.data() + k * n_shape;
+        double s1 = 0.0, s3 = 0.0;
+        for (std::size_t j = 0; j < n_shape; ++j) {
+            s1 += w[j] * u.local_element(d1[j]);
+            s3 += w[j] * u.local_element(d3[j]);
+        }
+        a1 += s1;
+        a3 += s3;
+    }
+};
+
+class ElasticWaveProblem {
+public:
+    ElasticWaveProblem(const Scene& scene, int threads)
+        : scene_(scene),
+          comm_(MPI_COMM_WORLD),
+          threads_(std::max(1, threads)),
+          degree_(scene.fem.degree),
+          mesh_(check_mesh(scene)),
+          h_(scene.fem.cell_size),
+          tria_(comm_),
+          fe_(dl::FE_Q<2>(dl::QGaussLobatto<1>(scene.fem.degree + 1)), 2),
+          dof_handler_(tria_),
+          mapping_(1) {}
+
+    void setup();
+    [[nodiscard]] StableDt estimate_stable_dt() const;
+    Results run(const RunContext& ctx, const RunOptions& options);
+    void assemble_sparse(dl::SparsityPattern& pattern, dl::SparseMatrix<double>& matrix) const;
+
+    [[nodiscard]] std::size_t n_dofs() const { return dof_handler_.n_dofs(); }
+    [[nodiscard]] const ElasticOperator& op() const { return *op_; }
+    [[nodiscard]] const dl::MatrixFree<2, double>& matrix_free() const { return matrix_free_; }
+    [[nodiscard]] const Vector& mass() const { return mass_; }
+    [[nodiscard]] const Vector& inv_mass() const { return inv_mass_; }
+    void fill_hashed(Vector& v) const;
+
+private:
+    void setup_cell_table();
+    void setup_source();
+    PointSampler make_sampler(const std::vector<double>& x1, const std::vector<double>& x3) const;
+    // u^{n+1} from u^n (in u_) and u^{n-1} (in u_prev_, overwritten); returns the energy at n.
+    StepSums advance(double t, double dt);
+    void sample_receivers(std::vector<double>& u1, std::vector<double>& u3, std::size_t column,
+                          std::size_t n_columns) const;
+    void impose_source(Vector& v, double value) const;
+
+    const Scene& scene_;
+    MPI_Comm comm_;
+    int threads_;
+    int degree_;
+    MeshSize mesh_;
+    double h_;
+    dl::parallel::distributed::Triangulation<2> tria_;
+    dl::FESystem<2> fe_;
+    dl::DoFHandler<2> dof_handler_;
+    dl::MappingQ<2> mapping_;
+    dl::AffineConstraints<double> constraints_;
+    dl::MatrixFree<2, double> matrix_free_;
+    std::unique_ptr<ElasticOperator> op_;
+    Vector u_, u_prev_, ku_, mass_, inv_mass_, load_;
+    bool traction_ = false;
+    std::vector<unsigned> source_dofs_;  // local indices of the owned patch u3 DoFs
+    std::vector<double> source_weight_;  // profile(x1) at each
+    // Owned cells by their (i1, i3) position on the Cartesian mesh, and their DoFs.
+    std::vector<int> cell_slot_;         // n1 * n3, -1 if not owned here
+    std::vector<unsigned> cell_dofs_;    // [slot][component][scalar shape], local vector indices
+    std::vector<dl::Point<2>> slot_origin_;
+    PointSampler receivers_;
+};
+
+void ElasticWaveProblem::setup() {
+    dl::MultithreadInfo::set_thread_limit(static_cast<unsigned>(threads_));
+    // Cells of size h on [0, W] x [0, H] (x = x1, y = x3 = depth); colorize gives the top face
+    // x3 = 0 the boundary id 2.
+    dl::GridGenerator::subdivided_hyper_rectangle(tria_, {mesh_.n1, mesh_.n3}, dl::Point<2>(0.0, 0.0),
+                                                  dl::Point<2>(scene_.width, scene_.height), true);
+    dof_handler_.distribute_dofs(fe_);
+
+    dl::IndexSet relevant;
+    dl::DoFTools::extract_locally_relevant_dofs(dof_handler_, relevant);
+    // No constraints at all: the faces are free and the patch DoFs are overwritten after each
+    // update (MatrixFree only handles homogeneous constraints, formulation.md §4).
+    constraints_.reinit(relevant);
+    constraints_.close();
+
+    typename dl::MatrixFree<2, double>::AdditionalData data;
+    data.tasks_parallel_scheme = dl::MatrixFree<2, double>::AdditionalData::partition_partition;
+    data.mapping_update_flags = dl::update_gradients | dl::update_JxW_values;
+    matrix_free_.reinit(mapping_, dof_handler_, constraints_, dl::QGaussLobatto<1>(degree_ + 1), data);
+
+    const Material& m = scene_.material;
+    op_ = make_elastic_operator(degree_, matrix_free_, orthotropic_stiffness(m.C11, m.C13, m.C33, m.C55));
+    for (Vector* v : {&u_, &u_prev_, &ku_, &mass_, &inv_mass_, &load_}) matrix_free_.initialize_dof_vector(*v);
+    op_->lumped_mass(mass_, m.rho);
+    {
+        auto mo = owned(mass_);
+        auto io = owned(inv_mass_);
+        for (std::size_t i = 0; i < mo.size(); ++i) io[i] = 1.0 / mo[i];
+    }
+    setup_cell_table();
+    setup_source();
+    std::vector<double> rx1, rx3;
+    for (const Receiver& r : scene_.receivers) rx1.push_back(r.x1), rx3.push_back(r.x3);
+    receivers_ = make_sampler(rx1, rx3);
+}
+
+void ElasticWaveProblem::setup_cell_table() {
+    const auto& part = *u_.get_partitioner();
+    const unsigned ns = fe_.base_element(0).dofs_per_cell;
+    cell_slot_.assign(static_cast<std::size_t>(mesh_.n1) * mesh_.n3, -1);
+    std::vector<dl::types::global_dof_index> dofs(fe_.dofs_per_cell);
+    for (const auto& cell : dof_handler_.active_cell_iterators()) {
+        if (!cell->is_locally_owned()) continue;
+        const dl::Point<2> c = cell->center();
+        const auto i1 = static_cast<std::size_t>(std::floor(c[0] / h_));
+        const auto i3 = static_cast<std::size_t>(std::floor(c[1] / h_));
+        const int slot = static_cast<int>(slot_origin_.size());
+        cell_slot_[i3 * mesh_.n1 + i1] = slot;
+        slot_origin_.push_back(cell->vertex(0));
+        cell->get_dof_indices(dofs);
+        const std::size_t base = cell_dofs_.size();
+        cell_dofs_.resize(base + 2 * ns);
+        for (unsigned i = 0; i < fe_.dofs_per_cell; ++i) {
+            const auto [comp, j] = fe_.system_to_component_index(i);
+            cell_dofs_[base + comp * ns + j] = part.global_to_local(dofs[i]);
+        }
+    }
+}
+
+PointSampler ElasticWaveProblem::make_sampler(const std::vector<double>& x1,
+                                              const std::vector<double>& x3) const {
+    const auto& fe_q = fe_.base_element(0);
+    PointSampler s;
+    s.n_shape = fe_q.dofs_per_cell;
+    s.slot.assign(x1.size(), -1);
+    s.weights.assign(x1.size() * s.n_shape, 0.0);
+    for (std::size_t k = 0; k < x1.size(); ++k) {
+        // The Cartesian mesh locates the cell directly; a point on a face belongs to the cell
+        // after it (the last cell at the far faces).
+        const auto i1 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor(x1[k] / h_)), 0, mesh_.n1 - 1));
+        const auto i3 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor(x3[k] / h_)), 0, mesh_.n3 - 1));
+        const int slot = cell_slot_[i3 * mesh_.n1 + i1];
+        if (slot < 0) continue;
+        const dl::Point<2>& o = slot_origin_[static_cast<std::size_t>(slot)];
+        const dl::Point<2> ref(std::clamp((x1[k] - o[0]) / h_, 0.0, 1.0),
+                               std::clamp((x3[k] - o[1]) / h_, 0.0, 1.0));
+        s.slot[k] = slot;
+        for (std::size_t j = 0; j < s.n_shape; ++j)
+            s.weights[k * s.n_shape + j] = fe_q.shape_value(static_cast<unsigned>(j), ref);
+    }
+    return s;
+}
+
+void ElasticWaveProblem::setup_source() {
+    traction_ = scene_.source.kind == SourceKind::traction;
+    const auto& fe_q = fe_.base_element(0);
+    const auto& unit = fe_q.get_unit_support_points();
+    const dl::IndexSet& own = dof_handler_.locally_owned_dofs();
+    const auto& part = *u_.get_partitioner();
+    std::vector<dl::types::global_dof_index> dofs(fe_.dofs_per_cell);
+    if (!traction_) {
+        // Displacement source (S15): the u3 DoFs at the support points on the patch of the top
+        // face, weighted by the profile; the owner of each overwrites it.
+        std::vector<std::pair<dl::types::global_dof_index, double>> found;
+        for (const auto& cell : dof_handler_.active_cell_iterators()) {
+            if (!cell->is_locally_owned() || !cell->at_boundary()) continue;
+            cell->get_dof_indices(dofs);
+            const dl::Point<2> o = cell->vertex(0);
+            for (unsigned i = 0; i < fe_.dofs_per_cell; ++i) {
+                const auto [comp, j] = fe_.system_to_component_index(i);
+                const double x1 = o[0] + h_ * unit[j][0];
+                const double x3 = o[1] + h_ * unit[j][1];
+                if (comp != 1 || x3 > 1e-9 * h_ || !scene_.source.on_patch(x1) || !own.is_element(dofs[i]))
+                    continue;
+                found.emplace_back(dofs[i], scene_.source.profile_at(x1));
+            }
+        }
+        std::sort(found.begin(), found.end());
+        found.erase(std::unique(found.begin(), found.end(),
+                                [](const auto& a, const auto& b) { return a.first == b.first; }),
+                    found.end());
+        for (const auto& [g, w] : found) {
+            source_dofs_.push_back(part.global_to_local(g));
+            source_weight_.push_back(w);
+        }
+        return;
+    }
+    // Traction source: sigma33(x1, 0, t) = -p(t) profile(x1) on the patch. The outward normal of
+    // the top face is -e3, so the traction sigma.n = +p e3 pushes into the body; its load vector
+    // is g_i = int_patch phi_i^(3) profile dx1, and f(t) = p(t) g. The patch edges are faces, so the
+    // integrand is smooth on every face and Gauss(p+2) integrates it accurately.
+    dl::QGauss<1> qf(degree_ + 2);
+    dl::FEFaceValues<2> fv(mapping_, fe_, qf, dl::update_values | dl::update_quadrature_points | dl::update_JxW_values);
+    dl::Vector<double> local(fe_.dofs_per_cell);
+    load_ = 0.0;
+    for (const auto& cell : dof_handler_.active_cell_iterators()) {
+        if (!cell->is_locally_owned() || !cell->at_boundary()) continue;
+        for (const unsigned f : cell->face_indices()) {
+            if (!cell->face(f)->at_boundary() || cell->face(f)->boundary_id() != 2) continue;
+            fv.reinit(cell, f);
+            local = 0.0;
+            for (unsigned q = 0; q < qf.size(); ++q) {
+                const double w = scene_.source.profile_at(fv.quadrature_point(q)[0]) * fv.JxW(q);
+                if (w == 0.0) continue;
+                for (unsigned i = 0; i < fe_.dofs_per_cell; ++i)
+                    local[i] += fv.shape_value_component(i, q, 1) * w;
+            }
+            cell->get_dof_indices(dofs);
+            for (unsigned i = 0; i < fe_.dofs_per_cell; ++i)
+                if (local[i] != 0.0) load_(dofs[i]) += local[i];
+        }
+    }
+    load_.compress(dl::VectorOperation::add);
+}
+
+void ElasticWaveProblem::fill_hashed(Vector& v) const {
+    const auto& unit = fe_.base_element(0).get_unit_support_points();
+    const dl::IndexSet& own = dof_handler_.locally_owned_dofs();
+    std::vector<dl::types::global_dof_index> dofs(fe_.dofs_per_cell);
+    v = 0.0;
+    for (const auto& cell : dof_handler_.active_cell_iterators()) {
+        if (!cell->is_locally_owned()) continue;
+        cell->get_dof_indices(dofs);
+        const dl::Point<2> o = cell->vertex(0);
+        for (unsigned i = 0; i < fe_.dofs_per_cell; ++i) {
+            if (!own.is_element(dofs[i])) continue;
+            const auto [comp, j] = fe_.system_to_component_index(i);
+            v(dofs[i]) = hashed_unit(o[0] + h_ * unit[j][0], o[1] + h_ * unit[j][1], comp);
+        }
+    }
+}
+
+void ElasticWaveProblem::impose_source(Vector& v, double value) const {
+    for (std::size_t k = 0; k < source_dofs_.size(); ++k)
+        v.local_element(source_dofs_[k]) = value * source_weight_[k];
+}
+
+StableDt ElasticWaveProblem::estimate_stable_dt() const {
+    // Power iteration on A = M^-1 K with the patch's u3 DoFs held at zero (the operator the time
+    // loop advances), in the M inner product where A is self-adjoint, exactly as
+    // wave::estimate_stable_dt does; written here against distributed vectors because that
+    // function's std::span interface has no global dot product.
+    const PowerIterationOptions o;
+    Vector x, y;
+    matrix_free_.initialize_dof_vector(x);
+    matrix_free_.initialize_dof_vector(y);
+    fill_hashed(x);
+    impose_source(x, 0.0);
+    auto mdot = [&](const Vector& a, const Vector& b) {
+        const auto m = owned(mass_);
+        const auto pa = owned(a), pb = owned(b);
+        double s = 0.0;
+        for (std::size_t i = 0; i < m.size(); ++i) s += m[i] * pa[i] * pb[i];
+        return dl::Utilities::MPI::sum(s, comm_);
+    };
+    double norm = std::sqrt(mdot(x, x));
+    x *= 1.0 / norm;
+    std::vector<double> history;
+    StableDt r;
+    double lambda = 0.0;
+    int it = 0;
+    for (; it < o.max_iterations; ++it) {
+        op_->vmult(y, x);
+        y.scale(inv_mass_);
+        impose_source(y, 0.0);
+        lambda = mdot(x, y);
+        history.push_back(lambda);
+        norm = std::sqrt(mdot(y, y));
+        if (!(norm > 0.0) || !std::isfinite(norm)) break;
+        x.equ(1.0 / norm, y);
+        if (it >= o.min_iterations && it >= 10) {
+            const double before = history[history.size() - 11];
+            r.rel_change = std::abs(lambda - before) / std::abs(lambda);
+            if (r.rel_change < o.tolerance) {
+                ++it;
+                break;
+            }
+        }
+    }
+    if (!(lambda > 0.0) || !std::isfinite(lambda))
+        throw std::runtime_error("fem: the stiffness operator has no positive spectrum");
+    r.lambda_max = lambda;
+    r.omega_max = std::sqrt(lambda);
+    r.dt_limit = 2.0 / r.omega_max;
+    r.safety = o.safety;
+    r.dt_max = o.safety * r.dt_limit;
+    r.iterations = it;
+    return r;
+}
+
+StepSums ElasticWaveProblem::advance(double t, double dt) {
+    op_->vmult(ku_, u_);
+    const TimeFunction& tf = scene_.source.time_function;
+    StepSums e = central_difference_update(
+        owned(u_), owned(ku_), owned(mass_), owned(inv_mass_),
+        traction_ ? owned(load_) : std::span<const double>{}, traction_ ? tf.value(t) : 0.0, dt,
+        owned(u_prev_), threads_);
+    if (!traction_) {
+        // The patch's u3 DoFs follow s(t) profile(x1): overwrite the computed u^{n+1} and
+        // replace their kinetic energy with that of the prescribed motion.
+        const double before = tf.value(t - dt), after = tf.value(t + dt);
+        const double kin = 0.125 / (dt * dt);
+        for (std::size_t k = 0; k < source_dofs_.size(); ++k) {
+            const unsigned i = source_dofs_[k];
+            const double w = source_weight_[k], m = mass_.local_element(i);
+            const double computed = u_prev_.local_element(i);
+            const double next = after * w, prev = before * w;
+            e.kinetic += kin * m * ((next - prev) * (next - prev) - (computed - prev) * (computed - prev));
+            u_prev_.local_element(i) = next;
+        }
+    }
+    u_.swap(u_prev_);
+    u_.update_ghost_values();
+    return e;
+}
+
+void ElasticWaveProblem::sample_receivers(std::vector<double>& u1, std::vector<double>& u3,
+                                          std::size_t column, std::size_t n_columns) const {
+    for (std::size_t k = 0; k < receivers_.slot.size(); ++k)
+        receivers_.evaluate(k, u_, cell_dofs_, u1[k * n_columns + column], u3[k * n_columns + column]);
+}
+
+Results ElasticWaveProblem::run(const RunContext& ctx, const RunOptions& options) {
+    using Clock = std::chrono::steady_clock;
+    const auto t0 = Clock::now();
+    const bool root = dl::Utilities::MPI::this_mpi_process(comm_) == 0;
+    setup();
+    const StableDt sdt = estimate_stable_dt();
+    TimePlan plan;
+    if (options.dt_override > 0.0) {
+        plan.n_steps = static_cast<std::int64_t>(std::ceil(scene_.time.end / options.dt_override - 1e-9));
+        plan.dt = scene_.time.end / static_cast<double>(plan.n_steps);
+        for (double t : scene_.snapshots.times)
+            plan.snapshot_steps.push_back(static_cast<std::int64_t>(std::llround(t / plan.dt)));
+    } else {
+        plan = plan_time_steps(sdt.dt_max, scene_.time.courant, scene_.time.end, scene_.snapshots.times);
+    }
+    if (plan.dt > sdt.dt_limit && !ctx.force)
+        throw BadInput("--courant: dt = " + fmt(plan.dt) + " s is above the predicted stability limit " +
+                       fmt(sdt.dt_limit) + " s; add --force to run it");
+    const double dt = plan.dt;
+    const std::int64_t n_steps = plan.n_steps;
+
+    // Snapshot sampling on the common grid, set up once.
+    const SnapshotGrid grid = make_snapshot_grid(scene_);
+    PointSampler snap;
+    if (!scene_.snapshots.times.empty()) {
+        std::vector<double> px1, px3;
+        for (double z : grid.x3)
+            for (double x : grid.x1) px1.push_back(x), px3.push_back(z);
+        snap = make_sampler(px1, px3);
+    }
+
+    // At rest; the patch at s(0) (and s(-dt) before it).
+    const TimeFunction& tf = scene_.source.time_function;
+    u_ = 0.0;
+    u_prev_ = 0.0;
+    if (!traction_) {
+        impose_source(u_, tf.value(0.0));
+        impose_source(u_prev_, tf.value(-dt));
+    }
+    u_.update_ghost_values();
+
+    const int rint = std::max(1, scene_.output.receiver_interval);
+    const int eint = std::max(1, scene_.output.energy_interval);
+    const std::size_t n_samples = static_cast<std::size_t>(n_steps / rint) + 1;
+    const std::size_t n_rec = scene_.receivers.size();
+    std::vector<double> r1(n_rec * n_samples, 0.0), r3(n_rec * n_samples, 0.0);
+    std::vector<double> times(n_samples);
+    Results res;
+    res.method = "fem";
+    res.snapshot_x1 = grid.x1;
+    res.snapshot_x3 = grid.x3;
+    const std::size_t n_points = grid.x1.size() * grid.x3.size();
+    for (std::size_t k = 0; k < scene_.snapshots.times.size(); ++k)
+        res.snapshots.push_back({static_cast<double>(plan.snapshot_steps[k]) * dt,
+                                 std::vector<double>(n_points, 0.0), std::vector<double>(n_points, 0.0)});
+    if (scene_.output.energy) {
+        const std::size_t ne = static_cast<std::size_t>(n_steps / eint) + 1;
+        res.energy.t.reserve(ne);
+        res.energy.kinetic.reserve(ne);
+        res.energy.strain.reserve(ne);
+    }
+
+    BlowUpMonitor monitor(tf.support_end());
+    Progress progress("fem", n_steps, scene_.time.end, ctx.quiet || !root);
+    const auto t_loop = Clock::now();
+    std::size_t column = 0;
+    for (std::int64_t n = 0; n <= n_steps; ++n) {
+        const double t = static_cast<double>(n) * dt;
+        if (n % rint == 0) {
+            times[column] = t;
+            sample_receivers(r1, r3, column, n_samples);
+            ++column;
+        }
+        for (std::size_t k = 0; k < plan.snapshot_steps.size(); ++k)
+            if (plan.snapshot_steps[k] == n)
+                for (std::size_t j = 0; j < n_points; ++j)
+                    snap.evaluate(j, u_, cell_dofs_, res.snapshots[k].u1[j], res.snapshots[k].u3[j]);
+        if (n == n_steps) {
+            double stop = interrupt_requested() ? 1.0 : 0.0;
+            if (dl::Utilities::MPI::max(stop, comm_) > 0.0) throw Interrupted();
+            break;
+        }
+        const StepSums local = advance(t, dt);
+        // One reduction per step: the energy for the monitor and the interrupt flag, so that
+        // every rank stops at the same step with the same exit code.
+        double sums[3] = {local.strain, local.kinetic, interrupt_requested() ? 1.0 : 0.0};
+        MPI_Allreduce(MPI_IN_PLACE, sums, 3, MPI_DOUBLE, MPI_SUM, comm_);
+        if (sums[2] > 0.0) throw Interrupted();
+        if (scene_.output.energy && n % eint == 0) {
+            res.energy.t.push_back(t);
+            res.energy.kinetic.push_back(sums[1]);
+            res.energy.strain.push_back(sums[0]);
+        }
+        monitor.check(n, t, sums[0] + sums[1]);
+        progress.update(n + 1, t + dt);
+    }
+    progress.finish();
+    const double loop_s = std::chrono::duration<double>(Clock::now() - t_loop).count();
+
+    sum_over_ranks(r1, comm_);
+    sum_over_ranks(r3, comm_);
+    for (Snapshot& s : res.snapshots) {
+        sum_over_ranks(s.u1, comm_);
+        sum_over_ranks(s.u3, comm_);
+    }
+    for (std::size_t k = 0; k < n_rec; ++k) {
+        ReceiverTrace tr;
+        tr.name = scene_.receivers[k].name;
+        tr.t = times;
+        tr.u1.assign(r1.begin() + static_cast<long>(k * n_samples), r1.begin() + static_cast<long>((k + 1) * n_samples));
+        tr.u3.assign(r3.begin() + static_cast<long>(k * n_samples), r3.begin() + static_cast<long>((k + 1) * n_samples));
+        res.receivers.push_back(std::move(tr));
+    }
+    const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double setup_s = std::chrono::duration<double>(t_loop - t0).count();
+    const auto ranks = static_cast<std::int64_t>(dl::Utilities::MPI::n_mpi_processes(comm_));
+    res.set("spacing", h_);
+    res.set("dt", dt);
+    res.set("n_steps", n_steps);
+    res.set("stable_dt", sdt.dt_max);
+    res.set("courant", dt / sdt.dt_max);
+    res.set("wall_time_s", wall);
+    res.set("setup_time_s", setup_s);
+    res.set("threads", static_cast<std::int64_t>(threads_));
+    res.set("n_unknowns", static_cast<std::int64_t>(dof_handler_.n_dofs()));
+    res.set("degree", static_cast<std::int64_t>(degree_));
+    res.set("cell_size", h_);
+    res.set("n_cells", static_cast<std::int64_t>(tria_.n_global_active_cells()));
+    res.set("mpi_ranks", ranks);
+    res.set("stable_dt_limit", sdt.dt_limit);
+    res.set("stable_dt_safety", sdt.safety);
+    res.set("lambda_max", sdt.lambda_max);
+    res.set("power_iterations", static_cast<std::int64_t>(sdt.iterations));
+    res.set("quadrature", std::string("gauss_lobatto"));
+    res.set("dof_updates_per_s", loop_s > 0.0 ? static_cast<double>(dof_handler_.n_dofs()) *
+                                                    static_cast<double>(n_steps) / loop_s
+                                              : 0.0);
+    return res;
+}
+
+void ElasticWaveProblem::assemble_sparse(dl::SparsityPattern& pattern,
+                                         dl::SparseMatrix<double>& matrix) const {
+    if (dl::Utilities::MPI::n_mpi_processes(comm_) != 1)
+        throw std::runtime_error("fem: the sparse stiffness is assembled on one rank only");
+    // The same bilinear form on the same Gauss-Lobatto points as the matrix-free kernel.
+    dl::DynamicSparsityPattern dsp(dof_handler_.n_dofs());
+    dl::DoFTools::make_sparsity_pattern(dof_handler_, dsp, constraints_, false);
+    pattern.copy_from(dsp);
+    matrix.reinit(pattern);
+    const Material& m = scene_.material;
+    const dl::SymmetricTensor<4, 2> c = orthotropic_stiffness(m.C11, m.C13, m.C33, m.C55);
+    dl::QGaussLobatto<2> q(degree_ + 1);
+    dl::FEValues<2> fv(mapping_, fe_, q, dl::update_gradients | dl::update_JxW_values);
+    const dl::FEValuesExtractors::Vector disp(0);
+    const unsigned nd = fe_.dofs_per_cell;
+    dl::FullMatrix<double> local(nd, nd);
+    std::vector<dl::types::global_dof_index> dofs(nd);
+    std::vector<dl::SymmetricTensor<2, 2>> eps(nd);
+    for (const auto& cell : dof_handler_.active_cell_iterators()) {
+        fv.reinit(cell);
+        local = 0.0;
+        for (unsigned qp = 0; qp < q.size(); ++qp) {
+            for (unsigned i = 0; i < nd; ++i) eps[i] = fv[disp].symmetric_gradient(i, qp);
+            for (unsigned j = 0; j < nd; ++j) {
+                const dl::SymmetricTensor<2, 2> sigma = c * eps[j];
+                for (unsigned i = 0; i < nd; ++i) local(i, j) += (eps[i] * sigma) * fv.JxW(qp);
+            }
+        }
+        cell->get_dof_indices(dofs);
+        constraints_.distribute_local_to_global(local, dofs, matrix);
+    }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Entry points
+
+Results run(const Scene& scene, const RunContext& ctx, const RunOptions& options) {
+    ElasticWaveProblem problem(scene, ctx.threads);
+    return problem.run(ctx, options);
+}
+
+StableDt stable_dt(const Scene& scene, int threads) {
+    ElasticWaveProblem problem(scene, threads);
+    problem.setup();
+    return problem.estimate_stable_dt();
+}
+
+OperatorComparison compare_matrix_free_with_sparse(const Scene& scene) {
+    ElasticWaveProblem problem(scene, 1);
+    problem.setup();
+    dl::SparsityPattern pattern;
+    dl::SparseMatrix<double> matrix;
+    problem.assemble_sparse(pattern, matrix);
+    Vector x, y;
+    problem.matrix_free().initialize_dof_vector(x);
+    problem.matrix_free().initialize_dof_vector(y);
+    problem.fill_hashed(x);
+    problem.op().vmult(y, x);
+    dl::Vector<double> xs(problem.n_dofs()), ys(problem.n_dofs());
+    for (std::size_t i = 0; i < problem.n_dofs(); ++i) xs[i] = x[i];
+    matrix.vmult(ys, xs);
+    OperatorComparison r;
+    r.n_dofs = problem.n_dofs();
+    for (std::size_t i = 0; i < problem.n_dofs(); ++i) {
+        r.max_abs_difference = std::max(r.max_abs_difference, std::abs(y[i] - ys[i]));
+        r.max_abs_value = std::max(r.max_abs_value, std::abs(y[i]));
+    }
+    r.relative = r.max_abs_difference / r.max_abs_value;
+    return r;
+}
+
+struct StepBenchmark::Impl {
+    Impl(const Scene& scene, Stiffness s, int threads)
+        : problem(scene, threads), stiffness(s), threads(std::max(1, threads)) {
+        problem.setup();
+        // A fixed, stable step: half the Courant-Friedrichs-Lewy-like bound h / (c p^2); the
+        // benchmark measures the cost of a step, not its accuracy.
+        const double p = scene.fem.degree;
+        dt_ = 0.5 * scene.fem.cell_size / (scene.material.c_max() * p * p);
+        problem.matrix_free().initialize_dof_vector(u);
+        problem.matrix_free().initialize_dof_vector(prev);
+        problem.matrix_free().initialize_dof_vector(ku);
+        problem.fill_hashed(u);
+        u *= 1e-9;
+        prev = u;
+        u.update_ghost_values();
+        if (stiffness == Stiffness::sparse) {
+            problem.assemble_sparse(pattern, matrix);
+            const std::size_t n = problem.n_dofs();
+            us.reinit(n), prevs.reinit(n), kus.reinit(n), ms.reinit(n), ims.reinit(n);
+            for (std::size_t i = 0; i < n; ++i) {
+                us[i] = u[i];
+                prevs[i] = prev[i];
+                ms[i] = problem.mass()[i];
+                ims[i] = problem.inv_mass()[i];
+            }
+        }
+    }
+    void step() {
+        if (stiffness == Stiffness::matrix_free) {
+            problem.op().vmult(ku, u);
+            last = central_difference_update(owned(u), owned(ku), owned(problem.mass()),
+                                             owned(problem.inv_mass()), {}, 0.0, dt_, owned(prev), threads);
+            u.swap(prev);
+            u.update_ghost_values();
+        } else {
+            matrix.vmult(kus, us);
+            const std::size_t n = us.size();
+            last = central_difference_update({us.begin(), n}, {kus.begin(), n}, {ms.begin(), n},
+                                             {ims.begin(), n}, {}, 0.0, dt_, {prevs.begin(), n}, threads);
+            us.swap(prevs);
+        }
+    }
+    ElasticWaveProblem problem;
+    Stiffness stiffness;
+    int threads;
+    double dt_ = 0.0;
+    Vector u, prev, ku;
+    dl::SparsityPattern pattern;
+    dl::SparseMatrix<double> matrix;
+    dl::Vector<double> us, prevs, kus, ms, ims;
+    StepSums last;
+};
+
+StepBenchmark::StepBenchmark(const Scene& scene, Stiffness stiffness, int threads)
+    : impl_(std::make_unique<Impl>(scene, stiffness, threads)) {}
+StepBenchmark::~StepBenchmark() = default;
+void StepBenchmark::step() { impl_->step(); }
+std::size_t StepBenchmark::n_dofs() const { return impl_->problem.n_dofs(); }
+double StepBenchmark::dt() const { return impl_->dt_; }
+double StepBenchmark::checksum() const { return impl_->last.strain + impl_->last.kinetic; }
+
+}  // namespace wave::fem
