@@ -36,3 +36,14 @@ foreach(solver efit mps fem)
     add_subdirectory(${solver})
   endif()
 endforeach()
+
+# The scene parser under libFuzzer (clang + libclang-rt-14-dev; ./suite test installs them).
+find_program(WAVE_CLANGXX NAMES clang++-14 clang++)
+if(WAVE_CLANGXX)
+  add_test(NAME fuzz.scene_parser
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${WAVE_CLANGXX}
+                   ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz 60)
+  set_tests_properties(fuzz.scene_parser PROPERTIES TIMEOUT 600 LABELS fuzz)
+else()
+  message(WARNING "clang++ not found: the scene-parser fuzz test is not registered (apt-get install clang libclang-rt-14-dev)")
+endif()

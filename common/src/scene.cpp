@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <initializer_list>
 #include <numbers>
@@ -175,13 +176,33 @@ bool Source::on_patch(double x1) const {
 }
 
 Scene parse_scene_string(const std::string& text, const std::string& label) {
+    // Scene files are plain ASCII. toml++ 3.3.0 (Debian 12) reaches __builtin_unreachable in its
+    // non-ASCII whitespace test for code points such as U+00A1..U+0499 (found by the fuzz test in
+    // tests/fuzz/): undefined behaviour in the release library, so such input never reaches it.
+    std::size_t line = 1;
+    for (unsigned char c : text) {
+        if (c == '\n') ++line;
+        if (c >= 0x80)
+            throw SceneError(label + ": line " + std::to_string(line) +
+                             ": non-ASCII character (scene files must be plain ASCII)");
+    }
     toml::table root;
     try {
         root = toml::parse(text, label);
     } catch (const toml::parse_error& e) {
         std::ostringstream s;
-        s << label << ": line " << e.source().begin.line << ": malformed TOML: "
-          << e.description();
+        s << label << ": line " << e.source().begin.line << ": malformed TOML: ";
+        // toml++ quotes the offending character, which may be a newline or another control
+        // character: escape them so the message stays one line.
+        for (char c : e.description()) {
+            if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+                char esc[8];
+                std::snprintf(esc, sizeof esc, "\\x%02x", static_cast<unsigned char>(c));
+                s << esc;
+            } else {
+                s << c;
+            }
+        }
         throw SceneError(s.str());
     }
     Reader r(label);
