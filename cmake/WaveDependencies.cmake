@@ -54,12 +54,3 @@ if(WAVE_WITH_BENCHMARKS)
     wave_missing("Google Benchmark" "libbenchmark-dev")
   endif()
 endif()
-
-# The version baked into every results file (and into the harness's cache keys).
-execute_process(COMMAND git describe --always --dirty --tags
-                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE WAVE_SUITE_VERSION OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET RESULT_VARIABLE _git_rc)
-if(NOT _git_rc EQUAL 0 OR WAVE_SUITE_VERSION STREQUAL "")
-  set(WAVE_SUITE_VERSION "${PROJECT_VERSION}-unknown")
-endif()

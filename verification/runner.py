@@ -1,8 +1,8 @@
 """Run the solvers through their command lines, with a cache of results files.
 
 A run is keyed by the scene text, the settings (spacing, end time, courant, extra arguments) and
-the solver's version -- the sha256 of its executable, which changes whenever its code does -- so
-a rerun with nothing changed only reads files.
+the solver's version -- a content hash of the solver's sources and common/ -- so a rerun with
+nothing changed only reads files.
 """
 from __future__ import annotations
 
@@ -90,16 +90,28 @@ class RunSpec:
         return cmd
 
 
-_binary_hashes: dict[Path, str] = {}
+SOLVER_SOURCES = {"mps": "mps", "efit": "efit_reference", "fem": "fem_reference"}
+SHARED_SOURCES = ("common", "cmake", "CMakeLists.txt")
+_source_hashes: dict[str, str] = {}
 
 
 def solver_version(method: str) -> str:
+    """Content hash of the sources that make the solver (its folder, common/, the build files).
+    Content, not commit: a commit elsewhere (a README, the harness) keeps the cache valid, any
+    change to the solver's code invalidates it. ./suite builds before the harness runs."""
     exe = build_dir() / "bin" / f"{method}_solver"
     if not exe.exists():
         raise FileNotFoundError(f"{exe} is not built (./suite build)")
-    if exe not in _binary_hashes:
-        _binary_hashes[exe] = hashlib.sha256(exe.read_bytes()).hexdigest()[:16]
-    return _binary_hashes[exe]
+    if method not in _source_hashes:
+        h = hashlib.sha256()
+        for top in (SOLVER_SOURCES[method], *SHARED_SOURCES):
+            p = ROOT / top
+            files = sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
+            for f in files:
+                h.update(str(f.relative_to(ROOT)).encode())
+                h.update(f.read_bytes())
+        _source_hashes[method] = h.hexdigest()[:16]
+    return _source_hashes[method]
 
 
 def cache_key(spec: RunSpec) -> str:
