@@ -15,7 +15,10 @@ dealii::SymmetricTensor<4, 2> orthotropic_stiffness(double c11, double c13, doub
                                                     double c55) {
     dealii::SymmetricTensor<4, 2> c;
     c[0][0][0][0] = c11;
-    c[0][0][1][1] = c13;  // symmetric storage also sets C1100
+    // SymmetricTensor stores only the minor symmetries (ij)(kl); the major symmetry
+    // C0011 = C1100, which makes K symmetric, is set by hand.
+    c[0][0][1][1] = c13;
+    c[1][1][0][0] = c13;
     c[1][1][1][1] = c33;
     c[0][1][0][1] = c55;  // and C0110 = C1001 = C1010: sigma01 = 2 C55 eps01
     return c;

@@ -692,6 +692,13 @@ OperatorComparison compare_matrix_free_with_sparse(const Scene& scene) {
         r.max_abs_value = std::max(r.max_abs_value, std::abs(y[i]));
     }
     r.relative = r.max_abs_difference / r.max_abs_value;
+    // A second vector: x with its entries reversed in position (still partition-independent).
+    Vector z, kz;
+    problem.matrix_free().initialize_dof_vector(z);
+    problem.matrix_free().initialize_dof_vector(kz);
+    for (std::size_t i = 0; i < problem.n_dofs(); ++i) z[i] = x[problem.n_dofs() - 1 - i];
+    problem.op().vmult(kz, z);
+    r.asymmetry = std::abs(x * kz - z * y) / (x.l2_norm() * kz.l2_norm());
     return r;
 }
 

@@ -68,6 +68,8 @@ struct OperatorComparison {
     double max_abs_difference = 0.0;
     double max_abs_value = 0.0;  // of the matrix-free K u
     double relative = 0.0;       // max_abs_difference / max_abs_value
+    // |x.Ky - y.Kx| / (|x| |Ky|) for two random vectors: K is symmetric.
+    double asymmetry = 0.0;
 };
 [[nodiscard]] OperatorComparison compare_matrix_free_with_sparse(const Scene& scene);
 
