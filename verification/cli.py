@@ -12,6 +12,8 @@ def main(argv=None) -> int:
     r.add_argument("--scene", dest="scenes", action="append", help="only this scene (repeatable)")
     r.add_argument("--threads", type=int, default=None)
     r.add_argument("--quiet", action="store_true", help="no solver progress lines")
+    r.add_argument("--ci", action="store_true", help="the coarse CI scenes instead of the full ones")
+    r.add_argument("--out", default=None, help="output folder (default report/)")
 
     g = sub.add_parser("regress", help="the CI regression check against stored baselines")
     g.add_argument("--update", action="store_true", help="rewrite the baselines and say what moved")
@@ -26,6 +28,9 @@ def main(argv=None) -> int:
     c.add_argument("--threads", type=int, default=None)
     c.add_argument("--quiet", action="store_true")
 
+    b = sub.add_parser("bench", help="kernel benchmarks of the three solvers -> results/bench.json")
+    b.add_argument("--min-time", type=float, default=None, help="Google Benchmark min time (s)")
+
     args = p.parse_args(argv)
     if args.command == "report":
         from verification import report
@@ -36,4 +41,7 @@ def main(argv=None) -> int:
     if args.command == "convergence":
         from verification import convergence
         return convergence.main(args)
+    if args.command == "bench":
+        from verification import bench
+        return bench.main(args)
     return 2

@@ -15,6 +15,11 @@ REPORT_SCENES = {
     "steel_plate": "scenes/steel_plate.toml",
     "cfrp_plate": "scenes/cfrp_plate.toml",
 }
+# The same report on the coarse CI scenes (`report --ci`): what the browser test opens.
+CI_REPORT_SCENES = {
+    "steel_plate_ci": "scenes/steel_plate_ci.toml",
+    "cfrp_plate_ci": "scenes/cfrp_plate_ci.toml",
+}
 REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
 
 REFERENCE_REFINEMENT = 2  # reference and cross-check spacing = scene spacing / this

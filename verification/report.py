@@ -201,12 +201,24 @@ table{border-collapse:collapse;font-size:12px;margin:0.5em 0}td,th{border:1px so
 img{max-width:100%;display:block;margin:0.5em 0}.note{color:#a00}"""
 
 
+# Records on <body> how many figures the browser loaded (read by the headless-Chromium test).
+IMAGE_CHECK = """<script>window.addEventListener('load', () => {
+  const im = Array.from(document.images);
+  document.body.setAttribute('data-images', im.length);
+  document.body.setAttribute('data-images-loaded', im.filter(i => i.complete && i.naturalWidth > 0).length);
+});</script>"""
+
+
 def main(args) -> int:
-    out_dir = ROOT / "report"
-    out_dir.mkdir(exist_ok=True)
+    out_dir = Path(args.out) if args.out else ROOT / "report"
+    out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     notes: list[str] = []
-    scenes = {k: v for k, v in config.REPORT_SCENES.items() if not args.scenes or k in args.scenes}
+    all_scenes = config.CI_REPORT_SCENES if args.ci else config.REPORT_SCENES
+    unknown = [s for s in (args.scenes or []) if s not in all_scenes]
+    if unknown:
+        raise SystemExit(f"report: --scene: unknown {unknown}; known: {list(all_scenes)}")
+    scenes = {k: v for k, v in all_scenes.items() if not args.scenes or k in args.scenes}
     counter = {"n": 0}
     total = len(scenes) * 5
 
@@ -232,7 +244,7 @@ def main(args) -> int:
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     (out_dir / "index.html").write_text(
         f"<!doctype html><html><head><meta charset='utf-8'><title>Verification report</title>"
-        f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>")
+        f"<style>{CSS}</style>{IMAGE_CHECK}</head><body>{''.join(body)}</body></html>")
     print(f"[report] wrote {out_dir / 'index.html'} and summary.json in "
           f"{summary['report_wall_time_s']:.0f} s", file=sys.stderr)
     for n in notes:

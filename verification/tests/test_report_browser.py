@@ -1,0 +1,58 @@
+"""The report on the coarse CI scenes, written by the real harness and opened in a real browser
+(Debian's headless Chromium): every figure must load, and summary.json must carry the contract's
+keys."""
+import json
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from verification.tests.conftest import ROOT
+
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--virtual-time-budget=15000", "--dump-dom"]
+
+
+@pytest.fixture(scope="module")
+def ci_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    proc = subprocess.run([sys.executable, "-m", "verification", "report", "--ci", "--quiet",
+                           "--out", str(out)], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out
+
+
+def test_summary_has_the_contract_keys(ci_report):
+    s = json.loads((ci_report / "summary.json").read_text())
+    for scene in ("steel_plate_ci", "cfrp_plate_ci"):
+        entry = s["scenes"][scene]
+        assert entry["reference"]["method"] == "fem"
+        assert "rel_l2" in entry["reference_uncertainty"]["A"]
+        for m in ("mps", "efit", "fem"):
+            run = entry["runs"][m]
+            for k in ("spacing", "wall_time_s", "n_unknowns", "dt"):
+                assert k in run, (scene, m, k)
+            for rec in ("A", "B", "C"):
+                assert {"rel_l2", "rel_l2_abs", "peak_rel", "shift_s"} <= set(run["errors"][rec])
+    fronts = s["scenes"]["cfrp_plate_ci"]["wavefronts"]
+    assert {"qP_x1_rel", "qP_x3_rel"} <= set(fronts["mps"])
+
+
+def test_every_figure_loads_in_chromium(ci_report):
+    browser = shutil.which("chromium")
+    if browser is None:
+        pytest.fail("chromium is not installed (./suite test installs it)")
+    index = ci_report / "index.html"
+    pngs = sorted(p.name for p in ci_report.glob("*.png"))
+    assert len(pngs) >= 6, pngs
+    proc = subprocess.run([browser, *CHROMIUM_FLAGS, f"--user-data-dir={ci_report / 'chromium-profile'}",
+                           index.as_uri()], capture_output=True, text=True, timeout=120)
+    dom = proc.stdout
+    m = re.search(r'data-images="(\d+)" data-images-loaded="(\d+)"', dom)
+    assert m, f"the page's load handler did not run: {proc.stderr[-2000:]}"
+    total, loaded = int(m.group(1)), int(m.group(2))
+    assert total == len(pngs), (total, pngs)  # every PNG written is embedded once
+    assert loaded == total
