@@ -122,7 +122,7 @@ double estimate_memory_bytes(const Scene& s) {
 namespace {
 
 // A value in [-1, 1) from the bits of (x, y, component): the same for a DoF whatever the MPI
-// partition and DoF numbering, so one and two ranks start the power iteration identically.
+// partition and DoF numbering, so one and two ranks start the stability estimate identically.
 double hashed_unit(double x, double y, unsigned comp) {
     std::uint64_t h = std::bit_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull;
     h ^= std::bit_cast<std::uint64_t>(y) + 0x632BE59BD9B4E019ull + (h << 6) + (h >> 2);
@@ -397,47 +397,89 @@ void ElasticWaveProblem::impose_source(Vector& v, double value) const {
         v.local_element(source_dofs_[k]) = value * source_weight_[k];
 }
 
+// Largest eigenvalue of the symmetric tridiagonal matrix (alpha on the diagonal, beta beside
+// it) by Sturm-sequence bisection: the count of eigenvalues below x is the number of negative
+// pivots of T - x I.
+double largest_tridiagonal_eigenvalue(const std::vector<double>& alpha, const std::vector<double>& beta) {
+    const std::size_t m = alpha.size();
+    double lo = alpha[0], hi = alpha[0];
+    for (std::size_t i = 0; i < m; ++i) {
+        const double r = (i > 0 ? std::abs(beta[i - 1]) : 0.0) + (i + 1 < m ? std::abs(beta[i]) : 0.0);
+        lo = std::min(lo, alpha[i] - r);
+        hi = std::max(hi, alpha[i] + r);  // Gershgorin
+    }
+    const auto below = [&](double x) {
+        std::size_t count = 0;
+        double d = 1.0;
+        for (std::size_t i = 0; i < m; ++i) {
+            const double b2 = i > 0 ? beta[i - 1] * beta[i - 1] : 0.0;
+            d = alpha[i] - x - (i > 0 ? b2 / d : 0.0);
+            if (d == 0.0) d = -1e-300 * (1.0 + std::abs(x));
+            if (d < 0.0) ++count;
+        }
+        return count;
+    };
+    for (int it = 0; it < 200 && hi - lo > 1e-15 * std::abs(hi); ++it) {
+        const double mid = 0.5 * (lo + hi);
+        if (below(mid) == m) hi = mid; else lo = mid;
+    }
+    return hi;
+}
+
 StableDt ElasticWaveProblem::estimate_stable_dt() const {
-    // Power iteration on A = M^-1 K with the patch's u3 DoFs held at zero (the operator the time
-    // loop advances), in the M inner product where A is self-adjoint, exactly as
-    // wave::estimate_stable_dt does; written here against distributed vectors because that
-    // function's std::span interface has no global dot product.
+    // lambda_max of A = M^-1 K with the patch's u3 DoFs held at zero (the operator the time loop
+    // advances). A is self-adjoint in the M inner product, so the Lanczos recurrence in that inner
+    // product applies; its largest Ritz value approaches lambda_max from below like the power
+    // iteration's Rayleigh quotient, but far faster where the top of the spectrum is dense (the
+    // power iteration of wave::estimate_stable_dt needed more than 3000 iterations for p = 1, and
+    // its std::span interface has no global dot product for distributed vectors). Same result type
+    // and the same safety factor.
     const PowerIterationOptions o;
-    Vector x, y;
-    matrix_free_.initialize_dof_vector(x);
-    matrix_free_.initialize_dof_vector(y);
-    fill_hashed(x);
-    impose_source(x, 0.0);
-    auto mdot = [&](const Vector& a, const Vector& b) {
+    Vector q, q_prev, w;
+    matrix_free_.initialize_dof_vector(q);
+    matrix_free_.initialize_dof_vector(q_prev);
+    matrix_free_.initialize_dof_vector(w);
+    fill_hashed(q);
+    impose_source(q, 0.0);
+    const auto mdot = [&](const Vector& a, const Vector& b) {
         const auto m = owned(mass_);
         const auto pa = owned(a), pb = owned(b);
         double s = 0.0;
         for (std::size_t i = 0; i < m.size(); ++i) s += m[i] * pa[i] * pb[i];
         return dl::Utilities::MPI::sum(s, comm_);
     };
-    double norm = std::sqrt(mdot(x, x));
-    x *= 1.0 / norm;
-    std::vector<double> history;
+    q *= 1.0 / std::sqrt(mdot(q, q));
+    q_prev = 0.0;
+    std::vector<double> alpha, beta, history;
     StableDt r;
-    double lambda = 0.0;
+    double lambda = 0.0, b = 0.0;
+    const int max_iterations = 1000;
+    const double tolerance = 1e-10;
     int it = 0;
-    for (; it < o.max_iterations; ++it) {
-        op_->vmult(y, x);
-        y.scale(inv_mass_);
-        impose_source(y, 0.0);
-        lambda = mdot(x, y);
+    for (; it < max_iterations; ++it) {
+        op_->vmult(w, q);
+        w.scale(inv_mass_);
+        impose_source(w, 0.0);
+        const double a = mdot(q, w);
+        w.add(-a, q, -b, q_prev);
+        b = std::sqrt(mdot(w, w));
+        alpha.push_back(a);
+        beta.push_back(b);
+        lambda = largest_tridiagonal_eigenvalue(alpha, beta);
         history.push_back(lambda);
-        norm = std::sqrt(mdot(y, y));
-        if (!(norm > 0.0) || !std::isfinite(norm)) break;
-        x.equ(1.0 / norm, y);
-        if (it >= o.min_iterations && it >= 10) {
-            const double before = history[history.size() - 11];
-            r.rel_change = std::abs(lambda - before) / std::abs(lambda);
-            if (r.rel_change < o.tolerance) {
+        if (history.size() > 10) {
+            r.rel_change = std::abs(lambda - history[history.size() - 11]) / std::abs(lambda);
+            if (r.rel_change < tolerance) {
                 ++it;
                 break;
             }
         }
+        if (!(b > 1e-14 * std::abs(lambda))) {  // invariant subspace: T is exact
+            ++it;
+            break;
+        }
+        q_prev.swap(q);
+        q.equ(1.0 / b, w);
     }
     if (!(lambda > 0.0) || !std::isfinite(lambda))
         throw std::runtime_error("fem: the stiffness operator has no positive spectrum");
@@ -614,7 +656,8 @@ Results ElasticWaveProblem::run(const RunContext& ctx, const RunOptions& options
     res.set("stable_dt_limit", sdt.dt_limit);
     res.set("stable_dt_safety", sdt.safety);
     res.set("lambda_max", sdt.lambda_max);
-    res.set("power_iterations", static_cast<std::int64_t>(sdt.iterations));
+    res.set("stable_dt_method", std::string("lanczos"));
+    res.set("lanczos_iterations", static_cast<std::int64_t>(sdt.iterations));
     res.set("quadrature", std::string("gauss_lobatto"));
     res.set("dof_updates_per_s", loop_s > 0.0 ? static_cast<double>(dof_handler_.n_dofs()) *
                                                     static_cast<double>(n_steps) / loop_s

@@ -57,8 +57,8 @@ struct MeshSize {
 // receiver and snapshot values are summed over the ranks).
 [[nodiscard]] Results run(const Scene& scene, const RunContext& ctx, const RunOptions& options = {});
 
-// The stability estimate alone (collective): power iteration on M^-1 K with the patch's u3 DoFs
-// held (the operator the time loop actually advances).
+// The stability estimate alone (collective): Lanczos on M^-1 K (M inner product) with the
+// patch's u3 DoFs held (the operator the time loop actually advances).
 [[nodiscard]] StableDt stable_dt(const Scene& scene, int threads = 1);
 
 // K u through the matrix-free operator and through an assembled sparse matrix (same quadrature)
