@@ -96,7 +96,14 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     }
 
     if (solver.estimate_memory_bytes) {
-        const double need = solver.estimate_memory_bytes(scene);
+        double need = 0.0;
+        try {
+            need = solver.estimate_memory_bytes(scene);
+        } catch (const BadInput& e) {
+            return bad(e.what());
+        } catch (const SceneError& e) {
+            return bad(e.what());
+        }
         const double have = machine_memory_bytes();
         if (need > 0.8 * have) {
             char buf[256];

@@ -1,5 +1,7 @@
 #include "wave/stable_dt.hpp"
 
+#include "wave/progress.hpp"
+
 #include <cmath>
 #include <numeric>
 #include <random>
@@ -41,6 +43,7 @@ StableDt estimate_stable_dt(std::size_t n, const ApplyOperator& apply,
     double lambda = 0.0;
     int it = 0;
     for (; it < o.max_iterations; ++it) {
+        check_interrupt();  // set-up of a large run must stop on SIGINT too
         apply(x, y);
         lambda = dot(x, y);  // Rayleigh quotient, x normalised in the (weighted) norm
         history.push_back(lambda);
