@@ -7,6 +7,11 @@
 #include <random>
 #include <string>
 
+#if defined(__SSE2__)
+#include <xmmintrin.h>
+#endif
+#include <omp.h>
+
 #include "wave/monitor.hpp"
 #include "wave/progress.hpp"
 
@@ -44,6 +49,33 @@ std::vector<double> node_weights(const Layout& g) {
         for (std::int64_t i = 0; i < g.n1; ++i) w.push_back(k == 0 || k == g.n3 ? 0.5 : 1.0);
     return w;
 }
+
+// Ahead of the wave fronts the leap-frog spreads ever smaller values (the numerical domain of
+// dependence grows by a cell per half step) until they are subnormal, and subnormal arithmetic is
+// some 100 times slower on x86. Values below 1e-308 of anything are physically zero here, so the
+// time loop runs with flush-to-zero / denormals-are-zero on every OpenMP thread (restored after).
+class FlushSubnormals {
+public:
+    FlushSubnormals() {
+#if defined(__SSE2__)
+        saved_ = _mm_getcsr();
+#pragma omp parallel
+        _mm_setcsr(_mm_getcsr() | 0x8040u);  // FTZ (bit 15) | DAZ (bit 6)
+#endif
+    }
+    ~FlushSubnormals() {
+#if defined(__SSE2__)
+        const unsigned int saved = saved_;
+#pragma omp parallel
+        _mm_setcsr(saved);
+#endif
+    }
+    FlushSubnormals(const FlushSubnormals&) = delete;
+    FlushSubnormals& operator=(const FlushSubnormals&) = delete;
+
+private:
+    unsigned int saved_ = 0;
+};
 
 }  // namespace
 
@@ -95,10 +127,10 @@ wave::StableDt estimate_efit_stable_dt(const Layout& g, const Stiffness& c, doub
     wave::PowerIterationOptions o;
     o.weights = node_weights(g);  // the operator is self-adjoint in the mass inner product
     // Start near the top of the spectrum: the grid-scale (checkerboard) mode of both components,
-    // with the v3 sign that gives the larger Rayleigh quotient, plus 10 % noise so that no
+    // with the v3 sign that gives the larger Rayleigh quotient, plus 0.1 % noise so that no
     // eigenvector is missing from the start.
     std::mt19937_64 rng(o.seed);
-    std::uniform_real_distribution<double> u(-0.1, 0.1);
+    std::uniform_real_distribution<double> u(-1e-3, 1e-3);
     std::vector<double> noise(n);
     for (double& v : noise) v = u(rng);
     auto start = [&](double sign) {
@@ -307,6 +339,7 @@ void EfitSolver::take_snapshot(std::size_t index) {
 
 wave::Results EfitSolver::run() {
     const auto t0 = Clock::now();
+    const FlushSubnormals flush;
     setup();
     const double setup_time = seconds_since(t0);
 

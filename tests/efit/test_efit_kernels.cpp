@@ -1,0 +1,195 @@
+// EFIT kernels on small grids: exact identities of the discrete operator, and the stability limit
+// against the staggered grid's dispersion relation.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "efit/kernels.hpp"
+#include "efit/solver.hpp"
+#include "wave/material.hpp"
+
+namespace {
+
+using efit::Layout;
+using efit::Stiffness;
+
+struct Fields {
+    explicit Fields(const Layout& g)
+        : t11(static_cast<std::size_t>(g.normal_size())), t33(t11.size()),
+          t13(static_cast<std::size_t>(g.shear_size())), v1(static_cast<std::size_t>(g.v1_size())),
+          v3(static_cast<std::size_t>(g.v3_size())) {}
+    std::vector<double> t11, t33, t13, v1, v3;
+};
+
+const Stiffness cfrp{125.5e9, 8.0e9, 15.1e9, 6.5e9};
+constexpr double rho_cfrp = 1600.0;
+
+// Tier: kernel identity (~1e-12). A linear velocity field v1 = a x1 + b x3, v3 = c x1 + d x3 has
+// exact centred differences, so one stress update gives T11 = dt (C11 a + C13 d),
+// T33 = dt (C13 a + C33 d) in every cell and T13 = dt C55 (b + c) at every interior corner
+// (zero on the faces: they are stress-free by construction).
+TEST(EfitKernels, LinearVelocityGivesExactStrainRates) {
+    const Layout g{7, 5};
+    const double h = 0.3, dt = 0.01, a = 0.7, b = -0.4, c = 0.25, d = 1.3;
+    Fields f(g);
+    for (std::int64_t k = 0; k < g.n3; ++k)
+        for (std::int64_t i = 0; i <= g.n1; ++i)
+            f.v1[static_cast<std::size_t>(k * (g.n1 + 1) + i)] = a * i * h + b * (k + 0.5) * h;
+    for (std::int64_t k = 0; k <= g.n3; ++k)
+        for (std::int64_t i = 0; i < g.n1; ++i)
+            f.v3[static_cast<std::size_t>(k * g.n1 + i)] = c * (i + 0.5) * h + d * k * h;
+    const Stiffness s{3.0, 1.0, 2.0, 0.5};
+    (void)efit::update_stress(g, s, dt / h, f.v1, f.v3, f.t11, f.t33, f.t13, false);
+    for (std::size_t q = 0; q < f.t11.size(); ++q) {
+        EXPECT_NEAR(f.t11[q], dt * (s.C11 * a + s.C13 * d), 1e-12);
+        EXPECT_NEAR(f.t33[q], dt * (s.C13 * a + s.C33 * d), 1e-12);
+    }
+    for (std::int64_t k = 0; k <= g.n3; ++k)
+        for (std::int64_t i = 0; i <= g.n1; ++i) {
+            const bool face = i == 0 || i == g.n1 || k == 0 || k == g.n3;
+            EXPECT_NEAR(f.t13[static_cast<std::size_t>(k * (g.n1 + 1) + i)],
+                        face ? 0.0 : dt * s.C55 * (b + c), 1e-12);
+        }
+}
+
+// Tier: kernel identity (~1e-12). With all faces free (zero stress outside, T13 = 0 on the
+// faces) the nodal forces of any stress field telescope to zero: one velocity update from rest
+// conserves total momentum sum(m v) = 0, with m = rho h^2 (half on the faces).
+TEST(EfitKernels, FreeBodyConservesMomentum) {
+    const Layout g{9, 6};
+    const double h = 1e-3, rho = 7850.0, dt = 1e-7;
+    Fields f(g);
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1e6, 1e6);
+    for (double& x : f.t11) x = u(rng);
+    for (double& x : f.t33) x = u(rng);
+    for (std::int64_t k = 1; k < g.n3; ++k)
+        for (std::int64_t i = 1; i < g.n1; ++i) f.t13[static_cast<std::size_t>(k * (g.n1 + 1) + i)] = u(rng);
+    (void)efit::update_velocity(g, dt / (rho * h), f.t11, f.t33, f.t13, efit::TopBoundary{}, f.v1,
+                                f.v3, false);
+    double p1 = 0.0, p3 = 0.0, scale = 0.0;
+    for (std::int64_t k = 0; k < g.n3; ++k)
+        for (std::int64_t i = 0; i <= g.n1; ++i) {
+            const double w = (i == 0 || i == g.n1) ? 0.5 : 1.0;
+            const double v = f.v1[static_cast<std::size_t>(k * (g.n1 + 1) + i)];
+            p1 += w * v;
+            scale += std::abs(w * v);
+        }
+    for (std::int64_t k = 0; k <= g.n3; ++k)
+        for (std::int64_t i = 0; i < g.n1; ++i) {
+            const double w = (k == 0 || k == g.n3) ? 0.5 : 1.0;
+            const double v = f.v3[static_cast<std::size_t>(k * g.n1 + i)];
+            p3 += w * v;
+            scale += std::abs(w * v);
+        }
+    EXPECT_LT(std::abs(p1) / scale, 1e-12);
+    EXPECT_LT(std::abs(p3) / scale, 1e-12);
+}
+
+// Tier: kernel identity (~1e-12). An applied normal stress sigma33 = -p on top-face nodes is a
+// force p h per node (per unit thickness) pointing into the body (+x3): from rest and zero
+// stress, one update gives sum(m v3) = dt h sum(p), and nothing else moves.
+TEST(EfitKernels, TractionIsForceIntoTheBody) {
+    const Layout g{8, 4};
+    const double h = 1e-3, rho = 1600.0, dt = 1e-8;
+    Fields f(g);
+    const std::vector<double> sigma{-2e5, -3e5, -1e5};  // p = 2, 3, 1 x 1e5 Pa
+    efit::TopBoundary top;
+    top.begin = 3;
+    top.sigma33 = sigma;
+    (void)efit::update_velocity(g, dt / (rho * h), f.t11, f.t33, f.t13, top, f.v1, f.v3, false);
+    double momentum = 0.0;
+    for (std::int64_t i = 0; i < g.n1; ++i) {
+        const double v = f.v3[static_cast<std::size_t>(i)];
+        if (i >= 3 && i < 6) {
+            EXPECT_GT(v, 0.0);
+        } else {
+            EXPECT_EQ(v, 0.0);
+        }
+        momentum += rho * h * h * 0.5 * v;
+    }
+    for (std::size_t q = static_cast<std::size_t>(g.n1); q < f.v3.size(); ++q) EXPECT_EQ(f.v3[q], 0.0);
+    for (double v : f.v1) EXPECT_EQ(v, 0.0);
+    EXPECT_NEAR(momentum / (dt * h * 6e5), 1.0, 1e-12);
+}
+
+// Tier: kernel identity. Hard-source nodes take the prescribed velocity whatever the stress.
+TEST(EfitKernels, HardSourceOverwritesPatchNodes) {
+    const Layout g{6, 3};
+    Fields f(g);
+    std::fill(f.t33.begin(), f.t33.end(), 1e6);
+    const std::vector<double> hard{0.25, 0.5};
+    efit::TopBoundary top;
+    top.begin = 2;
+    top.hard_v3 = hard;
+    (void)efit::update_velocity(g, 1e-9, f.t11, f.t33, f.t13, top, f.v1, f.v3, false);
+    EXPECT_EQ(f.v3[2], 0.25);
+    EXPECT_EQ(f.v3[3], 0.5);
+    EXPECT_NE(f.v3[1], 0.0);
+}
+
+// The staggered grid's dispersion relation: rho omega^2 = eig of the Christoffel matrix with
+// n_j replaced by a_j = (2/h) sin(theta_j / 2); its maximum over theta bounds the spectrum of the
+// bounded free-face grid (whose modes are mirror-symmetric modes of a larger periodic grid).
+double symbol_dt_limit(const Stiffness& c, double rho, double h) {
+    double w2 = 0.0;
+    const int n = 400;
+    for (int p = 0; p <= n; ++p)
+        for (int q = 0; q <= n; ++q) {
+            const double a1 = 2.0 / h * std::sin(0.5 * std::numbers::pi * p / n);
+            const double a3 = 2.0 / h * std::sin(0.5 * std::numbers::pi * q / n);
+            const double g11 = c.C11 * a1 * a1 + c.C55 * a3 * a3;
+            const double g33 = c.C55 * a1 * a1 + c.C33 * a3 * a3;
+            const double g13 = (c.C13 + c.C55) * a1 * a3;
+            const double lmax = 0.5 * (g11 + g33) + std::sqrt(0.25 * (g11 - g33) * (g11 - g33) + g13 * g13);
+            w2 = std::max(w2, lmax / rho);
+        }
+    return 2.0 / std::sqrt(w2);
+}
+
+// Tier: analytic (~1e-3, the power iteration's convergence). Isotropic steel: the classical
+// limit dt = h / (c_P sqrt 2); power iteration approaches lambda_max from below, so the estimate
+// may only exceed the bound, never fall short of it.
+TEST(EfitStableDt, SteelMatchesClassicalLimit) {
+    const Stiffness steel{282.7e9, 121.1e9, 282.7e9, 80.8e9};
+    const double rho = 7850.0, h = 0.25e-3;
+    const wave::StableDt s = efit::estimate_efit_stable_dt(Layout{120, 60}, steel, rho, h);
+    const double bound = h / (std::sqrt(steel.C11 / rho) * std::sqrt(2.0));
+    std::printf("steel: dt_limit %.8g s, h/(c_P sqrt 2) %.8g s, ratio - 1 = %.3g, %d iterations\n",
+                s.dt_limit, bound, s.dt_limit / bound - 1.0, s.iterations);
+    EXPECT_GE(s.dt_limit / bound, 1.0 - 1e-9);
+    EXPECT_LT(s.dt_limit / bound - 1.0, 1e-3);
+    EXPECT_NEAR(s.dt_max, s.safety * s.dt_limit, 1e-18);
+}
+
+// Tier: analytic (~1e-3). Orthotropic CFRP: the limit from the dispersion relation's maximum.
+TEST(EfitStableDt, CfrpMatchesDispersionRelation) {
+    const double h = 0.25e-3;
+    const wave::StableDt s = efit::estimate_efit_stable_dt(Layout{100, 70}, cfrp, rho_cfrp, h);
+    const double bound = symbol_dt_limit(cfrp, rho_cfrp, h);
+    std::printf("cfrp: dt_limit %.8g s, dispersion relation %.8g s, ratio - 1 = %.3g, %d iterations\n",
+                s.dt_limit, bound, s.dt_limit / bound - 1.0, s.iterations);
+    EXPECT_GE(s.dt_limit / bound, 1.0 - 1e-6);
+    EXPECT_LT(s.dt_limit / bound - 1.0, 1e-3);
+}
+
+// Tier: kernel identity. The face stencil reproduces linear fields exactly, also in the half cell
+// between the outermost nodes and a face (where RegularGrid::stencil would clamp).
+TEST(EfitSampling, FaceStencilIsExactForLinearFields) {
+    const wave::RegularGrid grid{0.0, 0.5, 1.0, 1.0, 6, 4};  // like the v1 grid of 5 x 4 cells
+    std::vector<double> f(24);
+    for (int k = 0; k < 4; ++k)
+        for (int i = 0; i < 6; ++i) f[static_cast<std::size_t>(k * 6 + i)] = 2.0 + 0.3 * i - 0.7 * (0.5 + k);
+    for (double x3 : {0.0, 0.2, 1.7, 3.9, 4.0})
+        for (double x1 : {0.0, 2.4, 5.0}) {
+            const wave::BilinearStencil s = efit::face_stencil(grid, x1, x3);
+            EXPECT_NEAR(s.apply(f), 2.0 + 0.3 * x1 - 0.7 * x3, 1e-12) << x1 << " " << x3;
+        }
+}
+
+}  // namespace

@@ -1,0 +1,111 @@
+// Properties of whole EFIT runs that need no stored data: mirror symmetry of the symmetric
+// scene, and energy conservation once the source has stopped working.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "efit_test_util.hpp"
+
+namespace {
+
+using namespace efit::testing;
+
+// Tier: kernel identity (~1e-12). The steel plate is symmetric about x1 = 50 mm and the grid
+// mirrors onto itself, so u1 is odd and u3 even about the axis: at mirror receiver pairs (inside,
+// near a corner, on the top face) and over the whole snapshot grid, relative to max |u|.
+TEST(EfitProperties, SteelPlateIsMirrorSymmetric) {
+    for (const char* kind : {"displacement", "traction"}) {
+        wave::Scene s = wave::parse_scene_file(scene_file("test/efit_symmetry.toml"));
+        if (std::string(kind) == "traction") {
+            s.source.kind = wave::SourceKind::traction;
+            s.source.time_function.amplitude = 1e6;
+        }
+        const wave::Results r = run_scene(s);
+        double worst = 0.0;
+        for (const auto& [a, b] : {std::pair{"L1", "R1"}, {"L2", "R2"}, {"L3", "R3"}}) {
+            const auto& l = trace(r, a);
+            const auto& m = trace(r, b);
+            ASSERT_EQ(l.t.size(), m.t.size());
+            double scale = 0.0, odd = 0.0, even = 0.0;
+            for (std::size_t i = 0; i < l.t.size(); ++i) {
+                scale = std::max({scale, std::abs(l.u1[i]), std::abs(l.u3[i])});
+                odd = std::max(odd, std::abs(l.u1[i] + m.u1[i]));
+                even = std::max(even, std::abs(l.u3[i] - m.u3[i]));
+            }
+            ASSERT_GT(scale, 0.0);
+            worst = std::max({worst, odd / scale, even / scale});
+            EXPECT_LT(odd / scale, 1e-12) << kind << " " << a;
+            EXPECT_LT(even / scale, 1e-12) << kind << " " << a;
+        }
+        const std::size_t n1 = r.snapshot_x1.size(), n3 = r.snapshot_x3.size();
+        ASSERT_EQ(r.snapshots.size(), 2u);
+        for (const auto& snap : r.snapshots) {
+            double scale = 0.0, err = 0.0;
+            for (std::size_t k = 0; k < n3; ++k)
+                for (std::size_t i = 0; i < n1; ++i) {
+                    const std::size_t p = k * n1 + i, q = k * n1 + (n1 - 1 - i);
+                    scale = std::max({scale, std::abs(snap.u1[p]), std::abs(snap.u3[p])});
+                    err = std::max({err, std::abs(snap.u1[p] + snap.u1[q]), std::abs(snap.u3[p] - snap.u3[q])});
+                }
+            ASSERT_GT(scale, 0.0);
+            worst = std::max(worst, err / scale);
+            EXPECT_LT(err / scale, 1e-12) << kind << " snapshot t = " << snap.t;
+        }
+        std::printf("%s source: worst mirror asymmetry %.3g (relative to max |u|)\n", kind, worst);
+    }
+}
+
+// Tier: regression (< 1e-3, the criterion), plus the kernel-identity tier for the
+// leap-frog invariant itself. After the pulse the patch is clamped (v3 = 0 there, no work is
+// done), so E = (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n must stay constant over the
+// ~10 000 remaining steps of the small block: no drift (relative range) and no trend (the slope
+// of a straight-line fit times the duration).
+TEST(EfitProperties, EnergyConstantAfterThePulse) {
+    for (const char* kind : {"displacement", "traction"}) {
+        wave::Scene s = wave::parse_scene_file(scene_file("test/efit_energy.toml"));
+        if (std::string(kind) == "traction") {
+            s.source.kind = wave::SourceKind::traction;
+            s.source.time_function.amplitude = 1e6;
+        }
+        const wave::Results r = run_scene(s);
+        const double t_end_source = s.source.time_function.support_end();
+        const double dt = attribute(r, "dt");
+        std::vector<double> t, e;
+        for (std::size_t i = 0; i < r.energy.t.size(); ++i)
+            if (r.energy.t[i] > t_end_source + dt) {
+                t.push_back(r.energy.t[i]);
+                e.push_back(r.energy.kinetic[i] + r.energy.strain[i]);
+            }
+        ASSERT_GT(t.size(), 900u);
+        const double steps = (t.back() - t.front()) / dt;
+        EXPECT_GT(steps, 9990.0);
+        const double e0 = e.front();
+        ASSERT_GT(e0, 0.0);
+        const auto [lo, hi] = std::minmax_element(e.begin(), e.end());
+        const double range = (*hi - *lo) / e0;
+        // Least-squares slope.
+        double mt = 0, me = 0;
+        for (std::size_t i = 0; i < t.size(); ++i) mt += t[i], me += e[i];
+        mt /= static_cast<double>(t.size());
+        me /= static_cast<double>(t.size());
+        double stt = 0, ste = 0;
+        for (std::size_t i = 0; i < t.size(); ++i) {
+            stt += (t[i] - mt) * (t[i] - mt);
+            ste += (t[i] - mt) * (e[i] - me);
+        }
+        const double trend = std::abs(ste / stt) * (t.back() - t.front()) / e0;
+        std::printf("%s source: %.0f steps after the pulse, energy range %.3g, trend %.3g (relative)\n",
+                    kind, steps, range, trend);
+        EXPECT_LT(range, 1e-3);
+        EXPECT_LT(trend, 1e-4);
+        EXPECT_LT(range, 1e-10);  // the invariant is exact up to round-off
+        // The kinetic and strain parts exchange energy (the test is not trivially constant).
+        const auto [klo, khi] = std::minmax_element(r.energy.kinetic.begin() + static_cast<std::ptrdiff_t>(r.energy.t.size() - t.size()),
+                                                    r.energy.kinetic.end());
+        EXPECT_GT((*khi - *klo) / e0, 0.05);
+    }
+}
+
+}  // namespace

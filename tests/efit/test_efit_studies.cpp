@@ -1,0 +1,114 @@
+// EFIT against analytic travel times (Christoffel) and its convergence order, on finer grids.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "efit_test_util.hpp"
+#include "wave/material.hpp"
+
+namespace {
+
+using namespace efit::testing;
+
+// Tier: analytic (~1e-2). The P arrival at A, 25 mm below the patch centre (the nearest patch
+// point), first crossing of 1 % of the peak of |u|, within 1 % of 25 mm / c_P. The block is the
+// steel plate's neighbourhood of the source and A (no face echo arrives before 5 us), on the
+// scene grid of steel_plate (0.05 mm).
+TEST(EfitStudies, SteelPArrivalAtA) {
+    const wave::Scene s = wave::parse_scene_file(scene_file("test/efit_steel_arrival.toml"));
+    const wave::Results r = run_scene(s);
+    const double c_p = std::sqrt(s.material.C11 / s.material.rho);
+    const double expected = 0.025 / c_p;
+    const double measured = onset(trace(r, "A"), 0.01);
+    std::printf("steel P at A: onset %.5g s, 25 mm / c_P = %.5g s, relative %.3g\n", measured, expected,
+                measured / expected - 1.0);
+    EXPECT_NEAR(measured / expected, 1.0, 0.01);
+}
+
+// Tier: analytic (~1e-2). CFRP, fibres along x1: the qP front reaches x1 = 50 +- 30 mm (2.5 mm
+// below the top face) at the Christoffel time, distance / (qP group speed along that ray); a
+// narrow patch makes the source point-like to well within 1 %.
+TEST(EfitStudies, CfrpQpFrontAlongTheFibres) {
+    const wave::Scene s = wave::parse_scene_file(scene_file("test/efit_cfrp_front.toml"));
+    const wave::Results r = run_scene(s);
+    for (const char* name : {"R", "L", "R20"}) {
+        const auto& tr = trace(r, name);
+        const wave::Receiver* rc = nullptr;
+        for (const auto& x : s.receivers)
+            if (x.name == name) rc = &x;
+        ASSERT_NE(rc, nullptr);
+        const double d1 = rc->x1 - s.source.center, d3 = rc->x3;
+        const double psi = std::atan2(d3, std::abs(d1));
+        const double expected = std::hypot(d1, d3) / s.material.ray_group_speed(psi, wave::Mode::qP);
+        const double measured = onset(tr, 0.01);
+        std::printf("cfrp qP at %s (x1 = %.0f mm): onset %.5g s, Christoffel %.5g s, relative %.3g\n", name,
+                    rc->x1 * 1e3, measured, expected, measured / expected - 1.0);
+        EXPECT_NEAR(measured / expected, 1.0, 0.01) << name;
+    }
+}
+
+// 4-point Lagrange interpolation of a uniformly sampled trace (error O(dt^4), negligible here).
+double interpolate(const std::vector<double>& t, const std::vector<double>& u, double x) {
+    const double dt = t[1] - t[0];
+    const double s = (x - t[0]) / dt;
+    auto i = static_cast<std::ptrdiff_t>(std::floor(s)) - 1;
+    i = std::clamp<std::ptrdiff_t>(i, 0, static_cast<std::ptrdiff_t>(t.size()) - 4);
+    double v = 0.0;
+    for (int a = 0; a < 4; ++a) {
+        double w = 1.0;
+        for (int b = 0; b < 4; ++b)
+            if (b != a) w *= (s - static_cast<double>(i + b)) / static_cast<double>(a - b);
+        v += w * u[static_cast<std::size_t>(i + a)];
+    }
+    return v;
+}
+
+// Relative L2 error of the trace a against the reference b on the vector (u1, u3), on a's times.
+double rel_l2(const wave::ReceiverTrace& a, const wave::ReceiverTrace& b) {
+    double num = 0.0, den = 0.0;
+    for (std::size_t i = 0; i < a.t.size(); ++i) {
+        const double r1 = interpolate(b.t, b.u1, a.t[i]), r3 = interpolate(b.t, b.u3, a.t[i]);
+        num += (a.u1[i] - r1) * (a.u1[i] - r1) + (a.u3[i] - r3) * (a.u3[i] - r3);
+        den += r1 * r1 + r3 * r3;
+    }
+    return std::sqrt(num / den);
+}
+
+// Tier: convergence order (the issue's 1.8-2.2). A smooth variant (Ricker 1 MHz, Hann-tapered
+// patch) on a small steel block at h = 0.2, 0.1, 0.05 mm against h = 0.025 mm; the observed
+// order is the least-squares slope of log(error) against log(h) at receivers A and C.
+TEST(EfitStudies, SecondOrderConvergenceOnSmoothSource) {
+    const wave::Scene base = wave::parse_scene_file(scene_file("test/efit_convergence.toml"));
+    const std::vector<double> hs{0.2e-3, 0.1e-3, 0.05e-3};
+    auto run_at = [&](double h) {
+        wave::Scene s = base;
+        s.efit.spacing = h;
+        return run_scene(s);
+    };
+    const wave::Results ref = run_at(0.025e-3);
+    std::vector<wave::Results> runs;
+    for (double h : hs) runs.push_back(run_at(h));
+    for (const char* name : {"A", "C"}) {
+        std::vector<double> lx, ly;
+        for (std::size_t k = 0; k < hs.size(); ++k) {
+            const double e = rel_l2(trace(runs[k], name), trace(ref, name));
+            std::printf("receiver %s: h = %.3g mm, rel L2 error %.4g\n", name, hs[k] * 1e3, e);
+            lx.push_back(std::log(hs[k]));
+            ly.push_back(std::log(e));
+        }
+        double mx = 0, my = 0;
+        for (std::size_t k = 0; k < lx.size(); ++k) mx += lx[k], my += ly[k];
+        mx /= 3, my /= 3;
+        double sxx = 0, sxy = 0;
+        for (std::size_t k = 0; k < lx.size(); ++k) sxx += (lx[k] - mx) * (lx[k] - mx), sxy += (lx[k] - mx) * (ly[k] - my);
+        const double order = sxy / sxx;
+        std::printf("receiver %s: observed order %.3f\n", name, order);
+        EXPECT_GE(order, 1.8) << name;
+        EXPECT_LE(order, 2.2) << name;
+    }
+}
+
+}  // namespace
