@@ -1,0 +1,115 @@
+"""Bad input through all three real executables (issue 7): every file in scenes/bad/, bad and
+conflicting arguments, an unwritable output path, a missing scene, an absurd spacing, a forced
+blow-up and SIGINT. Each: the right exit code, one line naming the key or argument, and no results
+file (nor a temporary) left behind."""
+import signal
+import subprocess
+import time
+
+import pytest
+
+from verification.runner import METHODS
+from verification.tests.conftest import ROOT, executable
+
+BAD = sorted((ROOT / "scenes" / "bad").glob("*.toml"))
+CI_SCENE = ROOT / "scenes" / "steel_plate_ci.toml"
+
+
+def expected_key(path):
+    for line in path.read_text(errors="replace").splitlines():
+        if line.startswith("# expect-key: "):
+            return line[len("# expect-key: "):]
+    raise AssertionError(f"{path} has no '# expect-key:' line")
+
+
+def run(method, *args, tmp_path):
+    out = tmp_path / "result.h5"
+    proc = subprocess.run([str(executable(f"{method}_solver")), *map(str, args), "-o", str(out), "--quiet"],
+                          capture_output=True, text=True, timeout=300)
+    return proc, out
+
+
+def assert_refused(proc, out, tmp_path, key, code=2):
+    msg = proc.stderr.strip()
+    assert proc.returncode == code, f"exit {proc.returncode}: {msg}"
+    assert key in msg, msg
+    assert len(msg.splitlines()) == 1, msg
+    assert not out.exists()
+    assert not list(tmp_path.glob("result.h5*")), list(tmp_path.iterdir())
+
+
+def test_there_are_enough_bad_scenes():
+    assert len(BAD) >= 25
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_bad_scene_is_refused(method, tmp_path):
+    failures = []
+    for scene in BAD:
+        proc, out = run(method, scene, tmp_path=tmp_path)
+        key = expected_key(scene)
+        msg = proc.stderr.strip()
+        if proc.returncode != 2 or key not in msg or len(msg.splitlines()) != 1 or out.exists():
+            failures.append(f"{scene.name}: exit {proc.returncode}: {msg}")
+    assert not failures, "\n".join(failures)
+
+
+COMMON_BAD_ARGS = [
+    (["--spacing", "-1"], "--spacing"),
+    (["--spacing", "abc"], "--spacing"),
+    (["--courant", "0"], "--courant"),
+    (["--courant", "1.5"], "--courant"),          # above 1 without --force
+    (["--end", "-1e-6"], "--end"),
+    (["--threads", "-2"], "--threads"),
+    (["--no-such-option"], "--no-such-option"),
+    (["--spacing", "1e-7"], "GiB"),               # absurd: refused with the memory estimate
+    (["--spacing", "3e-4"], "spacing"),           # does not divide the domain
+]
+SOLVER_BAD_ARGS = {
+    "mps": [(["--neighbours", "stencil", "--jitter", "0.1"], "mps.neighbours"),  # conflicting
+            (["--rotation", "euler"], "--rotation"),
+            (["--n0", "median"], "--n0"),
+            (["--re", "0.5"], "re_over_l0")],
+    "efit": [],
+    "fem": [(["--degree", "9"], "degree"),
+            (["--spacing", "2e-3"], "fem.cell_size")],   # patch edges not on cell faces
+}
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_bad_arguments_are_refused(method, tmp_path):
+    for args, key in COMMON_BAD_ARGS + SOLVER_BAD_ARGS[method]:
+        proc, out = run(method, CI_SCENE, *args, tmp_path=tmp_path)
+        assert_refused(proc, out, tmp_path, key)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_missing_scene_and_unwritable_output(method, tmp_path):
+    proc, out = run(method, tmp_path / "nope.toml", tmp_path=tmp_path)
+    assert_refused(proc, out, tmp_path, "cannot open")
+    proc = subprocess.run([str(executable(f"{method}_solver")), str(CI_SCENE), "-o",
+                           str(tmp_path / "no" / "such" / "dir" / "r.h5"), "--quiet"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "-o" in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_forced_blow_up_exits_3_naming_step_and_time(method, tmp_path):
+    proc, out = run(method, CI_SCENE, "--courant", "1.2", "--force", tmp_path=tmp_path)
+    assert_refused(proc, out, tmp_path, "step", code=3)
+    assert "t =" in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_sigint_stops_within_a_second_and_leaves_no_file(method, tmp_path):
+    out = tmp_path / "result.h5"
+    p = subprocess.Popen([str(executable(f"{method}_solver")), str(CI_SCENE), "-o", str(out), "--quiet",
+                          "--end", "1e-3"], stderr=subprocess.PIPE, text=True)
+    time.sleep(2.0)
+    assert p.poll() is None, "the run ended before the signal"
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=30)
+    assert time.monotonic() - t0 < 1.0, err
+    assert p.returncode == 130, err
+    assert not out.exists() and not list(tmp_path.glob("result.h5*"))
