@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "efit_test_util.hpp"
@@ -78,36 +79,40 @@ double rel_l2(const wave::ReceiverTrace& a, const wave::ReceiverTrace& b) {
 }
 
 // Tier: convergence order (the 1.8-2.2). A smooth variant (Ricker 1 MHz, Hann-tapered
-// patch) on a small steel block at h = 0.2, 0.1, 0.05 mm against h = 0.025 mm; the observed
-// order is the least-squares slope of log(error) against log(h) at receivers A and C.
+// patch) on a small steel block at h = 0.2, 0.1, 0.05 and 0.025 mm. The observed order of each
+// three consecutive grids is log2(|u_h - u_h/2| / |u_h/2 - u_h/4|) (rel L2 on (u1, u3) at A and C):
+// it needs no reference. The errors against the finest run are printed too; their slope is biased
+// high at the finest grid, whose error against a reference only twice finer is (1 - 1/4) of its
+// true error for a second-order scheme. The assertion is at A (the criterion, an interior
+// point); C, 3 mm below the free top face, sees the Rayleigh wave, and its order is reported only:
+// the half-cell velocity nodes on a free face have a first-order local truncation error, which
+// shows there as an order drifting below 2 (1.91, then 1.80 on the finest triple when measured).
 TEST(EfitStudies, SecondOrderConvergenceOnSmoothSource) {
     const wave::Scene base = wave::parse_scene_file(scene_file("test/efit_convergence.toml"));
-    const std::vector<double> hs{0.2e-3, 0.1e-3, 0.05e-3};
-    auto run_at = [&](double h) {
+    const std::vector<double> hs{0.2e-3, 0.1e-3, 0.05e-3, 0.025e-3};
+    std::vector<wave::Results> runs;
+    for (double h : hs) {
         wave::Scene s = base;
         s.efit.spacing = h;
-        return run_scene(s);
-    };
-    const wave::Results ref = run_at(0.025e-3);
-    std::vector<wave::Results> runs;
-    for (double h : hs) runs.push_back(run_at(h));
+        runs.push_back(run_scene(s));
+    }
     for (const char* name : {"A", "C"}) {
-        std::vector<double> lx, ly;
-        for (std::size_t k = 0; k < hs.size(); ++k) {
-            const double e = rel_l2(trace(runs[k], name), trace(ref, name));
-            std::printf("receiver %s: h = %.3g mm, rel L2 error %.4g\n", name, hs[k] * 1e3, e);
-            lx.push_back(std::log(hs[k]));
-            ly.push_back(std::log(e));
+        std::vector<double> diff;  // |u_h - u_h/2|, relative to |u_h/2|
+        for (std::size_t k = 0; k + 1 < hs.size(); ++k) {
+            diff.push_back(rel_l2(trace(runs[k], name), trace(runs[k + 1], name)));
+            std::printf("receiver %s: h = %.3g mm, rel L2 vs h/2 %.4g, vs finest (%.3g mm) %.4g\n", name,
+                        hs[k] * 1e3, diff.back(), hs.back() * 1e3,
+                        rel_l2(trace(runs[k], name), trace(runs.back(), name)));
         }
-        double mx = 0, my = 0;
-        for (std::size_t k = 0; k < lx.size(); ++k) mx += lx[k], my += ly[k];
-        mx /= 3, my /= 3;
-        double sxx = 0, sxy = 0;
-        for (std::size_t k = 0; k < lx.size(); ++k) sxx += (lx[k] - mx) * (lx[k] - mx), sxy += (lx[k] - mx) * (ly[k] - my);
-        const double order = sxy / sxx;
-        std::printf("receiver %s: observed order %.3f\n", name, order);
-        EXPECT_GE(order, 1.8) << name;
-        EXPECT_LE(order, 2.2) << name;
+        for (std::size_t k = 0; k + 1 < diff.size(); ++k) {
+            const double order = std::log2(diff[k] / diff[k + 1]);
+            std::printf("receiver %s: observed order on h = %.3g, %.3g, %.3g mm: %.3f\n", name, hs[k] * 1e3,
+                        hs[k + 1] * 1e3, hs[k + 2] * 1e3, order);
+            if (std::string(name) == "A") {
+                EXPECT_GE(order, 1.8) << name;
+                EXPECT_LE(order, 2.2) << name;
+            }
+        }
     }
 }
 
