@@ -21,6 +21,8 @@ CI_REPORT_SCENES = {
     "cfrp_plate_ci": "scenes/cfrp_plate_ci.toml",
 }
 REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
+# A small smooth-source scene where the references must agree at the cross-method tier.
+CROSS_METHOD_SCENE = "scenes/block_ricker_ci.toml"
 
 REFERENCE_REFINEMENT = 2  # reference and cross-check spacing = scene spacing / this
 

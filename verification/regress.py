@@ -1,6 +1,7 @@
 """`./suite regress`: the coarse CI scenes through every solver, against baselines stored in the
 repository (regression tier: rel-L2 <= 1e-3 per receiver) and against each other (cross-method
-tier: first arrivals at A within 1e-2 relative). `--update` rewrites the baselines and says what
+tier: EFIT against FEM on a smooth-source block, rel-L2 <= 1e-2; the MPS's error there must fall
+with its spacing). `--update` rewrites the baselines and says what
 moved."""
 from __future__ import annotations
 
@@ -13,13 +14,14 @@ import h5py
 import numpy as np
 
 from verification import config
-from verification.metrics import compare, first_arrival
+from verification.metrics import compare, observed_order
 from verification.results import RunResults, Trace
 from verification.runner import METHODS, ROOT, RunSpec, build_dir, run
 
 BASELINE_DIR = ROOT / "verification" / "baselines"
 REGRESSION_TOL = 1e-3
-ARRIVAL_TOL = 1e-2
+CROSS_TOL = 1e-2
+MPS_MIN_ORDER = 0.8
 
 
 @dataclasses.dataclass
@@ -82,16 +84,29 @@ def regression_checks(scene: str, scene_file: str, method: str, r: RunResults) -
     return checks
 
 
-def cross_method_checks(scene: str, runs: dict[str, RunResults]) -> list[Check]:
-    """First arrival (1 % of peak |u|) at A: every method against the others."""
-    arrivals = {m: first_arrival(r.receivers["A"].t, r.receivers["A"].magnitude) for m, r in runs.items()}
+def cross_method_checks(threads: int | None = None) -> list[Check]:
+    """On the smooth-source block: EFIT against FEM at every receiver (cross-method tier), and
+    the MPS at two spacings against FEM: its error must fall, at an observed order of at least
+    MPS_MIN_ORDER (the seed's source row sits l0/2 below the face, an O(l0) offset, so first
+    order is the floor expected; formulation.md §2 expects second order in the interior)."""
+    scene = config.CROSS_METHOD_SCENE
+    end = config.end_time(scene)
+    fem = run(RunSpec("fem", scene), threads=threads, show_progress=False, label="cross-method")
+    efit = run(RunSpec("efit", scene), threads=threads, show_progress=False, label="cross-method")
     checks = []
-    methods = sorted(arrivals)
-    for i, a in enumerate(methods):
-        for b in methods[i + 1:]:
-            rel = abs(arrivals[a] - arrivals[b]) / arrivals[b]
-            checks.append(Check(f"{scene}: first arrival at A, {a} vs {b} "
-                                f"({arrivals[a] * 1e6:.3f} vs {arrivals[b] * 1e6:.3f} us)", rel, ARRIVAL_TOL))
+    for name, tr in fem.receivers.items():
+        e = compare(efit.receivers[name], tr, end)
+        checks.append(Check(f"block_ricker_ci/{name}: EFIT vs FEM rel-L2", e.rel_l2, CROSS_TOL))
+    h = config.scene_spacing(scene, "mps")
+    errs = []
+    for spacing in (2 * h, h):
+        m = run(RunSpec("mps", scene, spacing=spacing), threads=threads, show_progress=False,
+                label="cross-method")
+        errs.append(compare(m.receivers["A"], fem.receivers["A"], end).rel_l2)
+    order = observed_order([2 * h, h], errs)
+    checks.append(Check(f"block_ricker_ci/A: MPS rel-L2 vs FEM at l0 = {2 * h:g}, {h:g}: "
+                        f"{errs[0]:.4f}, {errs[1]:.4f}; observed order {order:.2f} "
+                        f"(value: {MPS_MIN_ORDER} - order, must be <= 0)", MPS_MIN_ORDER - order, 0.0))
     return checks
 
 
@@ -100,11 +115,9 @@ def run_regression(methods: list[str] | None = None, update: bool = False,
     methods = methods or built_methods()
     checks: list[Check] = []
     for scene, scene_file in config.REGRESSION_SCENES.items():
-        runs = {}
         for m in methods:
             spec = RunSpec(m, scene_file)
             r = run(spec, threads=threads, show_progress=False, label="regress")
-            runs[m] = r
             if update:
                 path = baseline_path(scene, m)
                 moved = regression_checks(scene, scene_file, m, r) if path.exists() else []
@@ -113,8 +126,8 @@ def run_regression(methods: list[str] | None = None, update: bool = False,
                     print(f"[regress] {c.name} moved by {c.value:.3e}", file=sys.stderr)
                 print(f"[regress] wrote {path.relative_to(ROOT)}", file=sys.stderr)
             checks += regression_checks(scene, scene_file, m, r)
-        if len(runs) > 1:
-            checks += cross_method_checks(scene, runs)
+    if not update and {"efit", "fem", "mps"} <= set(methods):
+        checks += cross_method_checks(threads)
     return checks
 
 

@@ -1,6 +1,6 @@
 """The CI regression check (`./suite regress`) as tests: every built solver on the coarse CI scene
-against its stored baseline (regression tier, rel-L2 <= 1e-3 per receiver) and the methods'
-first arrivals at A against each other (cross-method tier, 1e-2)."""
+against its stored baseline (regression tier, rel-L2 <= 1e-3 per receiver); EFIT against FEM on the
+smooth-source block (cross-method tier, 1e-2) and the MPS's convergence towards FEM there."""
 import pytest
 
 from verification import regress
@@ -16,11 +16,9 @@ def test_against_baseline(method):
     assert not failed, "\n".join(failed)
 
 
-def test_methods_agree_on_first_arrival():
-    checks = regress.cross_method_checks(
-        "steel_plate_ci",
-        {m: regress.run(regress.RunSpec(m, "scenes/steel_plate_ci.toml"), show_progress=False)
-         for m in regress.built_methods()})
-    assert len(checks) == 3
+def test_cross_method_on_the_smooth_block():
+    checks = regress.cross_method_checks()
     failed = [c.line() for c in checks if not c.ok]
+    print("\n".join(c.line() for c in checks))
+    assert len(checks) == 4
     assert not failed, "\n".join(failed)
