@@ -1,0 +1,34 @@
+"""Units of the harness that need no solver: the benchmark normaliser, the front-reach measure,
+the cache key (kernel tier: exact)."""
+import numpy as np
+
+from verification import bench, report
+from verification.runner import RunSpec, cache_key
+
+
+def test_normalise_reads_each_solvers_counter_names():
+    efit = {"name": "BM_efit_step/2/real_time", "updates_per_s": 3e8, "bytes_per_update": 56.0,
+            "flops_per_update": 40.0, "triad_bytes_per_s": 2.0e10, "threads": 2.0}
+    mps = {"name": "bm_step/list:0/threads:2", "particle_steps_per_s": 5e7,
+           "bytes_per_particle_step": 120.0, "flops_per_particle_step": 600.0, "triad_GBps": 21.0}
+    e, m = bench.normalise(efit), bench.normalise(mps)
+    assert e["updates_per_s"] == 3e8 and e["bytes_per_update"] == 56.0 and e["threads"] == 2
+    assert m["triad_bytes_per_s"] == 21.0e9 and m["threads"] == 2 and m["flops_per_update"] == 600.0
+    assert bench.normalise({"name": "BM_triad", "bytes_per_second": 1.0}) is None
+
+
+def test_front_reach_is_the_furthest_point_above_threshold():
+    x = np.linspace(0, 1, 101)
+    profile = np.where(x < 0.42, 1.0, 0.0) + np.where(x > 0.9, 0.001, 0.0)
+    assert report.front_reach(profile, x, 0.02) == x[41]
+    assert report.front_reach(np.zeros(5), x[:5], 0.02) is None
+
+
+def test_cache_key_changes_with_every_setting():
+    base = RunSpec("efit", "scenes/steel_plate_ci.toml")
+    keys = {cache_key(s) for s in (base, RunSpec("efit", "scenes/steel_plate_ci.toml", spacing=1e-4),
+                                   RunSpec("efit", "scenes/steel_plate_ci.toml", courant=0.4),
+                                   RunSpec("efit", "scenes/steel_plate_ci.toml", extra=("--x", "1")),
+                                   RunSpec("efit", "scenes/cfrp_plate_ci.toml"))}
+    assert len(keys) == 5
+    assert cache_key(base) == cache_key(RunSpec("efit", "scenes/steel_plate_ci.toml"))
