@@ -196,6 +196,53 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
     return summary, section
 
 
+def extra_sections(out_dir: Path, summary: dict) -> list[str]:
+    """What other commands left in results/: convergence studies, benchmarks, stability table."""
+    from verification.runner import results_dir
+    res = results_dir()
+    sections = []
+    conv = sorted(res.glob("convergence_*.json"))
+    if conv:
+        sections.append("<h2>Convergence studies</h2>")
+        summary["convergence"] = {}
+        for c in conv:
+            data = json.loads(c.read_text())
+            summary["convergence"][c.stem] = {"observed_order_A": data["observed_order_A"],
+                                              "rows": [{k: r[k] for k in ("series", "spacing", "rel_l2",
+                                                                          "wall_time_s", "n_unknowns")}
+                                                       for r in data["rows"]]}
+            png = c.with_suffix(".png")
+            sections.append(f"<h3>{html.escape(c.stem)}</h3>")
+            if png.exists():
+                target = out_dir / png.name
+                target.write_bytes(png.read_bytes())
+                sections.append(_img(target))
+            sections.append(_table(["series", "spacing (mm)", "rel-L2 A", "peak err A", "shift A (ns)",
+                                    "wall (s)", "unknowns"],
+                                   [[r["series"], r["spacing"] * 1e3, r["errors"]["A"]["rel_l2"],
+                                     r["errors"]["A"]["peak_rel"], r["errors"]["A"]["shift_s"] * 1e9,
+                                     r["wall_time_s"], r["n_unknowns"]] for r in data["rows"]]))
+            sections.append("<p>Observed order at A: " + ", ".join(
+                f"{html.escape(k)}: {v:.2f}" for k, v in data["observed_order_A"].items() if v is not None) + "</p>")
+    bench_file = res / "bench.json"
+    if bench_file.exists():
+        b = json.loads(bench_file.read_text())
+        summary["bench"] = {k: v for k, v in b.items() if k != "raw"}
+        sections.append("<h2>Kernel throughput against the hardware bound</h2>")
+        sections.append(f"<p>Triad bandwidth {_fmt(b.get('bandwidth_GBps'))} GB/s; peak assumed "
+                        f"{_fmt(b.get('peak_gflops'))} GFLOP/s ({html.escape(b.get('peak_assumption', ''))}).</p>")
+        rows = [[k, v.get("updates_per_s"), v.get("bytes_per_update"), v.get("flops_per_update"),
+                 v.get("bound_updates_per_s"), v.get("bound_kind"), v.get("ratio"), v.get("scaling_1_to_2")]
+                for k, v in b["solvers"].items() if "missing" not in v]
+        sections.append(_table(["solver", "updates/s", "bytes/update", "flops/update", "bound", "bound by",
+                                "ratio", "1→2 threads"], rows))
+    stab = out_dir / "stability.html"
+    if stab.exists():
+        sections.append("<h2>Stability on hard cases</h2>")
+        sections.append(stab.read_text())
+    return sections
+
+
 CSS = """body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em}
 table{border-collapse:collapse;font-size:12px;margin:0.5em 0}td,th{border:1px solid #ccc;padding:2px 6px}
 img{max-width:100%;display:block;margin:0.5em 0}.note{color:#a00}"""
@@ -236,6 +283,7 @@ def main(args) -> int:
         s, section = build_scene(name, scene_file, out_dir, notes, progress)
         summary["scenes"][name] = s
         body += section
+    body += extra_sections(out_dir, summary)
     summary["notes"] = notes
     summary["report_wall_time_s"] = time.monotonic() - t0
     if notes:

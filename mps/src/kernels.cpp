@@ -277,10 +277,11 @@ UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<con
     double v2 = 0.0, ua = 0.0;
 #pragma omp parallel for simd schedule(static) reduction(+ : v2, ua)
     for (std::int64_t p = 0; p < n; ++p) {
-        v2 += v1[p] * v1[p] + v3[p] * v3[p];
         ua += u1[p] * a1[p] + u3[p] * a3[p];
-        v1[p] += dt * a1[p];  // (S13)
-        v3[p] += dt * a3[p];
+        const double w1 = v1[p] + dt * a1[p], w3 = v3[p] + dt * a3[p];  // (S13)
+        v2 += v1[p] * w1 + v3[p] * w3;
+        v1[p] = w1;
+        v3[p] = w3;
         u1[p] += dt * v1[p];  // (S14)
         u3[p] += dt * v3[p];
     }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <random>
 
 #include "wave/monitor.hpp"
 #include "wave/progress.hpp"
@@ -62,6 +63,19 @@ StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap) {
     };
     PowerIterationOptions o;
     o.max_iterations = 4000;
+    // Start near the grid-scale checkerboard k = (pi, pi)/l0, where the interior symbol peaks
+    // (test_mps_dispersion), plus a random part so that no mode is missed: fewer iterations.
+    o.start.resize(2 * n);
+    {
+        std::mt19937_64 rng(12345);
+        std::uniform_real_distribution<double> r(-0.1, 0.1);
+        for (std::size_t p = 0; p < n; ++p) {
+            const auto i = static_cast<std::int64_t>(p) % s.n1, k = static_cast<std::int64_t>(p) / s.n1;
+            const double c = ((i + k) % 2 == 0) ? 1.0 : -1.0;
+            o.start[p] = c + r(rng);
+            o.start[n + p] = c + r(rng);
+        }
+    }
     return {estimate_stable_dt(2 * n, apply, o), s.n1, s.n3};
 }
 
@@ -100,7 +114,8 @@ void Solver::setup() {
         snapshot_points_ = make_interpolator(*op_, sx1, sx3);
     }
 
-    sdt_ = stable_dt(ms_);
+    // A jittered set is its own random sample: its limit is taken on the whole set.
+    sdt_ = stable_dt(ms_, ms_.jitter > 0.0 ? 0 : 96);
     plan_ = plan_time_steps(sdt_.dt.dt_max, scene_.time.courant, scene_.time.end, scene_.snapshots.times);
     if (plan_.dt > sdt_.dt.dt_max * (1.0 + 1e-12) && !ctx_.force)
         throw BadInput("time.courant: the step is above the stability limit; add --force to run it");
@@ -174,9 +189,9 @@ Results Solver::run() {
         }
         if (n == plan_.n_steps) break;
         advance(dt, t);
-        // Energy of step n: kinetic 1/2 m |v^n|^2 (v^n, the velocity that led to u^n, lives at
-        // t_n - dt/2 in the symplectic Euler scheme) and strain -1/2 m u^n . a(u^n), the quadratic
-        // form of the linearised operator.
+        // Energy of step n: kinetic 1/2 m v^{n-1/2} . v^{n+1/2} (the velocities on either side of
+        // t_n) and strain -1/2 m u^n . a(u^n), the quadratic form of the linearised operator: the
+        // leap-frog's conserved energy for a symmetric operator.
         const double kinetic = 0.5 * mass * last_sums_.v2;
         const double strain = -0.5 * mass * last_sums_.ua;
         if (scene_.output.energy && n % eint == 0) {
@@ -222,7 +237,7 @@ Results Solver::run() {
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
     r.set("receiver_interpolation", std::string(ms_.jitter == 0.0 ? "bilinear" : "weighted_least_squares"));
     r.set("energy_measure",
-          std::string("kinetic 1/2 m|v^n|^2 (v at t_n - dt/2); strain -1/2 m u.a(u), linearised operator"));
+          std::string("kinetic 1/2 m v(t_n - dt/2).v(t_n + dt/2); strain -1/2 m u.a(u) (linearised operator)"));
     r.set("particle_steps_per_s", static_cast<double>(op_->size()) * static_cast<double>(plan_.n_steps) / wall);
     return std::move(results_);
 }

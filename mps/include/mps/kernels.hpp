@@ -105,7 +105,8 @@ void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span
                        std::span<const double> p3, std::span<double> a1, std::span<double> a3);
 
 // (S13-S14) symplectic Euler, v <- v + dt a; u <- u + dt v. Returns, for the energy history, the
-// sums over particles of |v|^2 before the update and of u.a (the state the acceleration came from).
+// sums over particles of v_old . v_new (v^{n-1/2} . v^{n+1/2}: with the strain energy at u^n this is
+// the energy the leap-frog conserves exactly for a symmetric linear operator) and of u.a.
 struct UpdateSums {
     double v2 = 0.0;
     double ua = 0.0;
