@@ -1,0 +1,44 @@
+// Shared by the FEM test suites: MPI for in-process runs, and reading results files.
+#pragma once
+
+#include <hdf5.h>
+
+#include <string>
+#include <vector>
+
+namespace wave::fem_test {
+
+// Reads a float64 dataset or a numeric root attribute of a results file.
+struct ResultsFile {
+    explicit ResultsFile(const std::string& path)
+        : id(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT)) {}
+    ~ResultsFile() {
+        if (id >= 0) H5Fclose(id);
+    }
+    ResultsFile(const ResultsFile&) = delete;
+    ResultsFile& operator=(const ResultsFile&) = delete;
+    [[nodiscard]] bool ok() const { return id >= 0; }
+
+    [[nodiscard]] std::vector<double> dataset(const std::string& path) const {
+        std::vector<double> v;
+        const hid_t d = H5Dopen2(id, path.c_str(), H5P_DEFAULT);
+        if (d < 0) return v;
+        const hid_t s = H5Dget_space(d);
+        v.resize(static_cast<std::size_t>(H5Sget_simple_extent_npoints(s)));
+        H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+        H5Sclose(s);
+        H5Dclose(d);
+        return v;
+    }
+    [[nodiscard]] double attribute(const std::string& name) const {
+        double v = -1.0;
+        const hid_t a = H5Aopen(id, name.c_str(), H5P_DEFAULT);
+        if (a < 0) return v;
+        H5Aread(a, H5T_NATIVE_DOUBLE, &v);
+        H5Aclose(a);
+        return v;
+    }
+    hid_t id;
+};
+
+}  // namespace wave::fem_test

@@ -1,0 +1,199 @@
+// The real fem_solver end to end: the CI scene, symmetry, energy, P arrival, stability limit vs
+// observed blow-up, one MPI rank vs two.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "../test_support.hpp"
+#include "fem_test_util.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using wave::fem_test::ResultsFile;
+using wave::testing_support::executable;
+using wave::testing_support::run_command;
+using wave::testing_support::scene_path;
+
+std::string out_path(const std::string& name) {
+    return (fs::temp_directory_path() / ("test_fem_" + name + "_" + std::to_string(::getpid()) + ".h5")).string();
+}
+
+wave::testing_support::CommandResult fem(const std::string& scene, const std::string& out,
+                                         const std::string& extra = "") {
+    return run_command(executable("fem_solver") + " " + scene_path(scene).string() + " -o " + out +
+                       " --quiet --threads 1 " + extra);
+}
+
+double max_abs(const std::vector<double>& v) {
+    double m = 0.0;
+    for (double x : v) m = std::max(m, std::abs(x));
+    return m;
+}
+
+// Tier: contract. The CI scene runs through the real executable (short end time) and writes the
+// common layout: the three receivers on one time axis, finite, with the P pulse at A, and the
+// required attributes.
+TEST(FemCli, SteelCiSceneEndToEnd) {
+    const std::string out = out_path("ci");
+    const auto r = fem("steel_plate_ci.toml", out, "--end 6e-6");
+    ASSERT_EQ(r.code, 0) << r.output;
+    ResultsFile f(out);
+    ASSERT_TRUE(f.ok());
+    const double n_steps = f.attribute("n_steps");
+    EXPECT_GT(n_steps, 10);
+    EXPECT_NEAR(f.attribute("dt") * n_steps, 6e-6, 1e-15);
+    EXPECT_EQ(f.attribute("degree"), 2.0);
+    EXPECT_GT(f.attribute("n_unknowns"), 0.0);
+    EXPECT_LE(f.attribute("dt"), f.attribute("stable_dt") * 0.5 * (1 + 1e-12));
+    for (const char* name : {"A", "B", "C"}) {
+        const auto t = f.dataset(std::string("/receivers/") + name + "/t");
+        const auto u3 = f.dataset(std::string("/receivers/") + name + "/u3");
+        ASSERT_EQ(t.size(), static_cast<std::size_t>(n_steps) + 1) << name;
+        ASSERT_EQ(u3.size(), t.size()) << name;
+        for (double v : u3) ASSERT_TRUE(std::isfinite(v)) << name;
+    }
+    // A (25 mm deep) has seen the P pulse by 6 us: of the order of u0 = 0.5 um.
+    const double a = max_abs(f.dataset("/receivers/A/u3"));
+    EXPECT_GT(a, 0.05e-6);
+    EXPECT_LT(a, 2e-6);
+    fs::remove(out);
+}
+
+// Tier: input check. A cell size that does not tile the plate is exit 2, naming fem.cell_size,
+// and leaves no file.
+TEST(FemCli, BadCellSizeIsRefused) {
+    const std::string out = out_path("bad");
+    const auto r = fem("steel_plate_ci.toml", out, "--spacing 0.7e-3");
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("fem.cell_size"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(out));
+}
+
+// Tier: kernel identity (~1e-12 of the peak). The plate, the patch and the mesh are symmetric
+// about x1 = 50 mm: u1 is odd and u3 even there, so mirrored receivers agree up to the sign of
+// u1 and u1 vanishes on the axis (A), to round-off.
+TEST(FemCli, SymmetricAboutTheCentre) {
+    const std::string out = out_path("sym");
+    const auto r = fem("test/fem_symmetry.toml", out);
+    ASSERT_EQ(r.code, 0) << r.output;
+    ResultsFile f(out);
+    for (const auto& [a, b] : {std::pair{"C", "Cm"}, std::pair{"D", "Dm"}}) {
+        const auto u1a = f.dataset(std::string("/receivers/") + a + "/u1");
+        const auto u1b = f.dataset(std::string("/receivers/") + b + "/u1");
+        const auto u3a = f.dataset(std::string("/receivers/") + a + "/u3");
+        const auto u3b = f.dataset(std::string("/receivers/") + b + "/u3");
+        const double peak = std::max(max_abs(u1a), max_abs(u3a));
+        ASSERT_GT(peak, 0.0);
+        double odd = 0.0, even = 0.0;
+        for (std::size_t i = 0; i < u1a.size(); ++i) {
+            odd = std::max(odd, std::abs(u1a[i] + u1b[i]));
+            even = std::max(even, std::abs(u3a[i] - u3b[i]));
+        }
+        EXPECT_LT(odd / peak, 1e-12) << a;
+        EXPECT_LT(even / peak, 1e-12) << a;
+    }
+    EXPECT_LT(max_abs(f.dataset("/receivers/A/u1")), 1e-12 * max_abs(f.dataset("/receivers/A/u3")));
+    fs::remove(out);
+}
+
+// Tier: regression (~1e-3). After the pulse (t > T) the patch is clamped at s = 0 and every face
+// is free: no work is done, and the discrete energy 1/2 v.Mv + 1/2 u.Ku is constant up to the
+// O((omega dt)^2) oscillation of its time-centred kinetic part, here (courant 0.1) below 1e-3.
+TEST(FemCli, EnergyConstantAfterThePulse) {
+    const std::string out = out_path("energy");
+    const auto r = fem("test/fem_symmetry.toml", out);
+    ASSERT_EQ(r.code, 0) << r.output;
+    ResultsFile f(out);
+    const auto t = f.dataset("/energy/t");
+    const auto k = f.dataset("/energy/kinetic");
+    const auto s = f.dataset("/energy/strain");
+    ASSERT_GT(t.size(), 100u);
+    double lo = 1e300, hi = 0.0;
+    for (std::size_t i = 0; i < t.size(); ++i)
+        if (t[i] > 0.5e-6) lo = std::min(lo, k[i] + s[i]), hi = std::max(hi, k[i] + s[i]);
+    ASSERT_GT(lo, 0.0);
+    EXPECT_LT((hi - lo) / lo, 1e-3) << "min " << lo << " max " << hi;
+    fs::remove(out);
+}
+
+// Tier: analytic (~1e-2). The direct P wave reaches A (25 mm below the patch centre, the nearest
+// patch point) at 25 mm / c_P = 4.166 us. Arrival = first time |u| exceeds 5 % of its peak before
+// the S wave (the raised cosine itself crosses 5 % of its peak 0.036 T = 18 ns after its start,
+// well inside the 1 % = 42 ns window).
+TEST(FemCli, PArrivalAtA) {
+    const std::string out = out_path("arrival");
+    const auto r = fem("test/fem_arrival.toml", out);
+    ASSERT_EQ(r.code, 0) << r.output;
+    ResultsFile f(out);
+    const auto t = f.dataset("/receivers/A/t");
+    const auto u1 = f.dataset("/receivers/A/u1");
+    const auto u3 = f.dataset("/receivers/A/u3");
+    std::vector<double> u(t.size());
+    double peak = 0.0;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        u[i] = std::hypot(u1[i], u3[i]);
+        peak = std::max(peak, u[i]);
+    }
+    std::size_t i = 0;
+    while (i < u.size() && u[i] < 0.05 * peak) ++i;
+    ASSERT_LT(i, u.size());
+    const double expected = 0.025 / 6001.0;
+    EXPECT_NEAR(t[i] / expected, 1.0, 0.01) << "arrival " << t[i] << " s";
+    fs::remove(out);
+}
+
+// Tier: cross-method (~1e-2). The predicted limit dt_limit = 2 / omega_max is where the run turns
+// unstable: 2 % below it the run finishes, 2 % above it blows up (exit 3, no file). dt_max is
+// 0.99 dt_limit, so courant c runs at dt = 0.99 c dt_limit (rounded down onto the end time).
+TEST(FemCli, PredictedLimitMatchesObservedBlowUp) {
+    const std::string below = out_path("below"), above = out_path("above");
+    const auto ok = fem("test/fem_stability.toml", below, "--force --courant " + std::to_string(0.98 / 0.99));
+    ASSERT_EQ(ok.code, 0) << ok.output;
+    ResultsFile f(below);
+    const double ratio = f.attribute("dt") / f.attribute("stable_dt_limit");
+    EXPECT_GT(ratio, 0.975);
+    EXPECT_LE(ratio, 0.98 + 1e-9);
+    const auto bad = fem("test/fem_stability.toml", above, "--force --courant " + std::to_string(1.02 / 0.99));
+    EXPECT_EQ(bad.code, 3) << bad.output;
+    EXPECT_NE(bad.output.find("blew up"), std::string::npos) << bad.output;
+    EXPECT_FALSE(fs::exists(above));
+    fs::remove(below);
+}
+
+// Tier: kernel identity (1e-10). Two MPI ranks (a parallel::distributed mesh split in two) give
+// the receiver histories of one rank: the same operator, the same stability estimate (its start
+// vector depends on DoF positions, not numbers), sums in a different order only.
+TEST(FemCli, OneRankEqualsTwoRanks) {
+    const std::string one = out_path("np1"), two = out_path("np2");
+    const std::string args = scene_path("steel_plate_ci.toml").string() + " --quiet --threads 1 --end 6e-6 -o ";
+    const std::string mpirun = "mpirun --allow-run-as-root --oversubscribe -np ";
+    const auto r1 = run_command(mpirun + "1 " + executable("fem_solver") + " " + args + one);
+    ASSERT_EQ(r1.code, 0) << r1.output;
+    const auto r2 = run_command(mpirun + "2 " + executable("fem_solver") + " " + args + two);
+    ASSERT_EQ(r2.code, 0) << r2.output;
+    ResultsFile a(one), b(two);
+    EXPECT_EQ(b.attribute("mpi_ranks"), 2.0);
+    EXPECT_EQ(a.attribute("n_steps"), b.attribute("n_steps"));
+    EXPECT_NEAR(a.attribute("dt") / b.attribute("dt"), 1.0, 1e-12);
+    for (const char* name : {"A", "B", "C"}) {
+        for (const char* c : {"u1", "u3"}) {
+            const auto x = a.dataset(std::string("/receivers/") + name + "/" + c);
+            const auto y = b.dataset(std::string("/receivers/") + name + "/" + c);
+            ASSERT_EQ(x.size(), y.size());
+            const double peak = std::max(max_abs(a.dataset(std::string("/receivers/") + name + "/u1")),
+                                         max_abs(a.dataset(std::string("/receivers/") + name + "/u3")));
+            double diff = 0.0;
+            for (std::size_t i = 0; i < x.size(); ++i) diff = std::max(diff, std::abs(x[i] - y[i]));
+            EXPECT_LT(diff / peak, 1e-10) << name << " " << c;
+        }
+    }
+    fs::remove(one);
+    fs::remove(two);
+}
+
+}  // namespace

@@ -1,0 +1,65 @@
+// In-process checks of the FEM operator and its stability estimate.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../test_support.hpp"
+#include "fem/fem_reference.hpp"
+#include "mpi_environment.hpp"
+#include "wave/scene.hpp"
+
+namespace {
+
+using wave::testing_support::scene_path;
+
+wave::Scene small_scene(int degree) {
+    wave::Scene s = wave::parse_scene_file(scene_path("test/fem_stability.toml").string());
+    s.fem.degree = degree;
+    return s;
+}
+
+// Tier: kernel identity (~1e-12). The matrix-free stiffness (sum factorisation on the
+// Gauss-Lobatto points) and a sparse matrix assembled with FEValues on the same points apply the
+// same bilinear form, so K u agrees to round-off on a random vector, for every degree; and K is
+// symmetric (x.Ky = y.Kx), which the central difference's energy conservation rests on.
+TEST(FemKernel, MatrixFreeEqualsSparseAndIsSymmetric) {
+    for (int p = 1; p <= 6; ++p) {
+        const wave::fem::OperatorComparison c = wave::fem::compare_matrix_free_with_sparse(small_scene(p));
+        EXPECT_EQ(c.n_dofs, static_cast<std::size_t>(wave::fem::count_dofs(small_scene(p))));
+        EXPECT_GT(c.max_abs_value, 0.0);
+        EXPECT_LT(c.relative, 1e-12) << "p = " << p;
+        EXPECT_LT(c.asymmetry, 1e-12) << "p = " << p;
+    }
+}
+
+// Tier: cross-method (~1e-2). The stability limit from the Lanczos estimate follows the mesh:
+// on a similar uniform mesh the spectrum of M^-1 K scales as 1/h^2 except for what the larger
+// cell count adds at the top (near-degenerate modes), so halving h halves the limit to ~1 %.
+TEST(FemKernel, StableDtScalesWithCellSize) {
+    wave::Scene a = small_scene(2);
+    wave::Scene b = a;
+    b.fem.cell_size = 0.5 * a.fem.cell_size;
+    const wave::StableDt da = wave::fem::stable_dt(a);
+    const wave::StableDt db = wave::fem::stable_dt(b);
+    ASSERT_GT(da.lambda_max, 0.0);
+    EXPECT_NEAR(db.dt_limit / da.dt_limit, 0.5, 0.005);
+    EXPECT_DOUBLE_EQ(da.dt_max, 0.99 * da.dt_limit);
+}
+
+// Tier: input check. A cell size that leaves a patch edge inside a cell is refused naming the key.
+TEST(FemKernel, CellSizeMustAlignWithThePatch) {
+    wave::Scene s = small_scene(2);
+    s.fem.cell_size = 0.3e-3;  // 20 mm / 0.3 mm is not whole
+    try {
+        (void)wave::fem::check_mesh(s);
+        FAIL() << "accepted a cell size that does not tile the domain";
+    } catch (const wave::BadInput& e) {
+        EXPECT_NE(std::string(e.what()).find("fem.cell_size"), std::string::npos) << e.what();
+    }
+    s.fem.cell_size = 0.4e-3;  // tiles 20 x 10 mm but the patch edges sit at 9 and 11 mm
+    EXPECT_THROW((void)wave::fem::check_mesh(s), wave::BadInput);
+    s.fem.cell_size = 0.5e-3;
+    EXPECT_NO_THROW((void)wave::fem::check_mesh(s));
+}
+
+}  // namespace
