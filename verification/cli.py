@@ -31,6 +31,8 @@ def main(argv=None) -> int:
     b = sub.add_parser("bench", help="kernel benchmarks of the three solvers -> results/bench.json")
     b.add_argument("--min-time", type=float, default=None, help="Google Benchmark min time (s)")
 
+    from verification import stability
+    stability.add_arguments(sub.add_parser("stability", help="stability limits and energy on the hard cases (scenes/hard)"))
     args = p.parse_args(argv)
     if args.command == "report":
         from verification import report
@@ -44,4 +46,6 @@ def main(argv=None) -> int:
     if args.command == "bench":
         from verification import bench
         return bench.main(args)
+    if args.command == "stability":
+        return stability.main(args)
     return 2
