@@ -292,7 +292,11 @@ void EfitSolver::advance(double dt) {
     else
         top.hard_v3 = source_values_;
     const bool energy_now = n % energy_interval_ == 0;
-    last_sums_ = update_velocity(g_, dt / (rho_ * h_), t11_, t33_, t13_, top, v1_, v3_, energy_now);
+    const bool strain_next = (n + 1) % energy_interval_ == 0;
+    // Velocities to v^{n+1/2}, then stresses to T^{n+1}, in one fused sweep.
+    const StepSums sums = leapfrog_step(g_, c_, dt / h_, dt / (rho_ * h_), top, t11_, t33_, t13_,
+                                        v1_, v3_, energy_now, strain_next);
+    last_sums_ = sums.velocity;
     if (energy_now) {
         // Energy at t_n: the leap-frog invariant (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n.
         const double area = h_ * h_;
@@ -300,6 +304,7 @@ void EfitSolver::advance(double dt) {
                         0.5 * rho_ * area * last_sums_.new_sq + 0.5 * area * strain_sum_};
     }
     have_energy_ = energy_now;
+    if (strain_next) strain_sum_ = sums.strain;
 
     // Displacement u^{n+1} = u^n + dt v^{n+1/2}: at the integer steps, like the stresses.
     for (std::size_t r = 0; r < rec1_.size(); ++r) {
@@ -310,9 +315,6 @@ void EfitSolver::advance(double dt) {
         accumulate(dt, v1_, u1_);
         accumulate(dt, v3_, u3_);
     }
-    const bool strain_next = (n + 1) % energy_interval_ == 0;
-    const double e = update_stress(g_, c_, dt / h_, v1_, v3_, t11_, t33_, t13_, strain_next);
-    if (strain_next) strain_sum_ = e;
     step_ = n + 1;
 }
 

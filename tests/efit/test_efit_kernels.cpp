@@ -9,6 +9,8 @@
 #include <random>
 #include <vector>
 
+#include <omp.h>
+
 #include "efit/kernels.hpp"
 #include "efit/solver.hpp"
 #include "wave/material.hpp"
@@ -131,6 +133,49 @@ TEST(EfitKernels, HardSourceOverwritesPatchNodes) {
     EXPECT_EQ(f.v3[2], 0.25);
     EXPECT_EQ(f.v3[3], 0.5);
     EXPECT_NE(f.v3[1], 0.0);
+}
+
+// Tier: kernel identity (bitwise). The fused sweep gives exactly the fields of update_velocity
+// followed by update_stress, for 1, 2 and 3 threads (blocks of one, two and many rows), with a
+// hard source and with a traction on the top face.
+TEST(EfitKernels, FusedStepEqualsTwoKernels) {
+    const Stiffness s{125.5e9, 8.0e9, 15.1e9, 6.5e9};
+    const double h = 1e-4, rho = 1600.0, dt = 5e-9;
+    for (const Layout g : {Layout{13, 2}, Layout{11, 5}, Layout{17, 12}}) {
+        std::mt19937_64 rng(3);
+        std::uniform_real_distribution<double> u(-1.0, 1.0);
+        Fields start(g);
+        for (auto* f : {&start.t11, &start.t33, &start.v1, &start.v3})
+            for (double& x : *f) x = u(rng) * (f == &start.v1 || f == &start.v3 ? 1e-3 : 1e6);
+        for (std::int64_t k = 1; k < g.n3; ++k)
+            for (std::int64_t i = 1; i < g.n1; ++i)
+                start.t13[static_cast<std::size_t>(k * (g.n1 + 1) + i)] = 1e6 * u(rng);
+        const std::vector<double> values{0.3e-3, -0.2e-3, 0.1e-3};
+        for (int kind = 0; kind < 2; ++kind) {
+            efit::TopBoundary top;
+            top.begin = 4;
+            if (kind == 0) top.hard_v3 = values;
+            else top.sigma33 = values;
+            for (int threads : {1, 2, 3}) {
+                omp_set_num_threads(threads);
+                Fields a = start, b = start;
+                const efit::VelocitySums va =
+                    efit::update_velocity(g, dt / (rho * h), a.t11, a.t33, a.t13, top, a.v1, a.v3, true);
+                const double ea = efit::update_stress(g, s, dt / h, a.v1, a.v3, a.t11, a.t33, a.t13, true);
+                const efit::StepSums sb = efit::leapfrog_step(g, s, dt / h, dt / (rho * h), top, b.t11, b.t33,
+                                                              b.t13, b.v1, b.v3, true, true);
+                EXPECT_EQ(a.t11, b.t11);
+                EXPECT_EQ(a.t33, b.t33);
+                EXPECT_EQ(a.t13, b.t13);
+                EXPECT_EQ(a.v1, b.v1);
+                EXPECT_EQ(a.v3, b.v3);
+                EXPECT_NEAR(sb.strain / ea, 1.0, 1e-12);
+                EXPECT_NEAR(sb.velocity.old_dot_new / va.old_dot_new, 1.0, 1e-12);
+                EXPECT_NEAR(sb.velocity.new_sq / va.new_sq, 1.0, 1e-12);
+            }
+        }
+    }
+    omp_set_num_threads(omp_get_num_procs());
 }
 
 // The staggered grid's dispersion relation: rho omega^2 = eig of the Christoffel matrix with

@@ -70,6 +70,20 @@ VelocitySums update_velocity(const Layout& g, double dt_over_rho_h, std::span<co
                              const TopBoundary& top, std::span<double> v1, std::span<double> v3,
                              bool want_sums);
 
+struct StepSums {
+    VelocitySums velocity;  // of the velocity update (when requested)
+    double strain = 0.0;    // sum T : C^-1 : T of the updated stresses (when requested)
+};
+
+// One whole leap-frog step, update_velocity then update_stress, fused into one sweep over the
+// rows (stress row k - 1 right after velocity row k) so that each field is streamed from memory
+// once per step instead of twice for the stresses and velocities read by the other half.
+// Bitwise the same results as the two calls in sequence.
+StepSums leapfrog_step(const Layout& g, const Stiffness& c, double dt_over_h, double dt_over_rho_h,
+                       const TopBoundary& top, std::span<double> t11, std::span<double> t33,
+                       std::span<double> t13, std::span<double> v1, std::span<double> v3,
+                       bool want_sums, bool want_energy);
+
 // u += dt v over a whole field (displacement as the time integral of velocity).
 void accumulate(double dt, std::span<const double> v, std::span<double> u);
 
