@@ -7,9 +7,16 @@
 #include <span>
 #include <vector>
 
+#include <omp.h>
+
 #include "mps/model.hpp"
 
 namespace wave::mps::testing {
+
+// The long in-process loops run on one thread: this machine's 2 cores are shared, and a
+// descheduled OpenMP thread stalls every barrier. The threaded kernels are exercised by
+// StencilAndListAgree and by the executable's tests.
+inline void one_thread() { omp_set_num_threads(1); }
 
 inline Material steel() { return Material{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9}; }
 // Isotropic lambda = mu (the spec's Fourier analysis): c_P = sqrt(3) c_S.

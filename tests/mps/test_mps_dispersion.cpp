@@ -98,6 +98,7 @@ TEST(MpsDispersion, NoRotationShearWaveRunsSqrt2Fast) {
 // Stability of the interior operator: dt_max = 2 / max_k omega(k) over the Brillouin zone,
 // about 1.06 l0 / c_P for re = 2.1, lambda = mu (formulation.md §2).
 TEST(MpsDispersion, InteriorStabilityLimit) {
+    one_thread();
     Symbol sym(Rotation::polar, lambda_equals_mu());
     const double l0 = 1e-4, cP = std::sqrt(3.0) * 1000.0;
     double wmax2 = 0.0, k1max = 0.0, k3max = 0.0;
@@ -120,6 +121,7 @@ TEST(MpsDispersion, InteriorStabilityLimit) {
 // A_i^-1) and has complex pairs: a semi-discrete flutter with growth rate Im(omega) > 0. That rate
 // is measured and printed here (finding); the e-folding time scales with l0 / c.
 TEST(MpsDispersion, LinearisedSpectrum) {
+    one_thread();
     for (Rotation rot : {Rotation::none, Rotation::bond, Rotation::polar}) {
         ModelSettings s = lattice(20, 12, NeighbourPath::stencil, rot);
         Operator op(s);
@@ -159,6 +161,7 @@ TEST(MpsDispersion, LinearisedSpectrum) {
 // the limit the amplification per step jumps to 1 + 2 sqrt(2 delta); the slow polar flutter of
 // LinearisedSpectrum grows by less than e^1 in 400 steps) lies within 2 % of 2 / omega_max.
 TEST(MpsDispersion, PowerIterationMatchesObservedBlowUp) {
+    one_thread();
     for (Rotation rot : {Rotation::polar, Rotation::bond}) {
         ModelSettings s = lattice(30, 18, NeighbourPath::stencil, rot);
         const StableDtResult pred = stable_dt(s, 0);

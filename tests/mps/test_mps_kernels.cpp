@@ -183,6 +183,7 @@ TEST(MpsKernels, StencilAndListAgree) {
 // momentum keeps its initial value through a run with no source (tier: kernel, 1e-12 relative to
 // the momentum scale m sum |v|).
 TEST(MpsKernels, LinearMomentumConserved) {
+    one_thread();
     for (auto path : {NeighbourPath::stencil, NeighbourPath::list}) {
         ModelSettings s = lattice(30, 20, path);
         Operator op(s);
