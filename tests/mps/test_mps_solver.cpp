@@ -221,3 +221,33 @@ TEST(MpsSolver, StencilAndListRunsAgree) {
         std::filesystem::remove(std::filesystem::path(f).replace_extension(".xdmf"));
     }
 }
+
+// With rotation bond or none the linearised operator is symmetric (test_mps_dispersion,
+// LinearisedSpectrum) and the leap-frog energy (kinetic 1/2 m v^{n-1/2}.v^{n+1/2} + strain) of the
+// closed plate after the pulse is conserved (tier: regression, 1e-4 over 11 us). Polar's
+// non-symmetric operator loses 1.5 % over the same time at l0 = 0.5 mm (SymmetricSteelScene
+// prints it): a finding, not asserted here.
+TEST(MpsSolver, EnergyConservedForSymmetricOperators) {
+    for (const char* rot : {"bond", "none"}) {
+        const std::string out = tmp(std::string("energy_") + rot);
+        const auto r = ts::run_command(ts::executable("mps_solver") + " " +
+                                       ts::scene_path("test/mps_symmetry.toml").string() + " -o " + out +
+                                       " --quiet --threads 1 --rotation " + rot);
+        ASSERT_EQ(r.code, 0) << r.output;
+        EXPECT_EQ(read_string(out, "rotation"), rot);
+        const auto et = read_dataset(out, "/energy/t");
+        const auto ek = read_dataset(out, "/energy/kinetic");
+        const auto es = read_dataset(out, "/energy/strain");
+        double e_ref = NAN, worst = 0.0;
+        for (std::size_t k = 0; k < et.size(); ++k) {
+            if (et[k] < 1.0e-6) continue;
+            const double e = ek[k] + es[k];
+            if (std::isnan(e_ref)) e_ref = e;
+            worst = std::max(worst, std::abs(e / e_ref - 1.0));
+        }
+        std::printf("[ info ] %s: max relative energy change after the pulse %.2e\n", rot, worst);
+        EXPECT_LT(worst, 1e-4);
+        std::filesystem::remove(out);
+        std::filesystem::remove(std::filesystem::path(out).replace_extension(".xdmf"));
+    }
+}
