@@ -232,13 +232,31 @@ def bisection_scene(case: Case) -> str:
     return str(p)
 
 
+def limit_failures(b: Bisection, safety: float, steps: int) -> list[str]:
+    out = []
+    if not b.courant_one_finite:
+        out.append(f"UNSAFE: courant 1 (dt = {safety:.3g} x predicted) blew up within {steps} steps; "
+                   f"observed limit {b.observed:.4f} x predicted")
+    if abs(b.observed - 1) > AGREEMENT_TOL:
+        out.append(f"observed/predicted = {b.observed:.4f}, outside 1 +- {AGREEMENT_TOL}")
+    return out
+
+
 def evaluate_one(case: Case, method: str, threads: int = 1, steps: int = STEPS) -> dict:
     t0 = time.monotonic()
     row: dict = {"case": case.name, "method": method, "scene": case.scene}
     try:
         r = stable_run(case, method, threads)
     except SolverFailed as e:
-        row.update(ok=False, failures=[f"run at the scene's courant failed: {e}"],
+        # Still measure the limit: the prediction from a short run, then the bisection.
+        probe = run(RunSpec(method, case.scene, end=1e-6), threads=threads, show_progress=False)
+        limit, safety = predicted_limit(probe.attrs)
+        b = bisect_limit(case, method, limit, safety, bisection_scene(case), threads, steps)
+        row.update(predicted_s=limit, stable_dt_s=float(probe.attrs["stable_dt"]), safety=safety,
+                   observed_lo=b.lo * limit, observed_hi=b.hi * limit, observed_s=b.observed * limit,
+                   ratio=b.observed, courant_one_finite=b.courant_one_finite, trials=b.trials,
+                   ok=False, failures=[f"run at the scene's courant failed: {e}"]
+                   + limit_failures(b, safety, steps),
                    wall_s=time.monotonic() - t0)
         return row
     limit, safety = predicted_limit(r.attrs)
@@ -258,12 +276,7 @@ def evaluate_one(case: Case, method: str, threads: int = 1, steps: int = STEPS) 
     b = bisect_limit(case, method, limit, safety, bisection_scene(case), threads, steps)
     row.update(observed_lo=b.lo * limit, observed_hi=b.hi * limit, observed_s=b.observed * limit,
                ratio=b.observed, courant_one_finite=b.courant_one_finite, trials=b.trials)
-    failures = []
-    if not b.courant_one_finite:
-        failures.append(f"UNSAFE: courant 1 (dt = {safety:.3g} x predicted) blew up within {steps} steps; "
-                        f"observed limit {b.observed:.4f} x predicted")
-    if abs(b.observed - 1) > AGREEMENT_TOL:
-        failures.append(f"observed/predicted = {b.observed:.4f}, outside 1 +- {AGREEMENT_TOL}")
+    failures = limit_failures(b, safety, steps)
     if not row["finite"]:
         failures.append("non-finite values at courant 0.5")
     if drift["drift"] > DRIFT_TOL:
@@ -318,6 +331,12 @@ def table_rows(rows: list[dict]) -> list[list[str]]:
         if "predicted_s" not in r:
             out.append([r["case"], r["method"]] + ["–"] * 8 + ["FAIL: " + "; ".join(r["failures"])])
             continue
+        if "finite" not in r:          # the run at the scene's courant blew up; the limit is measured
+            obs = f"{r['observed_s'] * 1e9:.5g} [{r['observed_lo'] * 1e9:.5g}, {r['observed_hi'] * 1e9:.5g}]"
+            out.append([r["case"], r["method"], f"{r['predicted_s'] * 1e9:.5g}", obs, f"{r['ratio']:.4f}",
+                        "yes" if r["courant_one_finite"] else "NO", "NO", "–", "–", f"{r['wall_s']:.0f}",
+                        "FAIL: " + "; ".join(r["failures"])])
+            continue
         obs = f"{r['observed_s'] * 1e9:.5g} [{r['observed_lo'] * 1e9:.5g}, {r['observed_hi'] * 1e9:.5g}]"
         out.append([r["case"], r["method"], f"{r['predicted_s'] * 1e9:.5g}", obs, f"{r['ratio']:.4f}",
                     "yes" if r["courant_one_finite"] else "NO", "yes" if r["finite"] else "NO",
@@ -367,15 +386,17 @@ def main(args) -> int:
     t0 = time.monotonic()
     quick = bool(getattr(args, "quick", False))
     steps = int(getattr(args, "steps", STEPS))
+    custom = bool(getattr(args, "cases", None)) or steps != STEPS
     print(" | ".join(HEADER), flush=True)
     rows = evaluate(quick, getattr(args, "cases", None), getattr(args, "jobs", 2),
                     getattr(args, "threads", 1), steps, log=lambda s: print(s, flush=True))
-    meta = {"mode": "quick" if quick else "full", "steps": steps, "long_steps": LONG_STEPS,
+    meta = {"mode": ("quick" if quick else "full") + (" (custom)" if custom else ""), "steps": steps, "long_steps": LONG_STEPS,
             "growth_0p5pct": growth_per_step(0.005), "steps_needed_0p5pct": steps_to_blow_up(0.005),
             "smallest_excess": smallest_resolved_excess(steps), "agreement_tol": AGREEMENT_TOL,
             "drift_tol": DRIFT_TOL, "bisection_rel": BISECTION_REL, "wall_s": time.monotonic() - t0,
             "failed": sum(not r["ok"] for r in rows)}
-    suffix = "_quick" if quick else ""
+    # A subset (--case) or another step count must not overwrite the table of a whole mode.
+    suffix = ("_quick" if quick else "") + ("_custom" if custom else "")
     res = results_dir()
     res.mkdir(parents=True, exist_ok=True)
     (res / f"stability{suffix}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
