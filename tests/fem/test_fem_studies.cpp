@@ -41,7 +41,8 @@ double rel_l2(const Trace& a, const Trace& ref) {
     return std::sqrt(num / den);
 }
 
-// Tier: analytic order (observed within +-0.3 of p + 1). The smooth variant (Ricker, Hann patch)
+// Tier: analytic order (observed within +-0.3 of p + 1). The smooth variant (Ricker, Hann patch,
+// as a normal traction: see the scene for why not the displacement patch)
 // at A, a point off the nodes, against a p = 6 run on h = 0.4 mm (node spacing 0.067 mm, order 7).
 // Every run takes the same time step (courant 0.25 of the reference's limit), so the central
 // difference's O(dt^2) error is common to all and cancels in the differences: what remains is the
