@@ -27,8 +27,9 @@ using namespace wave::mps;
 
 constexpr double bytes_stencil = 248.0;
 constexpr double flops_per_particle = 570.0;
-// Assumed peak: 2.0 GHz x 4 double flop/cycle (SSE2 add + mul, the portable build) per core.
-constexpr double peak_flops_per_core = 8.0e9;
+// Assumed peak per core: this machine's AMD EPYC (Zen 4) at its 2.1 GHz nominal clock x 8 double
+// flop/cycle for the portable (SSE2, 128-bit, no FMA) build: 2 lanes x (2 multiply + 2 add pipes).
+constexpr double peak_flops_per_core = 2.1e9 * 8.0;
 
 ModelSettings steel(NeighbourPath path) {
     ModelSettings s;

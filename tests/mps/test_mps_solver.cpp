@@ -251,3 +251,17 @@ TEST(MpsSolver, EnergyConservedForSymmetricOperators) {
         std::filesystem::remove(std::filesystem::path(out).replace_extension(".xdmf"));
     }
 }
+
+// Above the stability limit (courant 1.1 with --force) the run blows up: exit 3, a message naming
+// the step and time, and no results file. Without --force the front end refuses it (exit 2).
+TEST(MpsSolver, AboveTheLimitBlowsUpWithExit3) {
+    const std::string out = tmp("blowup");
+    const std::string cmd = ts::executable("mps_solver") + " " + ts::scene_path("steel_plate_ci.toml").string() +
+                            " -o " + out + " --quiet --threads 1 --courant 1.1";
+    const auto refused = ts::run_command(cmd);
+    EXPECT_EQ(refused.code, 2) << refused.output;
+    const auto r = ts::run_command(cmd + " --force");
+    EXPECT_EQ(r.code, 3) << r.output;
+    EXPECT_NE(r.output.find("step"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(out));
+}
