@@ -265,3 +265,17 @@ TEST(MpsSolver, AboveTheLimitBlowsUpWithExit3) {
     EXPECT_NE(r.output.find("step"), std::string::npos) << r.output;
     EXPECT_FALSE(std::filesystem::exists(out));
 }
+
+// Predicted against observed stability on the CI scene's own 200 x 100 lattice through the
+// executable (the prediction comes from the 96 x 96 capped lattice): dt = 0.98 dt_limit runs the
+// 10 us through, dt = 1.02 dt_limit blows up (dt = courant x 0.99 x dt_limit). Tier ~1e-2.
+TEST(MpsSolver, StabilityLimitWithinTwoPercentOnTheScene) {
+    const std::string out = tmp("limit");
+    const std::string cmd = ts::executable("mps_solver") + " " + ts::scene_path("steel_plate_ci.toml").string() +
+                            " -o " + out + " --quiet --threads 1 --force --courant ";
+    const auto below = ts::run_command(cmd + std::to_string(0.98 / 0.99));
+    EXPECT_EQ(below.code, 0) << below.output;
+    const auto above = ts::run_command(cmd + std::to_string(1.02 / 0.99));
+    EXPECT_EQ(above.code, 3) << above.output;
+    std::filesystem::remove(out);
+}
