@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "../test_support.hpp"
 #include "fem/fem_reference.hpp"
@@ -27,6 +28,8 @@ TEST(FemKernel, MatrixFreeEqualsSparseAndIsSymmetric) {
         const wave::fem::OperatorComparison c = wave::fem::compare_matrix_free_with_sparse(small_scene(p));
         EXPECT_EQ(c.n_dofs, static_cast<std::size_t>(wave::fem::count_dofs(small_scene(p))));
         EXPECT_GT(c.max_abs_value, 0.0);
+        std::printf("p = %d  n_dofs = %zu  |K_mf u - K_sparse u|/|K u| = %.3e  asymmetry = %.3e\n", p,
+                    c.n_dofs, c.relative, c.asymmetry);
         EXPECT_LT(c.relative, 1e-12) << "p = " << p;
         EXPECT_LT(c.asymmetry, 1e-12) << "p = " << p;
     }
