@@ -17,7 +17,9 @@ For each case and method:
   (1e-2 tier: a growth trend of 1 % over the window fails; decay is reported, not failed);
   for the snapshots of CFRP and near-fluid, the grid-scale share of |u|^2 (2-D FFT, Hann
   window, radial |k| above half the snapshot grid's Nyquist wavenumber) is measured and reported
-  for MPS and, as the baseline, for EFIT and FEM. It is a measurement, not a pass/fail.
+  for MPS and, as the baseline, for EFIT and FEM. It is a measurement, not a pass/fail. The
+  scenes' snapshot grid is 0.75 l0: on a grid of l0 every point lies midway between particles,
+  where bilinear sampling cancels a particle-scale mode exactly and the measure could not see it.
 
 Why STEPS = 2000 (see `steps_to_blow_up`): at dt = (1 + d) dt_limit the top mode of a
 central-difference / leap-frog / symplectic-Euler step has |lambda| with
@@ -69,7 +71,7 @@ class Case:
 CASES = (
     Case("cfrp", "scenes/hard/cfrp.toml", quick=True, grid_share=True),
     Case("zinc", "scenes/hard/zinc.toml", quick=True),
-    Case("near_fluid", "scenes/hard/near_fluid.toml", grid_share=True),
+    Case("near_fluid", "scenes/hard/near_fluid.toml", quick=True, grid_share=True),
     Case("mps_jitter05", "scenes/hard/mps_jitter05.toml", methods=("mps",)),
     Case("mps_jitter20", "scenes/hard/mps_jitter20.toml", methods=("mps",), quick=True),
     Case("mps_re31", "scenes/hard/mps_re31.toml", methods=("mps",)),
