@@ -40,7 +40,6 @@ import re
 import sys
 import time
 import tomllib
-from pathlib import Path
 
 import numpy as np
 
