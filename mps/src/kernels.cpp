@@ -160,14 +160,26 @@ void stress_stencil(const Stencil& st, const Coefficients& c, std::span<const do
             const double* __restrict u3j = u3.data() + off;
             const double* __restrict cj = cm1.data() + off;
             const double* __restrict sj = sn.data() + off;
+            // Axis offsets (8 of the 12 at re = 2.1) have one zero component: their loops skip the
+            // terms it multiplies (the same arithmetic, fewer flops and loads).
             const double dx = o.dx, dz = o.dz, wdx = o.wl * o.dx, wdz = o.wl * o.dz;
+            if (o.dk == 0) {
 #pragma omp simd
-            for (std::int64_t i = lo; i < hi; ++i) {
-                double q1, q3;
-                relative_displacement(u1j[i] - u1i[i], u3j[i] - u3i[i], dx, dz, ci[i] + cj[i],
-                                      si[i] + sj[i], q1, q3);
-                e11[i] += wdx * q1;
-                e33[i] += wdz * q3;
+                for (std::int64_t i = lo; i < hi; ++i)  // dz = 0: only e11 gets a term
+                    e11[i] += wdx * (u1j[i] - u1i[i] - 0.5 * (ci[i] + cj[i]) * dx);
+            } else if (o.di == 0) {
+#pragma omp simd
+                for (std::int64_t i = lo; i < hi; ++i)  // dx = 0: only e33 gets a term
+                    e33[i] += wdz * (u3j[i] - u3i[i] - 0.5 * (ci[i] + cj[i]) * dz);
+            } else {
+#pragma omp simd
+                for (std::int64_t i = lo; i < hi; ++i) {
+                    double q1, q3;
+                    relative_displacement(u1j[i] - u1i[i], u3j[i] - u3i[i], dx, dz, ci[i] + cj[i],
+                                          si[i] + sj[i], q1, q3);
+                    e11[i] += wdx * q1;
+                    e33[i] += wdz * q3;
+                }
             }
         }
         for (std::int64_t i = 0; i < n1; ++i) {
@@ -229,15 +241,33 @@ void acceleration_stencil(const Stencil& st, const Coefficients& c, std::span<co
             const double* __restrict sj = sn.data() + off;
             const double* __restrict p1j = p1.data() + off;
             const double* __restrict p3j = p3.data() + off;
-            const double dx = o.dx, dz = o.dz, wl = o.wl, hwdx = 0.5 * o.wl * o.dx,
+            const double dx = o.dx, dz = o.dz, wlg = o.wl * g, hwdx = 0.5 * o.wl * o.dx,
                          hwdz = 0.5 * o.wl * o.dz;
+            if (o.dk == 0) {
 #pragma omp simd
-            for (std::int64_t i = lo; i < hi; ++i) {
-                double q1, q3;
-                relative_displacement(u1j[i] - u1i[i], u3j[i] - u3i[i], dx, dz, ci[i] + cj[i],
-                                      si[i] + sj[i], q1, q3);
-                f1[i] += hwdx * (p1i[i] + p1j[i]) + wl * g * q1;
-                f3[i] += hwdz * (p3i[i] + p3j[i]) + wl * g * q3;
+                for (std::int64_t i = lo; i < hi; ++i) {  // dz = 0
+                    const double q1 = u1j[i] - u1i[i] - 0.5 * (ci[i] + cj[i]) * dx;
+                    const double q3 = u3j[i] - u3i[i] - 0.5 * (si[i] + sj[i]) * dx;
+                    f1[i] += hwdx * (p1i[i] + p1j[i]) + wlg * q1;
+                    f3[i] += wlg * q3;
+                }
+            } else if (o.di == 0) {
+#pragma omp simd
+                for (std::int64_t i = lo; i < hi; ++i) {  // dx = 0
+                    const double q1 = u1j[i] - u1i[i] + 0.5 * (si[i] + sj[i]) * dz;
+                    const double q3 = u3j[i] - u3i[i] - 0.5 * (ci[i] + cj[i]) * dz;
+                    f1[i] += wlg * q1;
+                    f3[i] += hwdz * (p3i[i] + p3j[i]) + wlg * q3;
+                }
+            } else {
+#pragma omp simd
+                for (std::int64_t i = lo; i < hi; ++i) {
+                    double q1, q3;
+                    relative_displacement(u1j[i] - u1i[i], u3j[i] - u3i[i], dx, dz, ci[i] + cj[i],
+                                          si[i] + sj[i], q1, q3);
+                    f1[i] += hwdx * (p1i[i] + p1j[i]) + wlg * q1;
+                    f3[i] += hwdz * (p3i[i] + p3j[i]) + wlg * q3;
+                }
             }
         }
         for (std::int64_t i = 0; i < n1; ++i) {
