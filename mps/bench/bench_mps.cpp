@@ -9,11 +9,17 @@
 //    pass 3 (acceleration)  read u1 u3 cm1 sn P1 P3            write a1 a3      ->  64 B
 //    update                 read a1 a3 v1 v3 u1 u3             write v1 v3 u1 u3 -> 80 B
 //    = 248 B (+ the list path's CSR: 3 passes x 12 x (4 B index + 4 x 8 B constants)).
-//  flops per neighbour pair: rotation 10, stress 14, acceleration 20 -> 44 x 12 = 528,
-//    plus ~40 per particle for the finalisations: ~570 flop.
+//  flops executed (add, sub, mul each 1, FMA 2), stencil path, per particle-step:
+//    rotation      12 pairs x 10                                                   = 120
+//    stress         8 axis pairs x 7 (one component) + 4 diagonal pairs x 18       = 128
+//    acceleration   8 axis pairs x 17 + 4 diagonal pairs x 24                      = 232
+//    finalisations (polar arguments, sqrt, 3 divisions, scaling, update + sums)     ~  47
+//    = 527 (the list path executes the general pair formula on all 12: ~647).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -26,7 +32,8 @@ namespace {
 using namespace wave::mps;
 
 constexpr double bytes_stencil = 248.0;
-constexpr double flops_per_particle = 570.0;
+constexpr double flops_stencil = 527.0;
+constexpr double flops_list = 647.0;
 // Assumed peak per core: this machine's AMD EPYC (Zen 4) at its 2.1 GHz nominal clock x 8 double
 // flop/cycle for the portable (SSE2, 128-bit, no FMA) build: 2 lanes x (2 multiply + 2 add pipes).
 constexpr double peak_flops_per_core = 2.1e9 * 8.0;
@@ -55,23 +62,28 @@ void bm_step(benchmark::State& state) {
     std::uniform_real_distribution<double> d(-1e-10, 1e-10);
     for (std::size_t p = 0; p < n; ++p) u1[p] = d(rng), u3[p] = d(rng);
     const double dt = 1e-12;  // tiny: the state stays a small perturbation over all iterations
+    const auto t0 = std::chrono::steady_clock::now();
     for (auto _ : state) {
         op.acceleration(u1, u3, a1, a3);
         auto s = symplectic_euler(dt, a1, a3, v1, v3, u1, u3);
         benchmark::DoNotOptimize(s);
     }
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double bw = triad_bandwidth(threads);
     const double pairs = static_cast<double>(op.n_pairs()) / static_cast<double>(n);
     const double bytes = bytes_stencil + (path == NeighbourPath::list ? 3.0 * pairs * 36.0 : 0.0);
     const double steps = static_cast<double>(state.iterations()) * static_cast<double>(n);
     state.counters["particle_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
     state.counters["bytes_per_particle_step"] = bytes;
-    state.counters["flops_per_particle_step"] = flops_per_particle;
+    const double flops = path == NeighbourPath::list ? flops_list : flops_stencil;
+    state.counters["flops_per_particle_step"] = flops;
     state.counters["triad_GBps"] = bw / 1e9;
     state.counters["bound_bw_particle_steps_per_s"] = bw / bytes;
-    state.counters["bound_flops_particle_steps_per_s"] = threads * peak_flops_per_core / flops_per_particle;
+    state.counters["bound_flops_particle_steps_per_s"] = threads * peak_flops_per_core / flops;
     state.counters["peak_gflops_assumed"] = threads * peak_flops_per_core / 1e9;
     state.counters["threads"] = threads;
+    const double bound = std::min(bw / bytes, threads * peak_flops_per_core / flops);
+    state.counters["ratio_to_bound"] = steps / secs / bound;
     state.SetLabel(path == NeighbourPath::stencil ? "stencil" : "list");
 }
 
