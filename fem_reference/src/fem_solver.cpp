@@ -454,7 +454,9 @@ StableDt ElasticWaveProblem::estimate_stable_dt() const {
     StableDt r;
     double lambda = 0.0, b = 0.0;
     const int max_iterations = 1000;
-    const double tolerance = 1e-10;
+    // Relative growth of the top Ritz value over 10 iterations (it only grows, towards
+    // lambda_max): 1e-8 leaves the estimate far inside the 1 % safety margin.
+    const double tolerance = 1e-8;
     int it = 0;
     for (; it < max_iterations; ++it) {
         op_->vmult(w, q);
