@@ -9,6 +9,10 @@ namespace efit {
 
 namespace {
 
+// Below this many cells per call a parallel region costs more than it saves (and on a loaded
+// machine an oversubscribed barrier costs milliseconds), so small grids run on one thread.
+constexpr std::int64_t min_parallel_cells = std::int64_t{1} << 15;
+
 // Stress row j: T11, T33 of cell row j (v1 row j, v3 rows j and j + 1) and T13 of corner row j
 // (v1 rows j - 1 and j, v3 row j; the face rows j = 0 and n3 stay zero). Returns the row's
 // sum of T : C^-1 : T when Energy.
@@ -60,7 +64,7 @@ double stress_rows(const Layout& g, const Stiffness& c, double a, const double* 
                    double* t11, double* t33, double* t13) {
     const StressCoefficients q(c, a);
     double energy = 0.0;
-#pragma omp parallel for schedule(static) reduction(+ : energy)
+#pragma omp parallel for schedule(static) reduction(+ : energy) if (g.n1 * g.n3 >= min_parallel_cells)
     for (std::int64_t j = 0; j < g.n3; ++j) energy += stress_row<Energy>(g, q, j, v1, v3, t11, t33, t13);
     return energy;
 }
@@ -159,7 +163,7 @@ template <bool Sums>
 VelocitySums velocity_rows(const Layout& g, double b, const double* t11, const double* t33,
                            const double* t13, const TopBoundary& top, double* v1, double* v3) {
     double dot = 0.0, sq = 0.0;
-#pragma omp parallel for schedule(static) reduction(+ : dot, sq)
+#pragma omp parallel for schedule(static) reduction(+ : dot, sq) if (g.n1 * g.n3 >= min_parallel_cells)
     for (std::int64_t k = 0; k <= g.n3; ++k) velocity_row<Sums>(g, b, k, t11, t33, t13, top, v1, v3, dot, sq);
     return {dot, sq};
 }
@@ -177,7 +181,7 @@ StepSums fused_rows(const Layout& g, const Stiffness& c, double dt_over_h, doubl
     const double b = dt_over_rho_h;
     const std::int64_t rows = g.n3 + 1;  // velocity rows; stress rows are 0 .. n3 - 1
     double dot = 0.0, sq = 0.0, energy = 0.0;
-#pragma omp parallel reduction(+ : dot, sq, energy)
+#pragma omp parallel reduction(+ : dot, sq, energy) if (g.n1 * g.n3 >= min_parallel_cells)
     {
         const std::int64_t nt = omp_get_num_threads(), t = omp_get_thread_num();
         const std::int64_t begin = rows * t / nt, end = rows * (t + 1) / nt;
@@ -243,7 +247,7 @@ void accumulate(double dt, std::span<const double> v, std::span<double> u) {
     const auto n = static_cast<std::int64_t>(v.size());
     const double* pv = v.data();
     double* pu = u.data();
-#pragma omp parallel for simd schedule(static)
+#pragma omp parallel for simd schedule(static) if (n >= min_parallel_cells)
     for (std::int64_t i = 0; i < n; ++i) pu[i] += dt * pv[i];
 }
 

@@ -136,12 +136,13 @@ TEST(EfitKernels, HardSourceOverwritesPatchNodes) {
 }
 
 // Tier: kernel identity (bitwise). The fused sweep gives exactly the fields of update_velocity
-// followed by update_stress, for 1, 2 and 3 threads (blocks of one, two and many rows), with a
-// hard source and with a traction on the top face.
+// followed by update_stress, for 1, 2 and 3 threads (blocks of one, two and many rows; the grids
+// have >= 2^15 cells, the kernels' threshold for going parallel), with a hard source and with a
+// traction on the top face.
 TEST(EfitKernels, FusedStepEqualsTwoKernels) {
     const Stiffness s{125.5e9, 8.0e9, 15.1e9, 6.5e9};
     const double h = 1e-4, rho = 1600.0, dt = 5e-9;
-    for (const Layout g : {Layout{13, 2}, Layout{11, 5}, Layout{17, 12}}) {
+    for (const Layout g : {Layout{16384, 2}, Layout{4096, 8}, Layout{300, 110}, Layout{13, 5}}) {
         std::mt19937_64 rng(3);
         std::uniform_real_distribution<double> u(-1.0, 1.0);
         Fields start(g);
