@@ -124,6 +124,10 @@ void Solver::setup() {
         const auto m = static_cast<std::size_t>(plan_.n_steps / interval + 1);
         r.t.reserve(m), r.u1.reserve(m), r.u3.reserve(m);
     }
+    if (scene_.output.energy) {
+        const auto m = static_cast<std::size_t>(plan_.n_steps / scene_.output.energy_interval + 1);
+        results_.energy.t.reserve(m), results_.energy.kinetic.reserve(m), results_.energy.strain.reserve(m);
+    }
     setup_time_ = seconds_since(t0);
 }
 
