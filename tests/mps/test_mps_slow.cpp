@@ -16,3 +16,18 @@ TEST(MpsSlow, NoRotationShearRunsSqrt2Fast) {
     std::printf("[ info ] rotation none: S arrival speed %.1f m/s = %.4f c_S (sqrt 2 = 1.4142)\n", vs, vs / cS);
     EXPECT_NEAR(vs / cS, std::sqrt(2.0), 0.01 * std::sqrt(2.0));
 }
+
+// The arrival test over the headline distance, 25 mm (250 l0 at l0 = 0.1 mm): plane P and S
+// pulses with polar rotation, each within 1 % of 25 mm / c.
+TEST(MpsSlow, PolarPlaneArrivalsOver25mm) {
+    one_thread();
+    const wave::Material m = steel();
+    const double cP = std::sqrt(m.C11 / m.rho), cS = std::sqrt(m.C55 / m.rho);
+    const double vp = measured_speed(Rotation::polar, 1, cP, 250.0);
+    const double vs = measured_speed(Rotation::polar, 0, cS, 250.0);
+    std::printf("[ info ] polar over 25 mm: P arrival %.4f us (25 mm / c_P = %.4f us, %+.2f %%), S %.4f us "
+                "(25 mm / c_S = %.4f us, %+.2f %%)\n", 0.025 / vp * 1e6, 0.025 / cP * 1e6, 100 * (cP / vp - 1),
+                0.025 / vs * 1e6, 0.025 / cS * 1e6, 100 * (cS / vs - 1));
+    EXPECT_NEAR(vp / cP, 1.0, 0.01);
+    EXPECT_NEAR(vs / cS, 1.0, 0.01);
+}
