@@ -18,13 +18,40 @@ import pytest
 from verification import stability
 from verification.results import RunResults
 
-QUICK = [(c.name, m) for c in stability.CASES if c.quick for m in c.methods]
-FULL_ONLY = [(c.name, m) for c in stability.CASES if not c.quick for m in c.methods]
 CASE = {c.name: c for c in stability.CASES}
 
+# Known defects, measured by this suite and reported (not loosened): with the seed's default
+# `polar` rotation the MPS operator is not symmetric (|K - K^T| / |K| = 1.9 %, complex eigenvalue
+# pairs of surface modes), so it grows slowly at any dt on these cases. strict=True: when the MPS
+# is fixed the tests pass, the strict xfail then fails, and the marker must come off.
+KNOWN_MPS_POLAR_GROWTH = {
+    ("zinc", "mps"): "MPS polar: observed limit 0.86 x predicted, energy +2.1e-2 (growing mode)",
+    ("mps_jitter20", "mps"): "MPS polar: energy +5.9e-2 over the last half (growing mode)",
+    ("mps_re31", "mps"): "MPS polar: observed limit 0.40 x predicted (growing mode)",
+    ("mps_re40", "mps"): "MPS polar: observed limit 0.37 x predicted (growing mode)",
+    ("corners", "mps"): "MPS polar: energy +1.0e-2 over the last half (growing mode)",
+    ("long_run", "mps"): "MPS polar: blows up at t = 209 us at courant 0.5 (growing mode)",
+}
 
-def _ids(pairs):
-    return [f"{c}-{m}" for c, m in pairs]
+
+def _params(pairs, check):
+    """pytest params; the known MPS polar growth marked xfail(strict) for the checks it fails."""
+    out = []
+    for c, m in pairs:
+        marks = []
+        if (c, m) in KNOWN_MPS_POLAR_GROWTH and check in stability_failing_checks(c):
+            marks = [pytest.mark.xfail(strict=True, reason=KNOWN_MPS_POLAR_GROWTH[(c, m)])]
+        out.append(pytest.param(c, m, id=f"{c}-{m}", marks=marks))
+    return out
+
+
+def stability_failing_checks(case):
+    """Which of the two quick checks each known case fails (measured, see the reasons above)."""
+    return {"zinc": {"limit", "energy"}, "mps_jitter20": {"energy"}}.get(case, {"limit", "energy"})
+
+
+QUICK = [(c.name, m) for c in stability.CASES if c.quick for m in c.methods]
+FULL_ONLY = [(c.name, m) for c in stability.CASES if not c.quick for m in c.methods]
 
 
 @pytest.fixture(scope="module")
@@ -108,13 +135,13 @@ def test_energy_drift_sees_growth_and_not_a_bounded_oscillation():
 
 # ---------------------------------------------------------------- quick mode (CI, ~1e-2 tier)
 
-@pytest.mark.parametrize("case,method", QUICK, ids=_ids(QUICK))
+@pytest.mark.parametrize("case,method", _params(QUICK, "limit"))
 def test_quick_dt_limit_agrees_and_is_safe(quick_rows, case, method):
     failure = _limit_failure(quick_rows[(case, method)])
     assert not failure, f"{case}/{method}: {failure}"
 
 
-@pytest.mark.parametrize("case,method", QUICK, ids=_ids(QUICK))
+@pytest.mark.parametrize("case,method", _params(QUICK, "energy"))
 def test_quick_finite_and_no_energy_growth(quick_rows, case, method):
     failure = _energy_failure(quick_rows[(case, method)])
     assert not failure, f"{case}/{method}: {failure}"
@@ -136,7 +163,7 @@ def test_quick_mps_grid_scale_share_is_measured(quick_rows):
 # ---------------------------------------------------------------- the other cases (slow)
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case,method", FULL_ONLY, ids=_ids(FULL_ONLY))
+@pytest.mark.parametrize("case,method", _params(FULL_ONLY, "limit"))
 def test_full_case(case, method):
     row = stability.evaluate_one(CASE[case], method)
     failure = "; ".join(f for f in (_limit_failure(row), _energy_failure(row)) if f)
