@@ -127,6 +127,8 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
                                    r.attrs["dt"] * 1e9])
         runs_summary[key] = entry
     summary["runs"] = runs_summary
+    if ref is not None and "fem" in results:
+        summary["reference_self_convergence"] = errors_against(results["fem"], ref, end)
     if ref is not None and "crosscheck" in results:
         unc = errors_against(results["crosscheck"], ref, end)
         summary["reference_uncertainty"] = unc
@@ -135,7 +137,10 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
             f"{ref.attrs.get('degree')}. Its uncertainty (EFIT at "
             f"{results['crosscheck'].attrs['spacing'] * 1e3:.3g} mm against it): rel-L2 at A = "
             f"<b>{unc['A']['rel_l2']:.3%}</b>"
-            + (" — <b>above the 0.5 % target</b>" if unc["A"]["rel_l2"] > 0.005 else "") + ".</p>")
+            + (" — <b>above the 0.5 % target</b>" if unc["A"]["rel_l2"] > 0.005 else "") + ". "
+            + (f"FEM at the scene's cell size against it: rel-L2 at A = "
+               f"{summary['reference_self_convergence']['A']['rel_l2']:.3%}."
+               if "reference_self_convergence" in summary else "") + "</p>")
     receivers = list(ref.receivers) if ref is not None else []
     if receivers:
         p = figures.traces_figure({k: v for k, v in results.items()}, receivers,
