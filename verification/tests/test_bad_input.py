@@ -62,23 +62,25 @@ COMMON_BAD_ARGS = [
     (["--end", "-1e-6"], "--end"),
     (["--threads", "-2"], "--threads"),
     (["--no-such-option"], "--no-such-option"),
-    (["--spacing", "1e-7"], "GiB"),               # absurd: refused with the memory estimate
-    (["--spacing", "3e-4"], "spacing"),           # does not divide the domain
 ]
+SPACING_KEY = {"mps": "mps.spacing", "efit": "efit.spacing", "fem": "fem.cell_size"}
 SOLVER_BAD_ARGS = {
-    "mps": [(["--neighbours", "stencil", "--jitter", "0.1"], "mps.neighbours"),  # conflicting
+    "mps": [(["--spacing", "1e-7"], "GiB"),        # absurd: refused with the memory estimate
+            (["--neighbours", "stencil", "--jitter", "0.1"], "mps.neighbours"),  # conflicting
             (["--rotation", "euler"], "--rotation"),
             (["--n0", "median"], "--n0"),
             (["--re", "0.5"], "re_over_l0")],
-    "efit": [],
-    "fem": [(["--degree", "9"], "degree"),
+    "efit": [(["--spacing", "1e-7"], "GiB")],       # absurd: refused with the memory estimate
+    "fem": [(["--spacing", "1e-7"], "fem.cell_size"),  # absurd: refused by its cell count, before the mesh
+            (["--degree", "9"], "degree"),
             (["--spacing", "2e-3"], "fem.cell_size")],   # patch edges not on cell faces
 }
 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_bad_arguments_are_refused(method, tmp_path):
-    for args, key in COMMON_BAD_ARGS + SOLVER_BAD_ARGS[method]:
+    not_dividing = [(["--spacing", "3e-4"], SPACING_KEY[method])]  # does not divide the domain
+    for args, key in COMMON_BAD_ARGS + SOLVER_BAD_ARGS[method] + not_dividing:
         proc, out = run(method, CI_SCENE, *args, tmp_path=tmp_path)
         assert_refused(proc, out, tmp_path, key)
 
