@@ -81,7 +81,8 @@ class RunSpec:
         if self.courant is not None:
             cmd += ["--courant", repr(self.courant)]
         if threads:
-            cmd += ["--threads", str(threads)]
+            # Under MPI the ranks share the cores: threads per rank = threads / ranks.
+            cmd += ["--threads", str(max(1, threads // self.ranks))]
         if quiet:
             cmd.append("--quiet")
         cmd += list(self.extra)
