@@ -15,6 +15,7 @@
 
 #include "fem/fem_reference.hpp"
 #include "wave/cli.hpp"
+#include "wave/progress.hpp"
 #include "wave/scene.hpp"
 
 namespace {
@@ -47,6 +48,9 @@ bool has_threads_option(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // Before MPI_Init: a SIGINT during the (singleton) MPI start-up must not kill the process
+    // unhandled; the flag is honoured at the first step (exit 130, no file).
+    wave::install_interrupt_handler();
     wave::fem::MpiSession mpi(argc, argv);
     const int rank = wave::fem::MpiSession::rank();
     const int size = wave::fem::MpiSession::size();

@@ -2,6 +2,7 @@
 conflicting arguments, an unwritable output path, a missing scene, an absurd spacing, a forced
 blow-up and SIGINT. Each: the right exit code, one line naming the key or argument, and no results
 file (nor a temporary) left behind."""
+import select
 import signal
 import subprocess
 import time
@@ -104,14 +105,26 @@ def test_forced_blow_up_exits_3_naming_step_and_time(method, tmp_path):
 
 @pytest.mark.parametrize("method", METHODS)
 def test_sigint_stops_within_a_second_and_leaves_no_file(method, tmp_path):
+    """SIGINT once the time loop runs (its first progress line seen: the process has started
+    stepping; fem_solver alone spends ~1 s loading deal.II before main can install a handler)."""
     out = tmp_path / "result.h5"
-    p = subprocess.Popen([str(executable(f"{method}_solver")), str(CI_SCENE), "-o", str(out), "--quiet",
+    p = subprocess.Popen([str(executable(f"{method}_solver")), str(CI_SCENE), "-o", str(out),
                           "--end", "1e-3"], stderr=subprocess.PIPE, text=True)
-    time.sleep(2.0)
-    assert p.poll() is None, "the run ended before the signal"
+    deadline = time.monotonic() + 120
+    seen = ""
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([p.stderr], [], [], 1.0)
+        if ready:
+            line = p.stderr.readline()
+            seen += line
+            if "step" in line:
+                break
+        assert p.poll() is None, f"the run ended before the signal: {seen}"
+    assert "step" in seen, f"no progress line within 120 s: {seen}"
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=30)
     assert time.monotonic() - t0 < 1.0, err
     assert p.returncode == 130, err
+    assert "interrupted" in err
     assert not out.exists() and not list(tmp_path.glob("result.h5*"))
