@@ -140,7 +140,8 @@ def convergence_figure(rows: list[dict], order: float | None, path: Path, title:
         pts = sorted((r for r in rows if r[series_key] == name), key=lambda r: r["spacing"])
         h = np.array([p["spacing"] for p in pts])
         e = np.array([p["rel_l2"] for p in pts])
-        ax.loglog(h * 1e3, e, "o-", label=f"{name}" + (f" (order {p['order']:.2f})" if "order" in pts[0] and pts[0]["order"] is not None else ""))
+        order_note = f" (order {pts[0]['order']:.2f})" if pts[0].get("order") is not None else ""
+        ax.loglog(h * 1e3, e, "o-", label=f"{name}{order_note}")
         if len(h) >= 2 and order is not None and name == rows[0][series_key]:
             ax.loglog(h * 1e3, e[-1] * (h / h[-1]) ** order, "k:", lw=0.8, label=f"slope {order:.2f}")
     ax.set_xlabel("spacing (mm)")

@@ -108,8 +108,11 @@ def test_sigint_stops_within_a_second_and_leaves_no_file(method, tmp_path):
     """SIGINT once the time loop runs (its first progress line seen: the process has started
     stepping; fem_solver alone spends ~1 s loading deal.II before main can install a handler)."""
     out = tmp_path / "result.h5"
+    # A long run that stays bounded: the MPS's default `polar` rotation grows slowly and blows up
+    # within ~50 us on this scene (the stability suite's finding), so it runs with `bond` here.
+    extra = ["--rotation", "bond"] if method == "mps" else []
     p = subprocess.Popen([str(executable(f"{method}_solver")), str(CI_SCENE), "-o", str(out),
-                          "--end", "1e-3"], stderr=subprocess.PIPE, text=True)
+                          "--end", "1e-2", *extra], stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     seen = ""
     while time.monotonic() < deadline:
@@ -117,10 +120,10 @@ def test_sigint_stops_within_a_second_and_leaves_no_file(method, tmp_path):
         if ready:
             line = p.stderr.readline()
             seen += line
-            if "step" in line:
+            if "ETA" in line:  # a progress line (a blow-up message also names a step)
                 break
         assert p.poll() is None, f"the run ended before the signal: {seen}"
-    assert "step" in seen, f"no progress line within 120 s: {seen}"
+    assert "ETA" in seen, f"no progress line within 120 s: {seen}"
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=30)
