@@ -55,7 +55,10 @@ def write_baseline(path: Path, r: RunResults, spec: RunSpec) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     with h5py.File(tmp, "w") as f:
-        f.attrs["command"] = " ".join(spec.command(Path("RESULT.h5")))
+        # Paths relative to the repository: the provenance must not name this machine's folders.
+        cmd = [str(Path(c).relative_to(ROOT)) if c.startswith(str(ROOT)) else c
+               for c in spec.command(Path("RESULT.h5"))]
+        f.attrs["command"] = " ".join(cmd)
         f.attrs["version"] = r.attrs["version"]
         f.attrs["date"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
         for k in ("method", "spacing", "dt", "n_steps", "courant"):
