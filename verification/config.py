@@ -15,6 +15,7 @@ import tomllib
 from pathlib import Path
 
 from verification.runner import METHODS, ROOT, RunSpec
+from verification.runner import scene_spacing as runner_scene_spacing
 
 REPORT_SCENES = {
     "steel_plate": "scenes/steel_plate.toml",
@@ -40,10 +41,8 @@ def scene_table(scene_file: str) -> dict:
 
 
 def scene_spacing(scene_file: str, method: str) -> float:
-    t = scene_table(scene_file)
-    defaults = {"mps": ("spacing", 0.1e-3), "efit": ("spacing", 0.05e-3), "fem": ("cell_size", 0.5e-3)}
-    key, default = defaults[method]
-    return float(t.get(method, {}).get(key, default))
+    p = Path(scene_file)
+    return runner_scene_spacing(p if p.is_absolute() else ROOT / p, method)
 
 
 def scene_runs(scene_file: str) -> dict[str, RunSpec]:

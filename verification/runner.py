@@ -115,11 +115,25 @@ def solver_version(method: str) -> str:
     return _source_hashes[method]
 
 
+SPACING_KEYS = {"mps": ("spacing", 0.1e-3), "efit": ("spacing", 0.05e-3), "fem": ("cell_size", 0.5e-3)}
+
+
+def scene_spacing(scene_path: Path, method: str) -> float:
+    """The method's spacing in a scene file (its documented default when the key is absent)."""
+    key, default = SPACING_KEYS[method]
+    table = tomllib.loads(Path(scene_path).read_text())
+    return float(table.get(method, {}).get(key, default))
+
+
 def cache_key(spec: RunSpec) -> str:
     h = hashlib.sha256()
     h.update(spec.scene_path.read_bytes())
     settings = dataclasses.asdict(spec)
     settings.pop("scene")
+    if settings["spacing"] is None:
+        # The scene's own spacing, spelled out: a run "at the scene resolution" and the same run
+        # asked for by spacing (e.g. by a convergence study) share one cache entry.
+        settings["spacing"] = scene_spacing(spec.scene_path, spec.method)
     h.update(json.dumps(settings, sort_keys=True).encode())
     h.update(solver_version(spec.method).encode())
     return h.hexdigest()[:20]

@@ -59,14 +59,21 @@ StableDt estimate_stable_dt(std::size_t n, const ApplyOperator& apply,
             }
         }
     }
+    StableDt out = stable_dt_from_lambda(lambda, o.safety, it);
+    out.rel_change = r.rel_change;
+    return out;
+}
+
+StableDt stable_dt_from_lambda(double lambda, double safety, int iterations) {
     if (!(lambda > 0.0) || !std::isfinite(lambda))
-        throw std::runtime_error("estimate_stable_dt: operator has no positive spectrum");
+        throw std::runtime_error("stable dt: the operator has no positive spectrum");
+    StableDt r;
     r.lambda_max = lambda;
     r.omega_max = std::sqrt(lambda);
     r.dt_limit = 2.0 / r.omega_max;
-    r.safety = o.safety;
-    r.dt_max = o.safety * r.dt_limit;
-    r.iterations = it;
+    r.safety = safety;
+    r.dt_max = safety * r.dt_limit;
+    r.iterations = iterations;
     return r;
 }
 

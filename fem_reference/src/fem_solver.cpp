@@ -483,15 +483,9 @@ StableDt ElasticWaveProblem::estimate_stable_dt() const {
         q_prev.swap(q);
         q.equ(1.0 / b, w);
     }
-    if (!(lambda > 0.0) || !std::isfinite(lambda))
-        throw std::runtime_error("fem: the stiffness operator has no positive spectrum");
-    r.lambda_max = lambda;
-    r.omega_max = std::sqrt(lambda);
-    r.dt_limit = 2.0 / r.omega_max;
-    r.safety = o.safety;
-    r.dt_max = o.safety * r.dt_limit;
-    r.iterations = it;
-    return r;
+    StableDt out = stable_dt_from_lambda(lambda, o.safety, it);
+    out.rel_change = r.rel_change;
+    return out;
 }
 
 StepSums ElasticWaveProblem::advance(double t, double dt) {
@@ -748,8 +742,8 @@ OperatorComparison compare_matrix_free_with_sparse(const Scene& scene) {
 }
 
 struct StepBenchmark::Impl {
-    Impl(const Scene& scene, Stiffness s, int threads)
-        : problem(scene, threads), stiffness(s), threads(std::max(1, threads)) {
+    Impl(const Scene& scene, Stiffness s, int n_threads)
+        : problem(scene, n_threads), stiffness(s), threads(std::max(1, n_threads)) {
         problem.setup();
         // A fixed, stable step: half the Courant-Friedrichs-Lewy-like bound h / (c p^2); the
         // benchmark measures the cost of a step, not its accuracy.

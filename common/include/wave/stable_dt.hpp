@@ -39,6 +39,11 @@ struct StableDt {
 [[nodiscard]] StableDt estimate_stable_dt(std::size_t n, const ApplyOperator& apply,
                                           const PowerIterationOptions& options = {});
 
+// The limits that follow from an eigenvalue estimate lambda_max of M^-1 K (for solvers that
+// estimate it their own way, e.g. Lanczos on distributed vectors). Throws std::runtime_error
+// if lambda is not positive and finite; rel_change is left to the caller.
+[[nodiscard]] StableDt stable_dt_from_lambda(double lambda, double safety, int iterations);
+
 // dt = courant * dt_max, rounded down so that the end time and every snapshot time fall on a
 // step (when the times share a common step not much below dt; otherwise snapshots take the
 // nearest step).
