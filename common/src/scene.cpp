@@ -417,8 +417,11 @@ void Scene::validate(bool allow_courant_above_one) const {
             "must be in [1, 8] (got " + fmt_number(mps.re_over_l0) + ")");
     require(mps.jitter >= 0.0 && mps.jitter < 0.5, L, "mps.jitter",
             "must be in [0, 0.5) (got " + fmt_number(mps.jitter) + ")");
-    require(mps.variant == "seed", L, "mps.variant",
-            "\"" + mps.variant + "\" is not a known variant (known: \"seed\")");
+    if (std::find(kMpsVariants.begin(), kMpsVariants.end(), mps.variant) == kMpsVariants.end()) {
+        std::string known;
+        for (const auto& v : kMpsVariants) known += (known.empty() ? "\"" : ", \"") + v + "\"";
+        require(false, L, "mps.variant", "\"" + mps.variant + "\" is not one of " + known);
+    }
     require(fem.degree >= 1 && fem.degree <= 6, L, "fem.degree",
             "must be in 1..6 (got " + std::to_string(fem.degree) + ")");
 }

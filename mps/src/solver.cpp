@@ -35,6 +35,8 @@ ModelSettings settings_from_scene(const Scene& scene) {
     s.n0_interior = scene.mps.n0 == "interior";
     s.rotation = parse_rotation(scene.mps.rotation);
     s.material = scene.material;
+    if (scene.mps.variant != "seed")
+        throw BadInput("mps.variant: \"" + scene.mps.variant + "\" is not implemented by this mps_solver yet");
     const std::string& nb = scene.mps.neighbours;
     if (nb == "stencil" && s.jitter > 0.0)
         throw BadInput("mps.neighbours: \"stencil\" needs mps.jitter = 0 (jitter forces the list)");

@@ -59,6 +59,11 @@ struct OutputSettings {
     int receiver_interval = 1; // steps between receiver samples
 };
 
+// MPS operator variants (issue 9): "seed" is formulation.md §2; "corrected" renormalises the
+// divergence and Laplacian with A_i^-1; "lsmps" is a least-squares (LSMPS-like) operator; "drp" a
+// dispersion-optimised weight. The MPS solver says which of them it implements.
+inline const std::vector<std::string> kMpsVariants{"seed", "corrected", "lsmps", "drp"};
+
 struct MpsSettings {
     double spacing = 0.1e-3;
     double re_over_l0 = 2.1;
@@ -67,7 +72,7 @@ struct MpsSettings {
     double jitter = 0.0;            // fraction of l0
     std::int64_t seed = 1;
     std::string neighbours = "auto"; // "auto" | "stencil" | "list"
-    std::string variant = "seed";    // the seed's formulation; other variants in later issues
+    std::string variant = "seed";    // one of kMpsVariants; "seed" is the seed's formulation
 };
 
 struct EfitSettings {
