@@ -21,13 +21,23 @@ from verification.runner import build_dir, results_dir
 BENCHES = {"efit": "bench_efit", "mps": "bench_mps", "fem": "bench_fem"}
 
 
-def assumed_peak_flops_per_core() -> tuple[float, str]:
+def _cpuinfo() -> tuple[float, set[str], str, int]:
     text = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
     mhz = [float(m) for m in re.findall(r"cpu MHz\s*:\s*([\d.]+)", text)]
     flags = set(re.search(r"flags\s*:\s*(.*)", text).group(1).split()) if "flags" in text else set()
-    ghz = max(mhz) / 1e3 if mhz else 2.0
-    if "avx512f" in flags:
+    vendor = (re.search(r"vendor_id\s*:\s*(\S+)", text) or re.search(r"()", "")).group(1)
+    family = int((re.search(r"cpu family\s*:\s*(\d+)", text) or re.search(r"(0)", "0")).group(1))
+    return (max(mhz) / 1e3 if mhz else 2.0), flags, vendor, family
+
+
+def assumed_peak_flops_per_core() -> tuple[float, str]:
+    """The hardware's double-precision peak per core: clock x flops per cycle of its widest FMA.
+    AMD family 25 (Zen 3/4) executes AVX-512 as two 256-bit halves, so it counts as 16."""
+    ghz, flags, vendor, family = _cpuinfo()
+    if "avx512f" in flags and not (vendor == "AuthenticAMD" and family <= 25):
         per_cycle, isa = 32, "AVX-512, 2 FMA units"
+    elif "avx512f" in flags:
+        per_cycle, isa = 16, "AVX-512 on AMD Zen 4: 2 x 256-bit FMA"
     elif "avx2" in flags and "fma" in flags:
         per_cycle, isa = 16, "AVX2, 2 FMA units"
     else:
@@ -35,29 +45,53 @@ def assumed_peak_flops_per_core() -> tuple[float, str]:
     return ghz * 1e9 * per_cycle, f"{ghz:.2f} GHz x {per_cycle} flops/cycle ({isa})"
 
 
-def _counter(entry: dict, pattern: str):
-    for k, v in entry.items():
-        if re.search(pattern, k) and isinstance(v, (int, float)):
-            return float(v)
+def build_peak_flops_per_core(native: bool) -> tuple[float, str]:
+    """The peak the portable build can reach: x86-64 baseline code has SSE2 (2 lanes) and no FMA,
+    so at best one 2-lane multiply and one 2-lane add per pipe pair: 8 flops/cycle on a core with
+    two multiply and two add pipes (Zen 4). A native build can use the hardware peak."""
+    if native:
+        return assumed_peak_flops_per_core()
+    ghz, _, _, _ = _cpuinfo()
+    return ghz * 1e9 * 8, f"{ghz:.2f} GHz x 8 flops/cycle (SSE2, no FMA: the portable build)"
+
+
+# Counter names of each solver's benchmark: rate, bytes and flops per update, triad bandwidth.
+RATE = ("updates_per_s", "particle_steps_per_s", "dof_updates_per_s")
+BYTES = ("bytes_per_update", "bytes_per_particle_step")
+FLOPS = ("flops_per_update", "flops_per_particle_step")
+
+
+def _first(entry: dict, names) -> float | None:
+    for k in names:
+        if isinstance(entry.get(k), (int, float)):
+            return float(entry[k])
     return None
 
 
 def normalise(entry: dict) -> dict | None:
-    """One Google Benchmark entry -> the contract's fields (None if it is not a solver kernel)."""
-    rate = _counter(entry, r"(updates|steps)_per_s$")
-    bytes_ = _counter(entry, r"^bytes_per_")
+    """One Google Benchmark entry -> the contract's fields (None if it is not a solver kernel).
+    Counters are looked up by their exact names: a benchmark also reports its own bound
+    (`bound_updates_per_s`), which must never be taken for the rate."""
+    rate, bytes_ = _first(entry, RATE), _first(entry, BYTES)
     if rate is None or bytes_ is None:
         return None
-    flops = _counter(entry, r"^flops_per_")
-    triad = _counter(entry, r"triad")
-    if triad is not None and triad < 1e5:  # reported in GB/s
-        triad *= 1e9
-    threads = _counter(entry, r"^threads$") or _counter(entry, r"^ranks$")
+    triad = _first(entry, ("triad_bytes_per_s",))
+    if triad is None and isinstance(entry.get("triad_GBps"), (int, float)):
+        triad = float(entry["triad_GBps"]) * 1e9
+    threads = _first(entry, ("threads", "ranks"))
     if threads is None:
         m = re.search(r"threads:(\d+)|/(\d+)(?:/|$)", entry["name"])
         threads = float(next(g for g in m.groups() if g)) if m else 1.0
     return {"name": entry["name"], "updates_per_s": rate, "bytes_per_update": bytes_,
-            "flops_per_update": flops, "triad_bytes_per_s": triad, "threads": int(threads)}
+            "flops_per_update": _first(entry, FLOPS), "triad_bytes_per_s": triad,
+            "threads": int(threads), "label": entry.get("label", "")}
+
+
+def kernel_key(name: str) -> str:
+    """The benchmark name without its thread count and Google Benchmark's run options."""
+    key = re.sub(r"/(min_time:[\d.]+|real_time|threads:\d+)", "", name)
+    key = re.sub(r"_(mean|median|stddev)$", "", key)
+    return re.sub(r"/\d+$", "", key)
 
 
 def run_bench(exe: Path, min_time: float | None) -> list[dict]:
@@ -71,10 +105,54 @@ def run_bench(exe: Path, min_time: float | None) -> list[dict]:
     return json.loads(proc.stdout)["benchmarks"]
 
 
-def gather(min_time: float | None = None) -> dict:
+# The kernel each solver's row of the table stands for (the others are listed beside it).
+HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0", "fem": "BM_fem_step/p:4/sparse:0"}
+
+# Whole runs for the 1 -> 2 thread scaling of the real programs (FEM scales by MPI ranks: its
+# matrix-free operator runs one thread per rank). steel_plate at the scene resolutions, 5 us.
+WHOLE_RUN_END = 5e-6
+
+
+def whole_runs(threads_list=(1, 2)) -> dict:
+    """Each solver's time loop (wall - setup) at 1 and 2 threads (FEM: ranks), unknown-steps/s."""
+    import tempfile
+    from verification.results import read_results
+    from verification.runner import RunSpec
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for method in ("mps", "efit", "fem"):
+            rec = {}
+            for n in threads_list:
+                spec = RunSpec(method, "scenes/steel_plate.toml", end=WHOLE_RUN_END,
+                               ranks=n if method == "fem" else 1)
+                path = Path(tmp) / f"{method}_{n}.h5"
+                cmd = spec.command(path, threads=n if method != "fem" else n)
+                print(f"[bench] whole run: {' '.join(cmd)}", file=sys.stderr, flush=True)
+                proc = subprocess.run(cmd, capture_output=True, text=True)
+                if proc.returncode != 0:
+                    raise RuntimeError(f"{method} whole run failed: {proc.stderr.strip()[-300:]}")
+                a = read_results(path).attrs
+                loop = float(a["wall_time_s"]) - float(a.get("setup_time_s", 0.0))
+                rec[str(n)] = {"wall_time_s": float(a["wall_time_s"]), "setup_time_s": float(a.get("setup_time_s", 0.0)),
+                               "n_unknowns": int(a["n_unknowns"]), "n_steps": int(a["n_steps"]),
+                               "unknown_steps_per_s": int(a["n_unknowns"]) * int(a["n_steps"]) / loop}
+            if all(str(n) in rec for n in (1, 2)):
+                rec["scaling_1_to_2"] = rec["2"]["unknown_steps_per_s"] / rec["1"]["unknown_steps_per_s"]
+            rec["parallel"] = "MPI ranks" if method == "fem" else "OpenMP threads"
+            out[method] = rec
+    return out
+
+
+# SPECFEM2D's throughput on this kind of machine (issue 8): ~35 M GLL points per second per core.
+SPECFEM2D_POINTS_PER_S_PER_CORE = 35e6
+
+
+def gather(min_time: float | None = None, native: bool = False) -> dict:
     peak_core, peak_note = assumed_peak_flops_per_core()
+    build_core, build_note = build_peak_flops_per_core(native)
     out: dict = {"peak_gflops": peak_core * (os.cpu_count() or 1) / 1e9, "peak_assumption": peak_note,
-                 "solvers": {}, "raw": {}}
+                 "build_peak_gflops": build_core * (os.cpu_count() or 1) / 1e9,
+                 "build_peak_assumption": build_note, "native_build": native, "solvers": {}, "raw": {}}
     bandwidths = []
     for solver, name in BENCHES.items():
         exe = build_dir() / "bin" / name
@@ -83,46 +161,66 @@ def gather(min_time: float | None = None) -> dict:
             continue
         entries = [e for e in (normalise(b) for b in run_bench(exe, min_time)) if e]
         out["raw"][solver] = entries
-        # One record per kernel variant (e.g. MPS stencil / list): group by name without threads.
+        # One record per kernel variant (e.g. MPS stencil / list), its 1- and 2-thread runs paired.
         groups: dict[str, list[dict]] = {}
         for e in entries:
-            key = re.sub(r"(/threads:\d+|/\d+$|/real_time|_mean|_median)", "", e["name"])
-            groups.setdefault(key, []).append(e)
-        for i, (key, es) in enumerate(sorted(groups.items())):
+            groups.setdefault(kernel_key(e["name"]), []).append(e)
+        for i, (key, es) in enumerate(groups.items()):
             best = {e["threads"]: e for e in es}
-            two, one = best.get(2) or max(es, key=lambda e: e["threads"]), best.get(1)
+            two = best.get(2) or max(es, key=lambda e: e["threads"])
+            one = best.get(1)
             bw = two["triad_bytes_per_s"]
             if bw:
                 bandwidths.append(bw)
+            flops = two["flops_per_update"]
             bound_bw = bw / two["bytes_per_update"] if bw else None
-            bound_fl = (peak_core * two["threads"] / two["flops_per_update"]
-                        if two["flops_per_update"] else None)
+            bound_fl = peak_core * two["threads"] / flops if flops else None
+            build_fl = build_core * two["threads"] / flops if flops else None
             bound = min(b for b in (bound_bw, bound_fl) if b) if (bound_bw or bound_fl) else None
-            label = solver if i == 0 else f"{solver}:{key.split('/', 1)[-1]}"
-            out["solvers"][label] = {
+            bound_build = min(b for b in (bound_bw, build_fl) if b) if (bound_bw or build_fl) else None
+            label = solver if key == HEADLINE[solver] else f"{solver}:{key.split('/', 1)[-1]}"
+            rec = {
                 "benchmark": key, "updates_per_s": two["updates_per_s"],
-                "bytes_per_update": two["bytes_per_update"], "flops_per_update": two["flops_per_update"],
+                "bytes_per_update": two["bytes_per_update"], "flops_per_update": flops,
                 "bound_updates_per_s": bound, "bound_kind": "bandwidth" if bound == bound_bw else "flops",
-                "ratio": two["updates_per_s"] / bound if bound else None, "threads": two["threads"],
+                "ratio": two["updates_per_s"] / bound if bound else None,
+                "ratio_to_build_bound": two["updates_per_s"] / bound_build if bound_build else None,
+                "threads": two["threads"],
+                "updates_per_s_1_thread": one["updates_per_s"] if one else None,
                 "scaling_1_to_2": two["updates_per_s"] / one["updates_per_s"] if one and two is not one else None}
+            if solver == "fem":
+                # A 2-D vector GLL point carries two DoFs.
+                per_core = (one or two)["updates_per_s"] / 2.0 / (one or two)["threads"]
+                rec["gll_points_per_s_per_core"] = per_core
+                rec["vs_specfem2d_per_core"] = per_core / SPECFEM2D_POINTS_PER_S_PER_CORE
+            out["solvers"][label] = rec
     out["bandwidth_GBps"] = max(bandwidths) / 1e9 if bandwidths else None
+    out["whole_runs"] = whole_runs()
     return out
 
 
 def main(args) -> int:
-    data = gather(args.min_time)
+    cache = build_dir() / "CMakeCache.txt"
+    native = cache.exists() and "WAVE_NATIVE:BOOL=ON" in cache.read_text()
+    data = gather(args.min_time, native=native)
     path = results_dir() / "bench.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=1))
-    print(f"{'solver':>22} {'updates/s':>11} {'B/upd':>7} {'F/upd':>7} {'bound':>11} {'ratio':>6} {'1->2':>5}")
+    print(f"{'solver':>34} {'updates/s':>11} {'B/upd':>7} {'F/upd':>7} {'bound':>11} {'ratio':>6} "
+          f"{'build':>6} {'1->2':>5}")
     for k, v in data["solvers"].items():
         if "missing" in v:
-            print(f"{k:>22} {v['missing']}")
+            print(f"{k:>34} {v['missing']}")
             continue
         f = lambda x, s: format(x, s) if x is not None else "-"  # noqa: E731
-        print(f"{k:>22} {v['updates_per_s']:11.4g} {v['bytes_per_update']:7.1f} "
+        print(f"{k:>34} {v['updates_per_s']:11.4g} {v['bytes_per_update']:7.1f} "
               f"{f(v['flops_per_update'], '7.1f')} {f(v['bound_updates_per_s'], '11.4g')} "
-              f"{f(v['ratio'], '6.2f')} {f(v['scaling_1_to_2'], '5.2f')}")
+              f"{f(v['ratio'], '6.2f')} {f(v['ratio_to_build_bound'], '6.2f')} {f(v['scaling_1_to_2'], '5.2f')}")
+    for m, w in data["whole_runs"].items():
+        print(f"whole run {m} ({w['parallel']}): " + ", ".join(
+            f"{n}: {w[n]['unknown_steps_per_s']:.4g} unknown-steps/s" for n in ("1", "2") if n in w) +
+            (f"; 1->2 {w['scaling_1_to_2']:.2f}" if "scaling_1_to_2" in w else ""))
     print(f"triad bandwidth {data['bandwidth_GBps']} GB/s; peak assumed {data['peak_gflops']:.0f} "
-          f"GFLOP/s ({data['peak_assumption']}); wrote {path}", file=sys.stderr)
+          f"GFLOP/s ({data['peak_assumption']}); the build's peak {data['build_peak_gflops']:.0f} GFLOP/s "
+          f"({data['build_peak_assumption']}); wrote {path}", file=sys.stderr)
     return 0

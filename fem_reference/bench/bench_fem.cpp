@@ -1,6 +1,8 @@
 // DoF-updates/s of one central-difference step of the FEM reference (formulation.md §4), for
 // p = 2 and 4 at about 1 M DoFs, 1 and 2 threads, matrix-free and assembled sparse stiffness.
-// Counters: dof_updates_per_s (rate), n_dofs, threads, degree. Run with --benchmark_format=json.
+// Counters: updates_per_s (DoF-updates/s), bytes_per_update and flops_per_update (counted as below),
+// triad_bytes_per_s (STREAM-like triad in this process, same threads), n_dofs, threads, degree.
+// Run with --benchmark_format=json; `./suite bench` turns them into the ratio to the bound.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -9,9 +11,49 @@
 #include <tuple>
 
 #include "fem/fem_reference.hpp"
+#include "wave/bandwidth.hpp"
 #include "wave/scene.hpp"
 
 namespace {
+
+double triad_bytes_per_s(int threads) {
+    static std::map<int, double> cache;
+    auto it = cache.find(threads);
+    if (it == cache.end())
+        it = cache.emplace(threads, wave::measure_triad_bandwidth(std::size_t{1} << 25, threads).bytes_per_s).first;
+    return it->second;
+}
+
+// Average stiffness-matrix nonzeros per row of vector FE_Q(p) on a uniform quadrilateral mesh: a
+// vertex DoF couples with (2p+1)^2 nodes, an edge DoF with (p+1)(2p+1), an interior DoF with
+// (p+1)^2, two components each; a cell owns 1, 2(p-1) and (p-1)^2 such nodes of its p^2.
+double nonzeros_per_row(int p) {
+    const double v = (2 * p + 1) * (2 * p + 1), e = (p + 1) * (2 * p + 1), c = (p + 1) * (p + 1);
+    return 2.0 * (v + 2.0 * (p - 1) * e + (p - 1.0) * (p - 1.0) * c) / (p * p);
+}
+
+// What one DoF-update costs, counted for the code as it runs (not an optimum):
+//  - update (central_difference.hpp): reads u, Ku, mass, 1/mass, u^{n-1}, writes u^{n+1}: 48 B;
+//    10 flops (2u - u_prev + dt^2 m^-1 f: 4; the energy sums the blow-up monitor needs: 6);
+//  - matrix-free K u: reads u, writes Ku (plus the write-allocate read): 24 B. Flops with the
+//    collocation form (Gauss-Lobatto points = nodes): per quadrature point, gradient 2 components x
+//    2 directions x 2(p+1) and the same for the integration, plus ~25 for the symmetric gradient,
+//    C : eps and JxW; (p+1)^2 points per cell shared by 2 p^2 DoFs;
+//  - sparse K u: 12 B (value + column index) and 2 flops per nonzero, plus reading u, writing Ku.
+// The minimum for the algorithm (a fused update reading u, u^{n-1}, 1/mass, writing u^{n+1}) would
+// be 32 B; the bound is the flops for matrix-free at either degree.
+void cost_per_update(int p, bool sparse, double& bytes, double& flops) {
+    bytes = 48.0 + 24.0;
+    flops = 10.0;
+    if (sparse) {
+        const double nnz = nonzeros_per_row(p);
+        bytes += 12.0 * nnz;
+        flops += 2.0 * nnz;
+    } else {
+        const double q = (p + 1.0) * (p + 1.0);
+        flops += q * (16.0 * (p + 1.0) + 25.0) / (2.0 * p * p);
+    }
+}
 
 // The steel plate's material and geometry, with the cell size chosen for ~1 M DoFs at degree p:
 // 2 (n1 p + 1)(n3 p + 1) with n1 = 2 n3 on a 100 x 50 mm plate.
@@ -37,8 +79,13 @@ void BM_fem_step(benchmark::State& state) {
         benchmark::DoNotOptimize(bench.checksum());
     }
     const double n = static_cast<double>(bench.n_dofs());
-    state.counters["dof_updates_per_s"] =
+    double bytes = 0.0, flops = 0.0;
+    cost_per_update(degree, state.range(2) != 0, bytes, flops);
+    state.counters["updates_per_s"] =
         benchmark::Counter(n * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+    state.counters["bytes_per_update"] = bytes;
+    state.counters["flops_per_update"] = flops;
+    state.counters["triad_bytes_per_s"] = triad_bytes_per_s(threads);
     state.counters["n_dofs"] = n;
     state.counters["threads"] = threads;
     state.counters["degree"] = degree;

@@ -15,6 +15,17 @@ def test_normalise_reads_each_solvers_counter_names():
     assert e["updates_per_s"] == 3e8 and e["bytes_per_update"] == 56.0 and e["threads"] == 2
     assert m["triad_bytes_per_s"] == 21.0e9 and m["threads"] == 2 and m["flops_per_update"] == 600.0
     assert bench.normalise({"name": "BM_triad", "bytes_per_second": 1.0}) is None
+    # A benchmark that also reports its own bound must not have the bound read as its rate.
+    with_bound = dict(efit, bound_updates_per_s=9e8, bound_bw_particle_steps_per_s=1e9)
+    assert bench.normalise(dict(sorted(with_bound.items())))["updates_per_s"] == 3e8
+
+
+def test_kernel_key_pairs_thread_counts_of_one_kernel():
+    names = ["BM_efit_step/1/min_time:2.000/real_time", "BM_efit_step/2/min_time:2.000/real_time",
+             "bm_step/list:0/threads:2/min_time:2.000/real_time",
+             "BM_fem_step/p:4/threads:1/sparse:0/min_time:2.000/real_time"]
+    assert [bench.kernel_key(n) for n in names] == ["BM_efit_step", "BM_efit_step", "bm_step/list:0",
+                                                   "BM_fem_step/p:4/sparse:0"]
 
 
 def test_front_reach_is_the_furthest_point_above_threshold():
