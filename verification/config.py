@@ -1,10 +1,11 @@
 """Which runs the report makes for each built-in scene, and which one is the reference.
 
-The reference for a scene is the finest FEM run (formulation.md §5, contract §5): FEM at half the
-scene's cell size at the scene's degree. The independent cross-check is EFIT at the finest spacing
-this suite runs by default, the scene's own (halving it costs 8x: 30 min a scene on this machine).
-Their difference is the reference's own uncertainty, reported beside every error, together with the
-FEM's self-convergence (scene resolution against the reference).
+The reference for a scene is built from the finest FEM runs (formulation.md §5, contract §5): FEM
+at the scene's degree at three cell sizes -- a coarser one, the scene's, and half the scene's --
+combined by Richardson extrapolation of the two finest with the order observed over the three
+(verification/reference.py). The independent cross-check is EFIT treated the same way: twice the
+scene's spacing, the scene's, and half of it. Their difference is the reference's own uncertainty,
+reported beside every error, together with the finest runs' differences from the extrapolations.
 
 FEM runs use 2 MPI ranks (the solver scales with ranks, not threads; one rank and two give the same
 histories to 1e-14), so every method uses the machine's two cores.
@@ -30,8 +31,12 @@ REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
 # A small smooth-source scene where the references must agree at the cross-method tier.
 CROSS_METHOD_SCENE = "scenes/block_ricker_ci.toml"
 
-REFERENCE_REFINEMENT = 2   # reference spacing = scene FEM cell size / this
-CROSSCHECK_REFINEMENT = 1  # cross-check spacing = scene EFIT spacing / this
+REFERENCE_REFINEMENT = 2   # finest reference level = scene FEM cell size / this
+CROSSCHECK_REFINEMENT = 2  # finest cross-check level = scene EFIT spacing / this
+# The coarsest level: the largest of these multiples of the scene's cell size that tiles the
+# domain and puts cell faces at the patch edges (the FEM's requirement; 2 does not for the seed's
+# 0.5 mm cells and patch edges at 47.5 / 52.5 mm, 5/3 does).
+COARSE_FACTORS = (2.0, 5.0 / 3.0, 1.5, 4.0 / 3.0)
 FEM_RANKS = 2
 
 
@@ -50,16 +55,34 @@ def scene_runs(scene_file: str) -> dict[str, RunSpec]:
     return {m: RunSpec(m, scene_file, ranks=FEM_RANKS if m == "fem" else 1) for m in METHODS}
 
 
+def _tiles(table: dict, h: float) -> bool:
+    """h divides the domain and puts faces at the patch edges (to 1e-9 of a cell)."""
+    src = table["source"]
+    lengths = (table["domain"]["width"], table["domain"]["height"],
+               src["center"] - 0.5 * src["width"], src["center"] + 0.5 * src["width"])
+    return all(abs(x / h - round(x / h)) < 1e-9 * max(1.0, x / h) for x in lengths)
+
+
+def level_specs(scene_file: str, method: str) -> list[RunSpec]:
+    """Three levels of `method`, coarsest first: the reference (fem) or the cross-check (efit)."""
+    h = scene_spacing(scene_file, method)
+    fine = h / (REFERENCE_REFINEMENT if method == "fem" else CROSSCHECK_REFINEMENT)
+    table = scene_table(scene_file)
+    coarse = next((float(f"{f * h:.12g}") for f in COARSE_FACTORS if _tiles(table, f * h)), None)
+    # No coarser level tiles the scene (a coarse CI scene): refine once more instead.
+    levels = (coarse, h, fine) if coarse is not None else (h, fine, fine / 2)
+    ranks = FEM_RANKS if method == "fem" else 1
+    spacing = lambda x: None if x == h else x  # noqa: E731 (the scene's own: one cache entry)
+    return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks) for x in levels]
+
+
 def reference_spec(scene_file: str) -> RunSpec:
-    h = scene_spacing(scene_file, "fem") / REFERENCE_REFINEMENT
-    return RunSpec("fem", scene_file, spacing=h, ranks=FEM_RANKS)
+    """The finest reference level (the FEM run the extrapolation is anchored on)."""
+    return level_specs(scene_file, "fem")[-1]
 
 
 def crosscheck_spec(scene_file: str) -> RunSpec:
-    if CROSSCHECK_REFINEMENT == 1:
-        return RunSpec("efit", scene_file)  # the same run (and cache entry) as the scene's EFIT
-    h = scene_spacing(scene_file, "efit") / CROSSCHECK_REFINEMENT
-    return RunSpec("efit", scene_file, spacing=h)
+    return level_specs(scene_file, "efit")[-1]
 
 
 def end_time(scene_file: str) -> float:

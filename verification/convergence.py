@@ -10,6 +10,7 @@ from pathlib import Path
 
 from verification import config, figures
 from verification.metrics import compare, observed_order
+from verification.reference import scene_reference
 from verification.runner import ROOT, RunSpec, results_dir, run
 
 
@@ -39,8 +40,8 @@ def parse_variants(items: list[str]) -> list[tuple[str, tuple[str, ...]]]:
 def study(scene: str, method: str, spacings: list[float], variants, threads=None, quiet=False) -> dict:
     name, scene_file = resolve_scene(scene)
     end = config.end_time(scene_file)
-    ref = run(config.reference_spec(scene_file), threads=threads, show_progress=not quiet,
-              label="reference")
+    ref, extrapolation = scene_reference(
+        scene_file, end, lambda s: run(s, threads=threads, show_progress=not quiet, label="reference"))
     rows = []
     for label, extra in variants:
         for h in spacings:
@@ -60,7 +61,8 @@ def study(scene: str, method: str, spacings: list[float], variants, threads=None
         for p in pts:
             p["order"] = orders[label]
     return {"scene": name, "method": method, "reference": {"method": "fem", "spacing": ref.attrs["spacing"],
-                                                          "degree": ref.attrs.get("degree")},
+                                                          "degree": ref.attrs.get("degree"),
+                                                          "extrapolation": extrapolation.as_dict()},
             "rows": rows, "observed_order_A": orders}
 
 

@@ -15,6 +15,7 @@ import numpy as np
 from verification import config, figures
 from verification.christoffel import Material, group_velocity
 from verification.metrics import ComparisonError, compare
+from verification.reference import Extrapolation, richardson
 from verification.results import RunResults
 from verification.runner import ROOT, RunSpec, SolverFailed, cache_path, cached_runs, run
 
@@ -67,6 +68,132 @@ def wavefront_errors(r: RunResults, material: Material, xs: float, half_patch: f
             "threshold": threshold, "per_snapshot": rows}
 
 
+TARGETS = (0.03, 0.01, 0.003)
+MAX_EXTRAPOLATION = 3.0  # extrapolate the time to an error at most this factor below the finest run's
+
+
+def series_name(spec: RunSpec) -> str:
+    """mps, efit, fem, or e.g. mps:variant=corrected for a run with solver options."""
+    extra = [x.lstrip("-") for x in spec.extra]
+    parts = [f"{extra[i]}={extra[i + 1]}" if i + 1 < len(extra) else extra[i] for i in range(0, len(extra), 2)]
+    if spec.courant is not None:
+        parts.append(f"courant={spec.courant:g}")
+    return spec.method + (":" + ",".join(parts) if parts else "")
+
+
+def speed_error_points(scene_name: str, ref: RunResults, end: float) -> list[dict]:
+    """rel-L2 at A and wall time of every current run in the cache of a scene (full length only)."""
+    points = []
+    for spec, r in cached_runs(scene_name):
+        if spec.end is not None:
+            continue
+        try:
+            e = compare(r.receivers["A"], ref.receivers["A"], end)
+        except (ComparisonError, KeyError):
+            continue
+        points.append({"method": series_name(spec), "rel_l2": e.rel_l2, "spacing": float(r.attrs["spacing"]),
+                       "wall_time_s": float(r.attrs["wall_time_s"]), "n_steps": int(r.attrs["n_steps"]),
+                       "n_unknowns": int(r.attrs["n_unknowns"]), "threads": r.attrs.get("threads"),
+                       "label": f"{r.attrs['spacing'] * 1e3:.3g}mm"})
+    return points
+
+
+def time_to_error(points: list[dict], targets=TARGETS) -> dict:
+    """Per series, the wall time at which rel-L2 at A reaches each target: log-log interpolation
+    between the runs (ordered by spacing) that bracket it, or extrapolation from the two finest
+    down to MAX_EXTRAPOLATION times below the finest run's error ("not reached" beyond)."""
+    out = {}
+    for series in sorted({p["method"] for p in points}):
+        # A run with zero error is the reference itself (when it could not be extrapolated).
+        pts = sorted((p for p in points if p["method"] == series and p["rel_l2"] > 0),
+                     key=lambda p: -p["spacing"])
+        rec = {}
+        for target in targets:
+            cell = {"wall_time_s": None, "how": "not reached" if pts else "no runs"}
+            for a, b in zip(pts, pts[1:]):
+                if (a["rel_l2"] - target) * (b["rel_l2"] - target) <= 0 and a["rel_l2"] != b["rel_l2"]:
+                    f = np.log(target / a["rel_l2"]) / np.log(b["rel_l2"] / a["rel_l2"])
+                    w = np.exp(np.log(a["wall_time_s"]) + f * np.log(b["wall_time_s"] / a["wall_time_s"]))
+                    cell = {"wall_time_s": float(w), "how": "interpolated"}
+                    break
+            else:
+                if pts and all(p["rel_l2"] <= target for p in pts):
+                    cell = {"wall_time_s": pts[0]["wall_time_s"], "how": "at most (coarsest run is better)"}
+                elif (len(pts) >= 2 and pts[-1]["rel_l2"] < pts[-2]["rel_l2"]
+                      and target >= pts[-1]["rel_l2"] / MAX_EXTRAPOLATION):
+                    a, b = pts[-2], pts[-1]
+                    slope = np.log(b["wall_time_s"] / a["wall_time_s"]) / np.log(b["rel_l2"] / a["rel_l2"])
+                    w = b["wall_time_s"] * (target / b["rel_l2"]) ** slope
+                    cell = {"wall_time_s": float(w), "how": f"extrapolated from {b['rel_l2']:.2%}"}
+            rec[f"{target:g}"] = cell
+        out[series] = rec
+    return out
+
+
+def mps_variant_entries(scene_name: str, ref: RunResults, end: float) -> dict:
+    """contract §5 `mps_variants`: every current full-length MPS run in the cache made with the
+    scene's settings and at most `--variant NAME`, by variant and spacing, with its errors and its
+    wall time per particle-step relative to the seed's at the same spacing."""
+    by_variant: dict[str, dict[float, dict]] = {}
+    for spec, r in cached_runs(scene_name):
+        if spec.method != "mps" or spec.end is not None or spec.courant is not None:
+            continue
+        if spec.extra not in ((),) and not (len(spec.extra) == 2 and spec.extra[0] == "--variant"):
+            continue
+        variant = spec.extra[1] if spec.extra else "seed"
+        try:
+            errors = errors_against(r, ref, end)
+        except (ComparisonError, KeyError):
+            continue
+        h = float(r.attrs["spacing"])
+        steps = int(r.attrs["n_steps"]) * int(r.attrs["n_unknowns"])
+        by_variant.setdefault(variant, {})[h] = {
+            "spacing": h, "errors": errors, "wall_time_s": float(r.attrs["wall_time_s"]),
+            "n_unknowns": int(r.attrs["n_unknowns"]), "n_steps": int(r.attrs["n_steps"]),
+            "threads": r.attrs.get("threads"), "cost_per_step_s": float(r.attrs["wall_time_s"]) / steps}
+    if set(by_variant) <= {"seed"}:
+        return {}
+    seed = by_variant.get("seed", {})
+    out = {}
+    for variant, rows in sorted(by_variant.items()):
+        entries = []
+        for h in sorted(rows, reverse=True):
+            e = rows[h]
+            e["cost_per_step_rel"] = e["cost_per_step_s"] / seed[h]["cost_per_step_s"] if h in seed else None
+            entries.append(e)
+        out[variant] = entries
+    return out
+
+
+def variants_section(name: str, variants: dict, out_dir: Path) -> list[str]:
+    from verification.metrics import observed_order
+    rows, plot_rows = [], []
+    for variant, entries in variants.items():
+        order = observed_order([e["spacing"] for e in entries], [e["errors"]["A"]["rel_l2"] for e in entries]) \
+            if len(entries) >= 2 else None
+        for e in entries:
+            a = e["errors"]
+            rows.append([variant, e["spacing"] * 1e3, a["A"]["rel_l2"], a["B"]["rel_l2"] if "B" in a else None,
+                         a["C"]["rel_l2"] if "C" in a else None, a["A"]["peak_rel"], a["A"]["shift_s"] * 1e9,
+                         e["wall_time_s"], e["cost_per_step_rel"], order])
+            plot_rows.append({"series": variant, "spacing": e["spacing"], "rel_l2": a["A"]["rel_l2"], "order": order})
+    out = ["<h3>MPS variants</h3>",
+           _table(["variant", "l0 (mm)", "rel-L2 A", "B", "C", "peak err A", "shift A (ns)", "wall (s)",
+                   "cost/step vs seed", "order at A"], rows)]
+    first = plot_rows[0]["order"] if plot_rows else None
+    p = figures.convergence_figure(plot_rows, first, out_dir / f"{name}_mps_variants.png",
+                                   f"{name}: MPS variants, error at A against l0")
+    out.append(_img(p))
+    return out
+
+
+def _tte_cell(c: dict) -> str:
+    if c["wall_time_s"] is None:
+        return "–"
+    w = f"{c['wall_time_s']:.3g} s"
+    return w if c["how"] == "interpolated" else f"{w} ({c['how']})"
+
+
 def run_settings(r: RunResults) -> dict:
     return {k: r.attrs[k] for k in SETTINGS_KEYS if k in r.attrs}
 
@@ -96,20 +223,35 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
     end = config.end_time(scene_file)
     material = Material.from_scene(table)
     specs: dict[str, RunSpec] = dict(config.scene_runs(scene_file))
-    specs["reference"] = config.reference_spec(scene_file)
-    specs["crosscheck"] = config.crosscheck_spec(scene_file)
-    results: dict[str, RunResults] = {}
+    levels = {"reference": config.level_specs(scene_file, "fem"),
+              "crosscheck": config.level_specs(scene_file, "efit")}
+    for kind, lv in levels.items():
+        for i, spec in enumerate(lv):
+            specs[f"{kind}_{i}"] = spec
+    runs: dict[str, RunResults] = {}
     for key, spec in specs.items():
         try:
-            results[key] = progress(spec, f"{name}/{key}")
+            runs[key] = progress(spec, f"{name}/{key}")
         except (SolverFailed, FileNotFoundError) as e:
             notes.append(f"{name}: {key} did not run: {e}")
+    results = {k: runs[k] for k in ("mps", "efit", "fem") if k in runs}
+    extrapolations: dict[str, Extrapolation] = {}
+    for kind, lv in levels.items():
+        level_runs = [runs[f"{kind}_{i}"] for i in range(len(lv)) if f"{kind}_{i}" in runs]
+        if len(level_runs) == 3:
+            results[kind], extrapolations[kind] = richardson(level_runs, end)
+        elif level_runs:
+            results[kind] = min(level_runs, key=lambda r: float(r.attrs["spacing"]))
+            notes.append(f"{name}: {kind} from {len(level_runs)} of 3 levels: the finest run, not extrapolated")
     summary: dict = {}
     section = [f"<h2>{html.escape(name)}</h2>"]
     ref = results.get("reference")
     if ref is not None:
+        ex = extrapolations.get("reference")
         summary["reference"] = {"method": "fem", "spacing": ref.attrs["spacing"],
-                                "degree": ref.attrs.get("degree")}
+                                "degree": ref.attrs.get("degree"),
+                                "kind": "richardson" if ex and ex.extrapolated else "finest run",
+                                "extrapolation": ex.as_dict() if ex else None}
     runs_summary = {}
     error_rows = []
     for key in ("mps", "efit", "fem"):
@@ -130,17 +272,34 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
     if ref is not None and "fem" in results:
         summary["reference_self_convergence"] = errors_against(results["fem"], ref, end)
     if ref is not None and "crosscheck" in results:
-        unc = errors_against(results["crosscheck"], ref, end)
+        cross = results["crosscheck"]
+        unc = errors_against(cross, ref, end)
+        finest_efit = runs.get(f"crosscheck_{len(levels['crosscheck']) - 1}")
+        finest_fem = runs.get(f"reference_{len(levels['reference']) - 1}")
+        unc["crosscheck"] = {"method": "efit", "spacing": cross.attrs["spacing"],
+                             "extrapolation": extrapolations["crosscheck"].as_dict()
+                             if "crosscheck" in extrapolations else None}
+        if finest_efit is not None:
+            unc["finest_efit_run"] = errors_against(finest_efit, ref, end)
+        if finest_fem is not None:
+            unc["finest_fem_run"] = errors_against(finest_fem, ref, end)
         summary["reference_uncertainty"] = unc
-        section.append(
-            f"<p>Reference: FEM, cell {ref.attrs['spacing'] * 1e3:.3g} mm, degree "
-            f"{ref.attrs.get('degree')}. Its uncertainty (EFIT at "
-            f"{results['crosscheck'].attrs['spacing'] * 1e3:.3g} mm against it): rel-L2 at A = "
-            f"<b>{unc['A']['rel_l2']:.3%}</b>"
-            + (" — <b>above the 0.5 % target</b>" if unc["A"]["rel_l2"] > 0.005 else "") + ". "
-            + (f"FEM at the scene's cell size against it: rel-L2 at A = "
-               f"{summary['reference_self_convergence']['A']['rel_l2']:.3%}."
-               if "reference_self_convergence" in summary else "") + "</p>")
+        lines = []
+        for kind, label in (("reference", "Reference: FEM"), ("crosscheck", "Cross-check: EFIT")):
+            ex = extrapolations.get(kind)
+            lv = levels[kind]
+            sp = ", ".join(f"{config.scene_spacing(scene_file, lv[0].method) * 1e3 if s.spacing is None else s.spacing * 1e3:.4g}"
+                           for s in lv)
+            lines.append(f"{label} ({sp} mm{', degree ' + str(ref.attrs.get('degree')) if kind == 'reference' else ''}): "
+                         + html.escape(ex.note if ex else "the finest run"))
+        a = unc["A"]["rel_l2"]
+        lines.append(f"Reference uncertainty (cross-check against reference) at A: rel-L2 = <b>{a:.3%}</b>"
+                     + (" — <b>above the 0.5 % target</b>" if a > 0.005 else " (within the 0.5 % target)")
+                     + (f"; the finest EFIT run alone: {unc['finest_efit_run']['A']['rel_l2']:.3%}"
+                        if "finest_efit_run" in unc else "")
+                     + (f"; FEM at the scene's cell size: {summary['reference_self_convergence']['A']['rel_l2']:.3%}"
+                        if "reference_self_convergence" in summary else "") + ".")
+        section.append("<p>" + "<br>".join(lines) + "</p>")
     receivers = list(ref.receivers) if ref is not None else []
     if receivers:
         p = figures.traces_figure({k: v for k, v in results.items()}, receivers,
@@ -176,28 +335,31 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
                               [[k, v["qP_x1_rel"], v["qP_x3_rel"]] for k, v in fronts.items()]))
     # Speed against error over every run the cache holds for this scene.
     if ref is not None:
-        points = []
-        for spec, r in cached_runs(table["name"]):
-            if r.path == ref.path:
-                continue
-            try:
-                e = compare(r.receivers["A"], ref.receivers["A"], end)
-            except (ComparisonError, KeyError):
-                continue
-            points.append({"method": spec.method, "rel_l2": e.rel_l2,
-                           "wall_time_s": r.attrs["wall_time_s"],
-                           "label": f"{r.attrs['spacing'] * 1e3:.3g}mm"})
+        points = speed_error_points(table["name"], ref, end)
         if points:
             p = figures.speed_error_figure(points, out_dir / f"{name}_speed_vs_error.png",
                                            f"{name}: wall time against error at A")
             section.append("<h3>Speed against error</h3>")
             section.append(_img(p))
+            tte = time_to_error(points)
+            summary["time_to_error"] = tte
+            section.append("<p>Wall time to reach a rel-L2 error at A, interpolated log-log between "
+                           "the two runs of a series that bracket it (<i>extrapolated</i> from the two "
+                           f"finest when no run reaches it, down to {MAX_EXTRAPOLATION:g}x below the "
+                           "finest run's error; ≤ the coarsest run's time when every run is better):</p>")
+            section.append(_table(["series"] + [f"{t:.1%}" for t in TARGETS],
+                                  [[k] + [_tte_cell(v[f"{t:g}"]) for t in TARGETS] for k, v in tte.items()]))
         summary["speed_vs_error"] = points
+    if ref is not None:
+        variants = mps_variant_entries(table["name"], ref, end)
+        if variants:
+            summary["mps_variants"] = variants
+            section += variants_section(name, variants, out_dir)
     section.append("<h3>Run settings</h3>")
-    rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]] for k, r in results.items()]
+    rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]] for k, r in runs.items()]
     section.append(_table(["run"] + list(SETTINGS_KEYS[1:]), rows))
     summary["run_files"] = {k: str(r.path.relative_to(ROOT)) if r.path.is_relative_to(ROOT)
-                            else str(r.path) for k, r in results.items()}
+                            else str(r.path) for k, r in runs.items()}
     return summary, section
 
 
@@ -272,7 +434,7 @@ def main(args) -> int:
         raise SystemExit(f"report: --scene: unknown {unknown}; known: {list(all_scenes)}")
     scenes = {k: v for k, v in all_scenes.items() if not args.scenes or k in args.scenes}
     counter = {"n": 0}
-    total = len(scenes) * 5
+    total = len(scenes) * 9  # three methods, three reference levels, three cross-check levels
 
     def progress(spec: RunSpec, label: str):
         counter["n"] += 1

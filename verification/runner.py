@@ -165,7 +165,8 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
 
 
 def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
-    """Every run the cache holds for a scene (for the speed-against-error plot)."""
+    """Every run the cache holds for a scene made by the current solver sources (for the
+    speed-against-error plot): entries of older versions stay on disk but are left out."""
     folder = results_dir() / "cache" / scene_name
     found = []
     for meta in sorted(folder.glob("*.json")):
@@ -176,7 +177,10 @@ def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
         d.pop("harness_wall_s", None)
         d["extra"] = tuple(d.get("extra", ()))
         try:
-            found.append((RunSpec(**d), read_results(h5)))
+            spec = RunSpec(**d)
+            if cache_path(spec) != h5:
+                continue  # made by other solver sources
+            found.append((spec, read_results(h5)))
         except Exception:  # a stale or foreign file: the plot simply leaves it out
             continue
     return found

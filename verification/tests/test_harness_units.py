@@ -43,3 +43,15 @@ def test_cache_key_changes_with_every_setting():
                                    RunSpec("efit", "scenes/cfrp_plate_ci.toml"))}
     assert len(keys) == 5
     assert cache_key(base) == cache_key(RunSpec("efit", "scenes/steel_plate_ci.toml"))
+
+
+def test_time_to_error_interpolates_and_limits_extrapolation():
+    # Error halves and time quadruples per halving of the spacing: e = 0.08, 0.04, 0.02 at 1, 4, 16 s.
+    pts = [{"method": "efit", "spacing": h, "rel_l2": e, "wall_time_s": w}
+           for h, e, w in ((4e-4, 0.08, 1.0), (2e-4, 0.04, 4.0), (1e-4, 0.02, 16.0))]
+    t = report.time_to_error(pts, targets=(0.03, 0.01, 0.003, 0.1))["efit"]
+    # log-log between (0.04, 4 s) and (0.02, 16 s): w = 4 (0.04 / 0.03)^2.
+    assert t["0.03"]["how"] == "interpolated" and np.isclose(t["0.03"]["wall_time_s"], 4 * (4 / 3) ** 2)
+    assert t["0.01"]["how"].startswith("extrapolated") and np.isclose(t["0.01"]["wall_time_s"], 64.0)
+    assert t["0.003"]["wall_time_s"] is None and t["0.003"]["how"] == "not reached"  # > 3x below
+    assert t["0.1"]["how"].startswith("at most") and t["0.1"]["wall_time_s"] == 1.0
