@@ -30,7 +30,12 @@ def test_summary_has_the_contract_keys(ci_report):
     for scene in ("steel_plate_ci", "cfrp_plate_ci"):
         entry = s["scenes"][scene]
         assert entry["reference"]["method"] == "fem"
+        # The reference says how it was made: Richardson over three levels, or the finest run.
+        assert entry["reference"]["kind"] in ("richardson", "finest run")
+        assert len(entry["reference"]["extrapolation"]["spacings"]) == 3
         assert "rel_l2" in entry["reference_uncertainty"]["A"]
+        assert "rel_l2" in entry["reference_uncertainty"]["finest_efit_run"]["A"]
+        assert set(entry["time_to_error"]) >= {"mps", "efit", "fem"}
         for m in ("mps", "efit", "fem"):
             run = entry["runs"][m]
             for k in ("spacing", "wall_time_s", "n_unknowns", "dt"):
