@@ -1,12 +1,15 @@
 # The MPS solver (formulation.md §2): a library with the kernels, model and solver class, the
 # mps_solver executable, and the bench_mps benchmark.
-add_library(mps_core STATIC src/kernels.cpp src/model.cpp src/solver.cpp)
+add_library(mps_core STATIC src/kernels.cpp src/model.cpp src/solver.cpp src/fourier.cpp)
 target_include_directories(mps_core PUBLIC include)
 target_link_libraries(mps_core PUBLIC wave::common OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen wave::warnings
                       wave::native)
 
 add_executable(mps_solver src/main.cpp)
 target_link_libraries(mps_solver PRIVATE mps_core CLI11::CLI11 wave::warnings)
+
+add_executable(mps_fourier src/fourier_main.cpp)
+target_link_libraries(mps_fourier PRIVATE mps_core CLI11::CLI11 wave::warnings)
 
 if(WAVE_WITH_BENCHMARKS)
   add_executable(bench_mps bench/bench_mps.cpp)

@@ -1,7 +1,9 @@
 """`./suite convergence --scene S --method M --spacings a,b,c`: each spacing run (cached), the error
 at every receiver against the scene's reference, the wall time, and the observed order from a
 least-squares fit of log error on log spacing; a table, a log-log plot and
-results/convergence_S_M.json. `--variant OPTION=v1,v2` runs solver options side by side."""
+results/convergence_S_M.json. `--variant OPTION=v1,v2` runs solver options side by side and writes
+results/convergence_S_M_OPTION.json (.csv, .png) instead, so a variant study never overwrites the
+default one. Each row also records `steps` (n_steps), for the cost per particle-step."""
 from __future__ import annotations
 
 import json
@@ -47,7 +49,8 @@ def study(scene: str, method: str, spacings: list[float], variants, threads=None
             spec = RunSpec(method, scene_file, spacing=h, extra=extra)
             r = run(spec, threads=threads, show_progress=not quiet, label=f"{label} h={h:g}")
             row = {"series": label, "spacing": h, "wall_time_s": r.attrs["wall_time_s"],
-                   "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"], "errors": {}}
+                   "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"],
+                   "steps": int(r.attrs["n_steps"]), "errors": {}}
             for rec, tr in ref.receivers.items():
                 row["errors"][rec] = compare(r.receivers[rec], tr, end).as_dict()
             row["rel_l2"] = row["errors"]["A"]["rel_l2"]
@@ -64,6 +67,17 @@ def study(scene: str, method: str, spacings: list[float], variants, threads=None
             "rows": rows, "observed_order_A": orders}
 
 
+def output_stem(scene_name: str, method: str, variant_items: list[str]) -> str:
+    """convergence_S_M, or convergence_S_M_OPTION[_OPTION2...] for a --variant study."""
+    stem = f"convergence_{scene_name}_{method}"
+    options = []
+    for item in variant_items:
+        key = item.split("=", 1)[0].lstrip("-")
+        if key not in options:
+            options.append(key)
+    return stem + "".join(f"_{k}" for k in options)
+
+
 def main(args) -> int:
     spacings = [float(s) for s in args.spacings.split(",") if s]
     if not spacings or any(h <= 0 for h in spacings):
@@ -71,7 +85,7 @@ def main(args) -> int:
     result = study(args.scene, args.method, spacings, parse_variants(args.variant), args.threads, args.quiet)
     out = results_dir()
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"convergence_{result['scene']}_{args.method}"
+    stem = output_stem(result["scene"], args.method, args.variant)
     (out / f"{stem}.json").write_text(json.dumps(result, indent=1))
     lines = ["series,spacing_m,rel_l2_A,rel_l2_abs_A,peak_rel_A,shift_ns_A,wall_time_s,n_unknowns"]
     print(f"{'series':>16} {'spacing':>9} {'rel-L2 A':>9} {'peak':>8} {'shift ns':>9} {'wall s':>8}")

@@ -300,6 +300,141 @@ void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span
     }
 }
 
+void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+                                  std::span<const double> u1, std::span<const double> u3,
+                                  std::span<double> y11, std::span<double> y13, std::span<double> y31,
+                                  std::span<double> y33, std::span<double> scratch) {
+    const std::int64_t n1 = st.n1, n3 = st.n3;
+#pragma omp parallel
+    {
+        double* acc = scratch.data() + static_cast<std::int64_t>(omp_get_thread_num()) * 4 * n1;
+        double* __restrict m11 = acc;
+        double* __restrict m13 = acc + n1;
+        double* __restrict m31 = acc + 2 * n1;
+        double* __restrict m33 = acc + 3 * n1;
+#pragma omp for schedule(static)
+        for (std::int64_t k = 0; k < n3; ++k) {
+            std::fill(acc, acc + 4 * n1, 0.0);
+            const double* __restrict u1i = u1.data() + k * n1;
+            const double* __restrict u3i = u3.data() + k * n1;
+            const double* __restrict si = g.cls.data() + k * n1;
+            for (const Offset& o : st.offsets) {
+                const std::int64_t kk = k + o.dk;
+                if (kk < 0 || kk >= n3) continue;
+                std::int64_t lo = 0, hi = 0;
+                column_range(n1, o.di, lo, hi);
+                const double* __restrict u1j = u1.data() + kk * n1 + o.di;
+                const double* __restrict u3j = u3.data() + kk * n1 + o.di;
+                const double wdx = o.wl * o.dx, wdz = o.wl * o.dz;
+                // (V1) numerator sum_j W du (x) r0; a banded offset counts for interior-class i only.
+                if (o.banded) {
+#pragma omp simd
+                    for (std::int64_t i = lo; i < hi; ++i) {
+                        const double du1 = si[i] * (u1j[i] - u1i[i]), du3 = si[i] * (u3j[i] - u3i[i]);
+                        m11[i] += du1 * wdx, m13[i] += du1 * wdz, m31[i] += du3 * wdx, m33[i] += du3 * wdz;
+                    }
+                } else {
+#pragma omp simd
+                    for (std::int64_t i = lo; i < hi; ++i) {
+                        const double du1 = u1j[i] - u1i[i], du3 = u3j[i] - u3i[i];
+                        m11[i] += du1 * wdx, m13[i] += du1 * wdz, m31[i] += du3 * wdx, m33[i] += du3 * wdz;
+                    }
+                }
+            }
+#pragma omp simd
+            for (std::int64_t i = 0; i < n1; ++i) {
+                const std::int64_t p = k * n1 + i;
+                const double b11 = g.binv11[p], b13 = g.binv13[p], b33 = g.binv33[p];
+                // G = M B (V1)
+                const double g11 = m11[i] * b11 + m13[i] * b13, g13 = m11[i] * b13 + m13[i] * b33;
+                const double g31 = m31[i] * b11 + m33[i] * b13, g33 = m31[i] * b13 + m33[i] * b33;
+                // Green-Lagrange strain E = 1/2 (G + G^T + G^T G) and S = C : E (V2)
+                const double e11 = g11 + 0.5 * (g11 * g11 + g31 * g31);
+                const double e33 = g33 + 0.5 * (g13 * g13 + g33 * g33);
+                const double e13 = 0.5 * (g13 + g31 + g11 * g13 + g31 * g33);
+                const double s11 = vp.C11 * e11 + vp.C13 * e33, s33 = vp.C13 * e11 + vp.C33 * e33;
+                const double s13 = 2.0 * vp.C55 * e13;
+                // First Piola-Kirchhoff P = F S, F = I + G (V2)
+                const double p11 = (1.0 + g11) * s11 + g13 * s13, p13 = (1.0 + g11) * s13 + g13 * s33;
+                const double p31 = g31 * s11 + (1.0 + g33) * s13, p33 = g31 * s13 + (1.0 + g33) * s33;
+                // Y = (P B - 2c G) / rho (V5)
+                y11[p] = vp.inv_rho * (p11 * b11 + p13 * b13 - vp.two_c * g11);
+                y13[p] = vp.inv_rho * (p11 * b13 + p13 * b33 - vp.two_c * g13);
+                y31[p] = vp.inv_rho * (p31 * b11 + p33 * b13 - vp.two_c * g31);
+                y33[p] = vp.inv_rho * (p31 * b13 + p33 * b33 - vp.two_c * g33);
+            }
+        }
+    }
+}
+
+void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+                               std::span<const double> u1, std::span<const double> u3,
+                               std::span<const double> y11, std::span<const double> y13,
+                               std::span<const double> y31, std::span<const double> y33,
+                               std::span<double> a1, std::span<double> a3) {
+    const std::int64_t n1 = st.n1, n3 = st.n3;
+    const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho
+#pragma omp parallel for schedule(static)
+    for (std::int64_t k = 0; k < n3; ++k) {
+        double* __restrict f1 = a1.data() + k * n1;
+        double* __restrict f3 = a3.data() + k * n1;
+        std::fill(f1, f1 + n1, 0.0);
+        std::fill(f3, f3 + n1, 0.0);
+        const std::int64_t row = k * n1;
+        const double* __restrict u1i = u1.data() + row;
+        const double* __restrict u3i = u3.data() + row;
+        const double* __restrict a11 = y11.data() + row;
+        const double* __restrict a13 = y13.data() + row;
+        const double* __restrict a31 = y31.data() + row;
+        const double* __restrict a33 = y33.data() + row;
+        const double* __restrict si = g.cls.data() + row;
+        for (const Offset& o : st.offsets) {
+            const std::int64_t kk = k + o.dk;
+            if (kk < 0 || kk >= n3) continue;
+            std::int64_t lo = 0, hi = 0;
+            column_range(n1, o.di, lo, hi);
+            const std::int64_t off = kk * n1 + o.di;
+            const double* __restrict u1j = u1.data() + off;
+            const double* __restrict u3j = u3.data() + off;
+            const double* __restrict b11 = y11.data() + off;
+            const double* __restrict b13 = y13.data() + off;
+            const double* __restrict b31 = y31.data() + off;
+            const double* __restrict b33 = y33.data() + off;
+            const double* __restrict sj = g.cls.data() + off;
+            const double wdx = o.wl * o.dx, wdz = o.wl * o.dz, wc = o.wl * c2;
+            if (o.banded) {
+                // W_kj = W cls_k, W_jk = W cls_j (V5)
+#pragma omp simd
+                for (std::int64_t i = lo; i < hi; ++i) {
+                    const double sk = si[i], sl = sj[i], ss = sk + sl;
+                    f1[i] += wdx * (sk * a11[i] + sl * b11[i]) + wdz * (sk * a13[i] + sl * b13[i]) +
+                             wc * ss * (u1j[i] - u1i[i]);
+                    f3[i] += wdx * (sk * a31[i] + sl * b31[i]) + wdz * (sk * a33[i] + sl * b33[i]) +
+                             wc * ss * (u3j[i] - u3i[i]);
+                }
+            } else if (o.dk == 0) {
+#pragma omp simd
+                for (std::int64_t i = lo; i < hi; ++i) {  // dz = 0
+                    f1[i] += wdx * (a11[i] + b11[i]) + 2.0 * wc * (u1j[i] - u1i[i]);
+                    f3[i] += wdx * (a31[i] + b31[i]) + 2.0 * wc * (u3j[i] - u3i[i]);
+                }
+            } else if (o.di == 0) {
+#pragma omp simd
+                for (std::int64_t i = lo; i < hi; ++i) {  // dx = 0
+                    f1[i] += wdz * (a13[i] + b13[i]) + 2.0 * wc * (u1j[i] - u1i[i]);
+                    f3[i] += wdz * (a33[i] + b33[i]) + 2.0 * wc * (u3j[i] - u3i[i]);
+                }
+            } else {
+#pragma omp simd
+                for (std::int64_t i = lo; i < hi; ++i) {
+                    f1[i] += wdx * (a11[i] + b11[i]) + wdz * (a13[i] + b13[i]) + 2.0 * wc * (u1j[i] - u1i[i]);
+                    f3[i] += wdx * (a31[i] + b31[i]) + wdz * (a33[i] + b33[i]) + 2.0 * wc * (u3j[i] - u3i[i]);
+                }
+            }
+        }
+    }
+}
+
 UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<const double> a3,
                             std::span<double> v1, std::span<double> v3, std::span<double> u1,
                             std::span<double> u3) {

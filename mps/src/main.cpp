@@ -8,7 +8,7 @@
 namespace {
 struct Options {
     double re = 0.0;
-    std::string n0, rotation, neighbours;
+    std::string n0, rotation, neighbours, variant;
     double jitter = -1.0;
 };
 Options opt;
@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
             ->check(CLI::IsMember({"polar", "bond", "none"}));
         app.add_option("--neighbours", opt.neighbours, "Neighbour path: auto | stencil | list")
             ->check(CLI::IsMember({"auto", "stencil", "list"}));
+        app.add_option("--variant", opt.variant, "Operator: seed | corrected | lsmps | drp (scene mps.variant)");
         app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");
     };
     d.apply_options = [](wave::Scene& s) {
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
         if (!opt.rotation.empty()) s.mps.rotation = opt.rotation;
         if (!opt.neighbours.empty()) s.mps.neighbours = opt.neighbours;
         if (opt.jitter >= 0.0) s.mps.jitter = opt.jitter;
+        if (!opt.variant.empty()) s.mps.variant = opt.variant;
     };
     d.estimate_memory_bytes = [](const wave::Scene& s) {
         const wave::mps::ModelSettings m = wave::mps::settings_from_scene(s);

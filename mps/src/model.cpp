@@ -31,6 +31,41 @@ const char* to_string(Rotation r) {
     return "?";
 }
 
+Variant parse_variant(const std::string& s) {
+    if (s == "seed") return Variant::seed;
+    if (s == "corrected") return Variant::corrected;
+    if (s == "lsmps") return Variant::lsmps;
+    if (s == "drp") return Variant::drp;
+    throw BadInput("mps.variant: \"" + s + "\" is not one of seed, corrected, lsmps, drp");
+}
+
+const char* to_string(Variant v) {
+    switch (v) {
+        case Variant::seed: return "seed";
+        case Variant::corrected: return "corrected";
+        case Variant::lsmps: return "lsmps";
+        case Variant::drp: return "drp";
+    }
+    return "?";
+}
+
+std::vector<Offset> variant_offsets(const ModelSettings& s) {
+    if (s.variant != Variant::drp) return lattice_offsets(s.l0, s.re_over_l0);
+    std::vector<Offset> out;
+    const double l0 = s.l0;
+    for (int d : {1, 2})
+        for (auto [di, dk] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+            const double w = d == 1 ? 1.0 : s.drp_w2, r = d * l0;
+            out.push_back({d * di, d * dk, d * di * l0, d * dk * l0, w, w / (r * r), d == 2});
+        }
+    return out;
+}
+
+double variant_kappa(const ModelSettings& s) {
+    const double f = s.variant == Variant::drp ? s.drp_kappa_over_c55 : kCorrectedKappaOverC55;
+    return f * s.material.C55;
+}
+
 std::vector<Offset> lattice_offsets(double l0, double re_over_l0) {
     std::vector<Offset> out;
     const int R = static_cast<int>(std::floor(re_over_l0 + 1e-12));
@@ -136,6 +171,10 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
         }
     if (s.path == NeighbourPath::stencil && s.jitter > 0.0)
         throw BadInput("mps.neighbours: \"stencil\" needs the unjittered lattice (mps.jitter = 0)");
+    if (s.variant == Variant::lsmps) throw BadInput("mps.variant: \"lsmps\" is not implemented by this mps_solver");
+    if (s.variant != Variant::seed && s.path != NeighbourPath::stencil)
+        throw BadInput(std::string("mps.variant: \"") + to_string(s.variant) +
+                       "\" runs on the stencil path only (unjittered lattice, mps.neighbours = auto or stencil)");
 
     const std::vector<Offset> offsets = lattice_offsets(l0, s.re_over_l0);
     n0_interior_ = 0.0;
@@ -168,6 +207,39 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     }
     if (singular && s.rotation == Rotation::polar)
         throw BadInput("mps.re_over_l0: a particle's neighbourhood does not span the plane (A_i singular)");
+    if (s.variant != Variant::seed) {
+        // (V1) B_i = (sum_j W_ij r0 (x) r0)^-1 with the particle's class, and the class itself:
+        // interior = every offset of the stencil present (the drp's long offsets act there only).
+        const std::vector<Offset> vo = variant_offsets(s);
+        int R = 0;
+        for (const Offset& o : vo) R = std::max({R, std::abs(o.di), std::abs(o.dk)});
+        g_.binv11.assign(n, 0.0), g_.binv13.assign(n, 0.0), g_.binv33.assign(n, 0.0), g_.cls.assign(n, 0.0);
+        bool vsingular = false;
+#pragma omp parallel for schedule(static) reduction(|| : vsingular)
+        for (std::int64_t p = 0; p < n; ++p) {
+            const std::int64_t i = p % s.n1, k = p / s.n1;
+            const bool inner = i >= R && i < s.n1 - R && k >= R && k < s.n3 - R;
+            double a11 = 0.0, a13 = 0.0, a33 = 0.0;
+            for (const Offset& o : vo) {
+                const std::int64_t ii = i + o.di, kk = k + o.dk;
+                if (ii < 0 || ii >= s.n1 || kk < 0 || kk >= s.n3 || (o.banded && !inner)) continue;
+                a11 += o.wl * o.dx * o.dx, a13 += o.wl * o.dx * o.dz, a33 += o.wl * o.dz * o.dz;
+            }
+            const double det = a11 * a33 - a13 * a13;
+            if (!(det > 1e-12 * (a11 + a33) * (a11 + a33)) || !(a11 > 0.0)) vsingular = true;
+            g_.binv11[p] = a33 / det, g_.binv13[p] = -a13 / det, g_.binv33[p] = a11 / det;
+            g_.cls[p] = inner ? 1.0 : 0.0;
+        }
+        if (vsingular) throw BadInput("mps.variant: a particle's least-squares moment matrix is singular");
+        double m2 = 0.0;  // (V4) m2 = sum_o W_o dx_o^2 of the interior stencil
+        for (const Offset& o : vo) m2 += o.wl * o.dx * o.dx;
+        const Material& m = s.material;
+        vp_.C11 = m.C11, vp_.C13 = m.C13, vp_.C33 = m.C33, vp_.C55 = m.C55;
+        vp_.inv_rho = 1.0 / m.rho;
+        vp_.two_c = variant_kappa(s) / m2;  // 2c = kappa / m2 (V4, V5)
+        st_.offsets = vo;
+        y11_.assign(n, 0.0), y13_.assign(n, 0.0), y31_.assign(n, 0.0), y33_.assign(n, 0.0);
+    }
     n0_mean_ = std::accumulate(g_.n.begin(), g_.n.end(), 0.0) / static_cast<double>(n);
     n0_ = s.n0_interior ? n0_interior_ : n0_mean_;
 
@@ -194,6 +266,11 @@ std::int64_t Operator::n_pairs() const {
 void Operator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                             std::span<double> a3) {
     const RotationView rv{cm1_, sn_};
+    if (is_variational()) {
+        variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, scratch_);
+        variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
+        return;
+    }
     if (s_.path == NeighbourPath::stencil) {
         rotation_stencil(st_, s_.rotation, g_, u1, u3, rv, scratch_);
         stress_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_);
@@ -208,6 +285,7 @@ void Operator::acceleration(std::span<const double> u1, std::span<const double> 
 double bytes_per_particle(const ModelSettings& s) {
     // u, v, a (6), rotation and stress (4), n and A^-1 (4), initial positions (2).
     double b = 16.0 * 8.0;
+    if (s.variant != Variant::seed) b += 8.0 * 8.0;  // B (3), class, Y (4)
     if (s.path == NeighbourPath::list) {
         const double pairs = 3.14159265358979 * s.re_over_l0 * s.re_over_l0 + 4.0;
         b += pairs * (4.0 + 4.0 * 8.0) * 1.5;  // CSR entry; 1.5 for the build's temporaries

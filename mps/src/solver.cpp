@@ -35,13 +35,26 @@ ModelSettings settings_from_scene(const Scene& scene) {
     s.n0_interior = scene.mps.n0 == "interior";
     s.rotation = parse_rotation(scene.mps.rotation);
     s.material = scene.material;
-    if (scene.mps.variant != "seed")
-        throw BadInput("mps.variant: \"" + scene.mps.variant + "\" is not implemented by this mps_solver yet");
+    s.variant = parse_variant(scene.mps.variant);
     const std::string& nb = scene.mps.neighbours;
     if (nb == "stencil" && s.jitter > 0.0)
         throw BadInput("mps.neighbours: \"stencil\" needs mps.jitter = 0 (jitter forces the list)");
     s.path = (nb == "list" || (nb == "auto" && s.jitter > 0.0)) ? NeighbourPath::list
                                                                  : NeighbourPath::stencil;
+    if (s.variant != Variant::seed) {
+        // The variational variants (mps/README.md "Variants") have no rotation pass and no n0:
+        // refuse the seed's options rather than ignore them.
+        const std::string v = std::string("\"") + to_string(s.variant) + "\"";
+        if (s.variant == Variant::lsmps) throw BadInput("mps.variant: " + v + " is not implemented by this mps_solver");
+        if (s.path != NeighbourPath::stencil)
+            throw BadInput("mps.variant: " + v + " runs on the stencil path only (mps.jitter = 0, mps.neighbours = auto or stencil)");
+        if (scene.mps.rotation != "polar")
+            throw BadInput("mps.rotation: the " + v + " variant has no rotation pass (Green-Lagrange strain); leave it at polar");
+        if (scene.mps.n0 != "mean")
+            throw BadInput("mps.n0: the " + v + " variant has no n0 (its operators are normalised per particle); leave it at mean");
+        if (s.variant == Variant::drp && std::abs(s.re_over_l0 - 2.1) > 1e-12)
+            throw BadInput("mps.re_over_l0: the \"drp\" variant has its own fixed stencil; leave re_over_l0 at 2.1");
+    }
     return s;
 }
 
@@ -240,6 +253,12 @@ Results Solver::run() {
     r.set("jitter", ms_.jitter);
     r.set("seed", static_cast<std::int64_t>(ms_.seed));
     r.set("variant", scene_.mps.variant);
+    if (op_->is_variational()) {
+        r.set("variant_kappa", variant_kappa(ms_));
+        r.set("operator", std::string("variational: least-squares gradient (V1), Green-Lagrange/PK1 stress (V2), "
+                                      "residual stabilisation kappa (V3-V5); no rotation pass, no n0"));
+        if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
+    }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
     r.set("receiver_interpolation", std::string(ms_.jitter == 0.0 ? "bilinear" : "weighted_least_squares"));
     r.set("energy_measure",

@@ -279,3 +279,32 @@ TEST(MpsSolver, StabilityLimitWithinTwoPercentOnTheScene) {
     EXPECT_EQ(above.code, 3) << above.output;
     std::filesystem::remove(out);
 }
+
+// Issue 9: --variant through the executable: the CI scene runs with each implemented variant and
+// writes the attribute; unsupported combinations are refused with exit 2, a message naming the
+// key and no results file.
+TEST(MpsSolver, VariantsRunAndBadCombinationsRefused) {
+    const std::string base = ts::executable("mps_solver") + " " + ts::scene_path("steel_plate_ci.toml").string();
+    for (const char* v : {"corrected", "drp"}) {
+        const std::string out = tmp(std::string("variant_") + v);
+        const auto r = ts::run_command(base + " -o " + out + " --quiet --threads 1 --variant " + v);
+        ASSERT_EQ(r.code, 0) << r.output;
+        EXPECT_EQ(read_string(out, "variant"), v);
+        EXPECT_GT(max_abs(read_dataset(out, "/receivers/A/u3")), 0.0);
+        std::filesystem::remove(out);
+        std::filesystem::remove(std::filesystem::path(out).replace_extension(".xdmf"));
+    }
+    struct Bad {
+        std::string args, key;
+    };
+    for (const Bad& b : {Bad{"--variant lsmps", "mps.variant"}, Bad{"--variant corrected --jitter 0.1", "mps.variant"},
+                         Bad{"--variant drp --neighbours list", "mps.variant"},
+                         Bad{"--variant corrected --rotation bond", "mps.rotation"},
+                         Bad{"--variant drp --re 3.1", "mps.re_over_l0"}, Bad{"--variant nonsense", "mps.variant"}}) {
+        const std::string out = tmp("variant_bad");
+        const auto r = ts::run_command(base + " -o " + out + " --quiet --threads 1 " + b.args);
+        EXPECT_EQ(r.code, 2) << b.args << ": " << r.output;
+        EXPECT_NE(r.output.find(b.key), std::string::npos) << b.args << ": " << r.output;
+        EXPECT_FALSE(std::filesystem::exists(out)) << b.args;
+    }
+}

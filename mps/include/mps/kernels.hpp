@@ -25,6 +25,9 @@ struct Offset {
     double dz = 0.0;
     double w = 0.0;
     double wl = 0.0;
+    // Variational variants only (issue 9): the pair carries weight only for particles of the
+    // interior class (Geometry::cls = 1); see VariationalParams.
+    bool banded = false;
 };
 
 // Particles p = k n1 + i (x1 fastest), k the depth row (k = 0 is the top row).
@@ -45,6 +48,9 @@ struct NeighbourList {
 struct Geometry {
     std::vector<double> n;                       // (S2) initial number density n_i
     std::vector<double> ainv11, ainv13, ainv33;  // A_i^-1, A_i = sum_j w_ij r0_ij (x) r0_ij
+    // Variational variants: B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1 with the variant's pair weight W
+    // (the particle's own class), and the class cls_i (1: interior, 0: boundary band).
+    std::vector<double> binv11, binv13, binv33, cls;
 };
 
 // Constants of the step (formulation.md §2, d = 2).
@@ -103,6 +109,42 @@ void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span
                        std::span<const double> u3, std::span<const double> cm1,
                        std::span<const double> sn, std::span<const double> p1,
                        std::span<const double> p3, std::span<double> a1, std::span<double> a3);
+
+// ---------------------------------------------------------------------------------------------
+// Variational variants (issue 9: corrected, drp). One energy, its exact gradient as the force:
+//   G_i   = [sum_j W_ij (u_j - u_i) (x) r0_ij] B_i,  B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1   (V1)
+//           the weighted least-squares gradient, exact for every linear field at every particle;
+//   F_i = I + G_i, E_i = 1/2 (F_i^T F_i - I) (Green-Lagrange), S_i = C : E_i, P_i = F_i S_i   (V2)
+//   delta_ij = u_j - u_i - G_i r0_ij   (the fit's residual: zero for linear fields)          (V3)
+//   E = sum_i V [ Psi(E_i) + c sum_j W_ij |delta_ij|^2 ], c = kappa / (2 m2), m2 = sum_o W_o dx_o^2 (V4)
+// (kappa is the modulus of the stabilisation: its plane-wave symbol is kappa (L(k) - |G(k)|^2), with
+// L the stencil Laplacian and G the gradient symbol, both ~ |k|^2, their difference O(k^4 l0^2))
+// f = -dE/du. Because G_i is the least-squares fit with the same weights, sum_j W_ij delta_ij (x)
+// r0_ij = 0 (the residual is orthogonal to the fit), so the stabilisation's gradient has no
+// G-derivative term and the force is a sum of pair terms antisymmetric in (i, j):
+//   rho a_k = sum_j [ (W_kj Y_k + W_jk Y_j) r0_kj + 2c (W_kj + W_jk)(u_j - u_k) ],
+//   Y = P B - 2c G                                                                             (V5)
+// Rigid motions: G = R - I exactly, E = 0, P = 0, Y = -2c (R - I): every pair term cancels.
+// W_ij = W_o for ordinary offsets; for `banded` offsets W_ij = W_o cls_i (drp: its negative
+// long-offset weight acts only on interior-class particles; the band next to a face uses the
+// positive short stencil, so the per-particle stabilisation energy stays positive there).
+struct VariationalParams {
+    double C11 = 0.0, C13 = 0.0, C33 = 0.0, C55 = 0.0;
+    double inv_rho = 0.0;
+    double two_c = 0.0;  // 2c = kappa / m2  (V4, V5)
+};
+
+// Pass 1 of a variational variant: G_i (V1), then Y_i / rho (V2, V5) into y11, y13, y31, y33.
+void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+                                  std::span<const double> u1, std::span<const double> u3,
+                                  std::span<double> y11, std::span<double> y13, std::span<double> y31,
+                                  std::span<double> y33, std::span<double> scratch);
+// Pass 2: a_k = sum_j [ (W_kj Y_k + W_jk Y_j) r0_kj + 2c (W_kj + W_jk)(u_j - u_k) ] / rho (V5).
+void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+                               std::span<const double> u1, std::span<const double> u3,
+                               std::span<const double> y11, std::span<const double> y13,
+                               std::span<const double> y31, std::span<const double> y33,
+                               std::span<double> a1, std::span<double> a3);
 
 // (S13-S14) symplectic Euler, v <- v + dt a; u <- u + dt v. Returns, for the energy history, the
 // sums over particles of v_old . v_new (v^{n-1/2} . v^{n+1/2}: with the strain energy at u^n this is

@@ -16,6 +16,19 @@ namespace wave::mps {
 
 enum class NeighbourPath { stencil, list };
 
+// The operator (issue 9): seed = formulation.md §2; corrected and drp are the variational
+// operator (V1-V5, kernels.hpp) with the seed's stencil and weights (corrected) or a dispersion-
+// optimised axis stencil (drp); lsmps the same with a second-order least-squares fit.
+enum class Variant { seed, corrected, lsmps, drp };
+
+// drp (mps/README.md "Variants"): pair weights W = w/|r0|^2 with w = 1 at |r0| = l0 and
+// w = kDrpW2 at |r0| = 2 l0 on the axes (no diagonals), kappa = kDrpKappa C55. Chosen by the
+// minimax of the interior phase error per wavelength travelled (mps/tools/drp_design.py).
+inline constexpr double kDrpW2 = -0.2496;
+inline constexpr double kDrpKappaOverC55 = 1.331;
+// corrected: kappa = 2 C55, the seed's Laplacian modulus (then its interior P branch is the seed's).
+inline constexpr double kCorrectedKappaOverC55 = 2.0;
+
 struct ModelSettings {
     std::int64_t n1 = 0;     // particles along x1
     std::int64_t n3 = 0;     // particles along x3 (depth)
@@ -26,11 +39,21 @@ struct ModelSettings {
     NeighbourPath path = NeighbourPath::stencil;
     bool n0_interior = false;  // false: mean of the initial n_i over all particles (the seed)
     Rotation rotation = Rotation::polar;
+    Variant variant = Variant::seed;
+    double drp_w2 = kDrpW2;                 // drp only (tests vary it)
+    double drp_kappa_over_c55 = kDrpKappaOverC55;
     Material material;
 };
 
 [[nodiscard]] Rotation parse_rotation(const std::string& s);
 [[nodiscard]] const char* to_string(Rotation r);
+[[nodiscard]] Variant parse_variant(const std::string& s);
+[[nodiscard]] const char* to_string(Variant v);
+
+// The stencil of a variational variant (corrected: lattice_offsets; drp: the axis stencil with
+// its banded long offsets) and its kappa (Pa).
+[[nodiscard]] std::vector<Offset> variant_offsets(const ModelSettings& s);
+[[nodiscard]] double variant_kappa(const ModelSettings& s);
 
 // The lattice offsets within re (in units of l0) with their (S1) weights: the stencil of an
 // interior particle of the unjittered lattice.
@@ -57,6 +80,8 @@ public:
     [[nodiscard]] double n0_interior_value() const { return n0_interior_; }
     [[nodiscard]] double n0_mean_value() const { return n0_mean_; }
     [[nodiscard]] const Coefficients& coefficients() const { return c_; }
+    [[nodiscard]] const VariationalParams& variational() const { return vp_; }
+    [[nodiscard]] bool is_variational() const { return s_.variant != Variant::seed; }
     [[nodiscard]] const Geometry& geometry() const { return g_; }
     [[nodiscard]] const Stencil& stencil() const { return st_; }
     [[nodiscard]] const NeighbourList& list() const { return nl_; }
@@ -74,8 +99,10 @@ private:
     NeighbourList nl_;
     Geometry g_;
     Coefficients c_;
+    VariationalParams vp_;
     double n0_ = 0.0, n0_interior_ = 0.0, n0_mean_ = 0.0;
     std::vector<double> cm1_, sn_, p1_, p3_, scratch_;
+    std::vector<double> y11_, y13_, y31_, y33_;  // variational variants: Y / rho (V5)
 };
 
 // Bytes the model needs per particle (for the memory estimate before setup).

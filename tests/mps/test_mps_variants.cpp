@@ -1,0 +1,311 @@
+// The issue-9 variants (corrected, drp): kernel identities (tier ~1e-12), the Fourier table read
+// off the real kernels against the closed-form symbol derived independently (tier ~1e-6: the
+// probe's 1e-5 l0 amplitude), the linearised spectrum, and the predicted stability limit against
+// the observed blow-up (tier ~1e-2).
+//
+// Closed form of the interior symbol (mps/README.md "Variants"): with the pair weights W_o,
+// m2 = sum_o W_o dx_o^2, the gradient symbol g(k) = (1/m2) sum_o W_o sin(k.r_o) r_o and the
+// stencil Laplacian L(k) = (2/m2) sum_o W_o (1 - cos k.r_o),
+//     rho omega^2 = eig[ Gamma(g(k)) ] + kappa (L(k) - |g(k)|^2),
+// Gamma the Christoffel matrix. mps/tools/drp_design.py evaluates it; the numbers asserted below
+// come from there.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <complex>
+#include <numbers>
+
+#include "mps/fourier.hpp"
+#include "mps/model.hpp"
+#include "mps/solver.hpp"
+#include "mps_test_util.hpp"
+
+using namespace wave::mps;
+using namespace wave::mps::testing;
+
+namespace {
+
+ModelSettings variant_lattice(Variant v, std::int64_t n1, std::int64_t n3, wave::Material m = steel()) {
+    ModelSettings s = lattice(n1, n3, NeighbourPath::stencil, Rotation::polar, m);
+    s.variant = v;
+    return s;
+}
+
+constexpr Variant kVariants[] = {Variant::corrected, Variant::drp};
+
+// The dense linearised operator K (a = -K u) by columns, from the symmetric difference
+// (a(eps e) - a(-eps e)) / 2 eps, which removes the Green-Lagrange quadratic term exactly.
+Eigen::MatrixXd dense_operator(Operator& op) {
+    const auto n = static_cast<std::size_t>(op.size());
+    Eigen::MatrixXd K(2 * n, 2 * n);
+    std::vector<double> u1(n), u3(n), a1(n), a3(n), b1(n), b3(n);
+    const double eps = 1e-10;
+    for (std::size_t c = 0; c < 2 * n; ++c) {
+        std::fill(u1.begin(), u1.end(), 0.0), std::fill(u3.begin(), u3.end(), 0.0);
+        (c < n ? u1[c] : u3[c - n]) = eps;
+        op.acceleration(u1, u3, a1, a3);
+        (c < n ? u1[c] : u3[c - n]) = -eps;
+        op.acceleration(u1, u3, b1, b3);
+        for (std::size_t r = 0; r < n; ++r)
+            K(r, c) = -(a1[r] - b1[r]) / (2 * eps), K(r + n, c) = -(a3[r] - b3[r]) / (2 * eps);
+    }
+    return K;
+}
+
+}  // namespace
+
+// Rigid motions give zero force at every particle, surface and corners included: a translation,
+// and a finite rotation of 0.3 rad about an arbitrary point (G = R - I exactly, Green-Lagrange
+// E = 0, P = 0, Y = -2c (R - I): every pair term cancels). Tier 1e-12 of C11 / (rho l0), the
+// acceleration of a unit strain change over one spacing (as the seed's MpsKernels test).
+TEST(MpsVariants, RigidMotionGivesZeroForce) {
+    for (Variant v : kVariants) {
+        Operator op(variant_lattice(v, 24, 14));
+        const auto n = static_cast<std::size_t>(op.size());
+        std::vector<double> u1(n), u3(n), a1(n), a3(n);
+        const double scale = op.settings().material.C11 / op.settings().material.rho / op.settings().l0;
+        const double th = 0.3, c = std::cos(th), s = std::sin(th), x0 = 7e-4, z0 = 3e-4;
+        for (int motion = 0; motion < 2; ++motion) {
+            for (std::size_t p = 0; p < n; ++p) {
+                const double x = op.x1()[p] - x0, z = op.x3()[p] - z0;
+                u1[p] = motion == 0 ? 3e-6 : c * x - s * z - x;
+                u3[p] = motion == 0 ? -2e-6 : s * x + c * z - z;
+            }
+            op.acceleration(u1, u3, a1, a3);
+            const double worst = std::max(max_abs(a1), max_abs(a3));
+            std::printf("[ info ] %s, %s: max |a| = %.2e (scale %.2e)\n", to_string(v),
+                        motion == 0 ? "translation" : "rotation 0.3 rad", worst, scale);
+            if (motion == 0) {
+                EXPECT_EQ(worst, 0.0);
+            } else {
+                EXPECT_LT(worst, 1e-12 * scale);
+            }
+        }
+    }
+}
+
+// Exact linear momentum: the pair terms are antisymmetric, so sum_p a_p = 0 for any field (here
+// random, finite amplitude so the Green-Lagrange terms count), to round-off of sum |a|.
+TEST(MpsVariants, ForcesSumToZero) {
+    for (Variant v : kVariants) {
+        Operator op(variant_lattice(v, 23, 17));
+        const auto n = static_cast<std::size_t>(op.size());
+        std::vector<double> u1(n), u3(n), a1(n), a3(n);
+        random_field(u1, 1e-6, 3), random_field(u3, 1e-6, 4);
+        op.acceleration(u1, u3, a1, a3);
+        double s1 = 0, s3 = 0, sa = 0;
+        for (std::size_t p = 0; p < n; ++p) s1 += a1[p], s3 += a3[p], sa += std::abs(a1[p]) + std::abs(a3[p]);
+        std::printf("[ info ] %s: |sum a| / sum |a| = %.2e, %.2e\n", to_string(v), std::abs(s1) / sa, std::abs(s3) / sa);
+        EXPECT_LT(std::abs(s1), 1e-13 * sa);
+        EXPECT_LT(std::abs(s3), 1e-13 * sa);
+    }
+}
+
+// (V1): the least-squares gradient is exact for every linear field at every particle, the faces
+// and corners included (read through the kernel with C = 0, 2c = -rho: then Y = G).
+TEST(MpsVariants, GradientExactForLinearFieldsEverywhere) {
+    for (Variant v : kVariants) {
+        Operator op(variant_lattice(v, 20, 13));
+        const auto n = static_cast<std::size_t>(op.size());
+        const double g11 = 3e-4, g13 = -2e-4, g31 = 1.5e-4, g33 = -5e-4;
+        std::vector<double> u1(n), u3(n), y11(n), y13(n), y31(n), y33(n);
+        for (std::size_t p = 0; p < n; ++p) {
+            u1[p] = 1e-6 + g11 * op.x1()[p] + g13 * op.x3()[p];
+            u3[p] = -2e-6 + g31 * op.x1()[p] + g33 * op.x3()[p];
+        }
+        VariationalParams vp;
+        vp.inv_rho = 1.0, vp.two_c = -1.0;
+        std::vector<double> scratch(static_cast<std::size_t>(omp_get_max_threads()) * 4 * 20);
+        variational_gradient_stencil(op.stencil(), vp, op.geometry(), u1, u3, y11, y13, y31, y33, scratch);
+        double worst = 0.0;
+        for (std::size_t p = 0; p < n; ++p)
+            worst = std::max({worst, std::abs(y11[p] - g11), std::abs(y13[p] - g13), std::abs(y31[p] - g31),
+                              std::abs(y33[p] - g33)});
+        std::printf("[ info ] %s: max gradient error of a linear field over all %zu particles %.2e\n", to_string(v), n,
+                    worst);
+        EXPECT_LT(worst, 1e-12 * 5e-4);
+    }
+}
+
+// Interior exactness of the linearised force: for a quadratic field (corrected, drp) and a cubic
+// one (drp: its axis stencil's gradient is the fourth-order central difference) rho a equals the
+// exact divergence of C : grad u at every particle with full support through both passes.
+// The symmetric difference removes the Green-Lagrange term; tier 1e-9 relative (round-off of the
+// difference quotients).
+TEST(MpsVariants, InteriorForceExactForPolynomials) {
+    for (Variant v : kVariants) {
+        for (int degree : {2, 3}) {
+            if (degree == 3 && v != Variant::drp) continue;
+            Operator op(variant_lattice(v, 21, 19));
+            const wave::Material& m = op.settings().material;
+            const auto n = static_cast<std::size_t>(op.size());
+            std::vector<double> u1(n), u3(n), a1(n), a3(n), b1(n), b3(n);
+            // u1 = c1 x^2 + c2 x z + c3 z^2 (+ d x^3 + e x z^2 ...), u3 likewise; scaled to strain 1e-6.
+            const double L = 1e-3, e = 1e-7;
+            auto f1 = [&](double x, double z) {
+                x /= L, z /= L;
+                double r = 0.7 * x * x - 0.4 * x * z + 0.9 * z * z;
+                if (degree == 3) r += 0.5 * x * x * x - 0.3 * x * z * z + 0.2 * z * z * z;
+                return e * L * r;
+            };
+            auto f3 = [&](double x, double z) {
+                x /= L, z /= L;
+                double r = -0.3 * x * x + 0.8 * x * z + 0.5 * z * z;
+                if (degree == 3) r += -0.4 * x * x * z + 0.6 * x * z * z + 0.1 * x * x * x;
+                return e * L * r;
+            };
+            for (std::size_t p = 0; p < n; ++p) u1[p] = f1(op.x1()[p], op.x3()[p]), u3[p] = f3(op.x1()[p], op.x3()[p]);
+            op.acceleration(u1, u3, a1, a3);
+            for (std::size_t p = 0; p < n; ++p) u1[p] = -u1[p], u3[p] = -u3[p];
+            op.acceleration(u1, u3, b1, b3);
+            // Exact: rho a1 = C11 u1,11 + C55 u1,33 + (C13 + C55) u3,13, rho a3 = C55 u3,11 + C33 u3,33 + (C13 + C55) u1,13
+            // (second derivatives by central differences of the polynomials: exact to round-off for cubics).
+            const double h = 1e-5;
+            auto d2 = [&](auto&& f, double x, double z, int a, int b) {
+                const double ex = (a == 0 ? h : 0), ez = (a == 1 ? h : 0), fx = (b == 0 ? h : 0), fz = (b == 1 ? h : 0);
+                return (f(x + ex + fx, z + ez + fz) - f(x + ex - fx, z + ez - fz) - f(x - ex + fx, z - ez + fz) +
+                        f(x - ex - fx, z - ez - fz)) / (4 * h * h);
+            };
+            double worst = 0.0, scale = 0.0;
+            int checked = 0;
+            const std::int64_t margin = 2 * 2;  // two chained passes of radius 2
+            for (std::size_t p = 0; p < n; ++p) {
+                const std::int64_t i = static_cast<std::int64_t>(p) % 21, k = static_cast<std::int64_t>(p) / 21;
+                if (i < margin || i >= 21 - margin || k < margin || k >= 19 - margin) continue;
+                const double x = op.x1()[p], z = op.x3()[p];
+                const double ex1 = (m.C11 * d2(f1, x, z, 0, 0) + m.C55 * d2(f1, x, z, 1, 1) + (m.C13 + m.C55) * d2(f3, x, z, 0, 1)) / m.rho;
+                const double ex3 = (m.C55 * d2(f3, x, z, 0, 0) + m.C33 * d2(f3, x, z, 1, 1) + (m.C13 + m.C55) * d2(f1, x, z, 0, 1)) / m.rho;
+                const double h1 = 0.5 * (a1[p] - b1[p]), h3 = 0.5 * (a3[p] - b3[p]);
+                worst = std::max({worst, std::abs(h1 - ex1), std::abs(h3 - ex3)});
+                scale = std::max({scale, std::abs(ex1), std::abs(ex3)});
+                ++checked;
+            }
+            std::printf("[ info ] %s, degree %d: max |rho a - div(C:grad u)| / max = %.2e over %d interior particles\n",
+                        to_string(v), degree, worst / scale, checked);
+            EXPECT_GT(checked, 50);
+            EXPECT_LT(worst, 1e-6 * scale);  // the d2 quotients' own round-off ~1e-7 relative at h = 1e-5 m
+        }
+    }
+}
+
+// Fourier table of the interior operator (isotropic lambda = mu, the spec's case) read off the
+// kernels, against the closed-form symbol (mps/tools/drp_design.py; numbers in %, along x1 and
+// at 45 degrees, S then P). Tier ~1e-3 of the value (the probe's geometric non-linearity 1e-5).
+TEST(MpsVariants, FourierTableMatchesClosedForm) {
+    struct Row {
+        Variant v;
+        double ppw;
+        double s0, p0, s45, p45;
+    };
+    // Closed form (drp_design.py --check): corrected kappa = 2 C55 has the seed's P branch exactly.
+    const Row rows[] = {
+        {Variant::corrected, 10, 3.1729, -3.4882, 2.8919, -3.1587},
+        {Variant::corrected, 20, 0.8704, -0.8914, 0.7907, -0.8085},
+        {Variant::drp, 10, 0.0522, -0.3212, 0.0136, -0.0845},
+        {Variant::drp, 20, 0.0035, -0.0225, 0.0009, -0.0062},
+    };
+    for (const Row& r : rows) {
+        ModelSettings s = variant_lattice(r.v, 17, 17, lambda_equals_mu());
+        PlaneWaveSymbol sym(s);
+        const auto a = sym.phase_error(r.ppw, 0.0), d = sym.phase_error(r.ppw, std::numbers::pi / 4);
+        std::printf("[ info ] %-9s %2.0f ppw: S %+.4f %% / %+.4f %% (x1 / 45 deg), P %+.4f %% / %+.4f %%\n",
+                    to_string(r.v), r.ppw, 100 * a[0], 100 * d[0], 100 * a[1], 100 * d[1]);
+        const double tol = 2e-3;  // relative, plus 1e-4 % absolute for values near zero
+        EXPECT_NEAR(100 * a[0], r.s0, tol * std::abs(r.s0) + 1e-4);
+        EXPECT_NEAR(100 * a[1], r.p0, tol * std::abs(r.p0) + 1e-4);
+        EXPECT_NEAR(100 * d[0], r.s45, tol * std::abs(r.s45) + 1e-4);
+        EXPECT_NEAR(100 * d[1], r.p45, tol * std::abs(r.p45) + 1e-4);
+    }
+}
+
+// The interior stability limit max_k omega over the Brillouin zone against the closed form.
+TEST(MpsVariants, InteriorStabilityLimit) {
+    one_thread();
+    for (auto [v, expect] : {std::pair{Variant::corrected, 1.0558}, std::pair{Variant::drp, 0.8713}}) {
+        PlaneWaveSymbol sym(variant_lattice(v, 17, 17, lambda_equals_mu()));
+        const double lim = sym.interior_limit(24);
+        std::printf("[ info ] %s: interior dt_max = %.4f l0 / c_P (lambda = mu)\n", to_string(v), lim);
+        EXPECT_NEAR(lim, expect, 2e-3 * expect);
+    }
+}
+
+// The linearised operator on a 20 x 12 plate with all four faces (dense): symmetric (the force is
+// the gradient of an energy) and positive semi-definite, so its spectrum is real: no growth, unlike
+// the seed's polar rotation (test_mps_dispersion, LinearisedSpectrum). Three zero modes (rigid
+// motions). Printed: the top frequency against the interior limit (surface modes are stiffer).
+TEST(MpsVariants, LinearisedOperatorSymmetricPositive) {
+    one_thread();
+    for (Variant v : kVariants) {
+        for (const wave::Material& m : {steel(), wave::Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9}}) {
+            Operator op(variant_lattice(v, 20, 12, m));
+            Eigen::MatrixXd K = dense_operator(op);
+            const double asym = (K - K.transpose()).norm() / K.norm();
+            Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (K + K.transpose()));
+            const Eigen::VectorXd ev = es.eigenvalues();
+            const double wmax = std::sqrt(ev(ev.size() - 1));
+            int zero = 0;
+            for (int i = 0; i < ev.size(); ++i) zero += std::abs(ev(i)) < 1e-9 * ev(ev.size() - 1);
+            const double cP = std::sqrt(m.C11 / m.rho);
+            // Where the top mode lives: its largest component's particle.
+            Eigen::Index arg = 0;
+            es.eigenvectors().col(ev.size() - 1).cwiseAbs().maxCoeff(&arg);
+            const auto pidx = arg % op.size();
+            std::printf("[ info ] %s, C11/C55 = %.1f: |K - K^T| / |K| = %.1e, min eig %.2e (x omega_max^2), %d zero "
+                        "modes, dt_limit = %.4f l0/c_P, top mode at particle (%lld, %lld)\n",
+                        to_string(v), m.C11 / m.C55, asym, ev(0) / ev(ev.size() - 1), zero, 2.0 / wmax * cP / op.settings().l0,
+                        static_cast<long long>(pidx % 20), static_cast<long long>(pidx / 20));
+            EXPECT_LT(asym, 1e-9);
+            EXPECT_GT(ev(0), -1e-9 * ev(ev.size() - 1));
+            EXPECT_EQ(zero, 3);
+        }
+    }
+}
+
+// Power iteration on the whole free-faced lattice against the observed blow-up of the time loop
+// (as test_mps_dispersion's PowerIterationMatchesObservedBlowUp for the seed).
+TEST(MpsVariants, PowerIterationMatchesObservedBlowUp) {
+    one_thread();
+    for (Variant v : kVariants) {
+        ModelSettings s = variant_lattice(v, 30, 18);
+        const StableDtResult pred = stable_dt(s, 0);
+        Operator op(s);
+        const auto n = static_cast<std::size_t>(op.size());
+        std::vector<double> u1(n), u3(n), v1(n), v3(n), a1(n), a3(n);
+        auto blows_up = [&](double dt) {
+            random_field(u1, 1e-10, 11), random_field(u3, 1e-10, 12);
+            std::fill(v1.begin(), v1.end(), 0.0), std::fill(v3.begin(), v3.end(), 0.0);
+            const double u0 = std::max(max_abs(u1), max_abs(u3));
+            for (int step = 0; step < 400; ++step) {
+                op.acceleration(u1, u3, a1, a3);
+                (void)symplectic_euler(dt, a1, a3, v1, v3, u1, u3);
+                if (!(std::max(max_abs(u1), max_abs(u3)) < 1e6 * u0)) return true;
+            }
+            return false;
+        };
+        double lo = 0.9 * pred.dt.dt_limit, hi = 1.1 * pred.dt.dt_limit;
+        ASSERT_FALSE(blows_up(lo));
+        ASSERT_TRUE(blows_up(hi));
+        for (int it = 0; it < 12; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (blows_up(mid) ? hi : lo) = mid;
+        }
+        const double observed = 0.5 * (lo + hi);
+        const double cP = std::sqrt(s.material.C11 / s.material.rho);
+        std::printf("[ info ] %s, 30x18 steel lattice: predicted dt_limit %.5f l0/c_P, observed %.5f: ratio %.4f\n",
+                    to_string(v), pred.dt.dt_limit * cP / s.l0, observed * cP / s.l0, observed / pred.dt.dt_limit);
+        EXPECT_NEAR(observed / pred.dt.dt_limit, 1.0, 0.02);
+    }
+}
+
+// The seed stays the default and its kernels untouched: a variant-free settings object is the
+// seed, and refusing combinations is done by the operator (the list path).
+TEST(MpsVariants, SeedDefaultAndListPathRefused) {
+    EXPECT_EQ(ModelSettings{}.variant, Variant::seed);
+    ModelSettings s = variant_lattice(Variant::corrected, 10, 10);
+    s.path = NeighbourPath::list;
+    EXPECT_THROW(Operator{s}, wave::BadInput);
+    s.variant = Variant::lsmps;
+    s.path = NeighbourPath::stencil;
+    EXPECT_THROW(Operator{s}, wave::BadInput);
+}

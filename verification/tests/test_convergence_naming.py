@@ -1,0 +1,18 @@
+"""The convergence study's output naming (issue 9): a --variant study writes its own files."""
+from verification.convergence import output_stem, parse_variants
+
+
+def test_default_study_keeps_its_name():
+    assert output_stem("steel_plate", "mps", []) == "convergence_steel_plate_mps"
+
+
+def test_variant_study_gets_the_option_in_its_name():
+    assert output_stem("steel_plate", "mps", ["variant=seed,corrected"]) == "convergence_steel_plate_mps_variant"
+    assert output_stem("cfrp_plate", "mps", ["variant=seed", "rotation=polar,bond"]) == \
+        "convergence_cfrp_plate_mps_variant_rotation"
+    assert output_stem("steel_plate", "mps", ["variant=a", "variant=b"]) == "convergence_steel_plate_mps_variant"
+
+
+def test_parse_variants_labels():
+    assert parse_variants(["variant=seed,drp"]) == [("variant=seed", ("--variant", "seed")),
+                                                    ("variant=drp", ("--variant", "drp"))]
