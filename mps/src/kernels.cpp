@@ -435,6 +435,116 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
     }
 }
 
+void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                       std::span<const double> u1, std::span<const double> u3, std::span<double> y,
+                       std::span<double> scratch) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, n = n1 * n3;
+    const double il = 1.0 / lg.l0;
+#pragma omp parallel
+    {
+        double* acc = scratch.data() + static_cast<std::int64_t>(omp_get_thread_num()) * 10 * n1;
+#pragma omp for schedule(static)
+        for (std::int64_t k = 0; k < n3; ++k) {
+            std::fill(acc, acc + 10 * n1, 0.0);
+            const double* __restrict u1i = u1.data() + k * n1;
+            const double* __restrict u3i = u3.data() + k * n1;
+            for (const Offset& o : st.offsets) {
+                const std::int64_t kk = k + o.dk;
+                if (kk < 0 || kk >= n3) continue;
+                std::int64_t lo = 0, hi = 0;
+                column_range(n1, o.di, lo, hi);
+                const double* __restrict u1j = u1.data() + kk * n1 + o.di;
+                const double* __restrict u3j = u3.data() + kk * n1 + o.di;
+                // W phi(r0) (L1)
+                const double f[5] = {o.wl * o.dx, o.wl * o.dz, o.wl * 0.5 * o.dx * o.dx * il, o.wl * o.dx * o.dz * il,
+                                     o.wl * 0.5 * o.dz * o.dz * il};
+                for (int m = 0; m < 5; ++m) {
+                    double* __restrict r1 = acc + m * n1;
+                    double* __restrict r3 = acc + (5 + m) * n1;
+                    const double fm = f[m];
+                    if (fm == 0.0) continue;
+#pragma omp simd
+                    for (std::int64_t i = lo; i < hi; ++i) {
+                        r1[i] += fm * (u1j[i] - u1i[i]);
+                        r3[i] += fm * (u3j[i] - u3i[i]);
+                    }
+                }
+            }
+            for (std::int64_t i = 0; i < n1; ++i) {
+                const std::int64_t p = k * n1 + i;
+                const double* mi = lg.minv.data() + 25 * static_cast<std::size_t>(lg.type[p]);
+                double c1[5], c3[5];  // C = rhs M^-1 (M symmetric)
+                for (int b = 0; b < 5; ++b) {
+                    double s1 = 0.0, s3 = 0.0;
+                    for (int m = 0; m < 5; ++m) s1 += acc[m * n1 + i] * mi[m * 5 + b], s3 += acc[(5 + m) * n1 + i] * mi[m * 5 + b];
+                    c1[b] = s1, c3[b] = s3;
+                }
+                const double g11 = c1[0], g13 = c1[1], g31 = c3[0], g33 = c3[1];
+                const double e11 = g11 + 0.5 * (g11 * g11 + g31 * g31);
+                const double e33 = g33 + 0.5 * (g13 * g13 + g33 * g33);
+                const double e13 = 0.5 * (g13 + g31 + g11 * g13 + g31 * g33);
+                const double s11 = vp.C11 * e11 + vp.C13 * e33, s33 = vp.C13 * e11 + vp.C33 * e33;
+                const double s13 = 2.0 * vp.C55 * e13;
+                const double p11 = (1.0 + g11) * s11 + g13 * s13, p13 = (1.0 + g11) * s13 + g13 * s33;
+                const double p31 = g31 * s11 + (1.0 + g33) * s13, p33 = g31 * s13 + (1.0 + g33) * s33;
+                // Y = (P [M^-1]_{rows 1,2} - 2c C) / rho (L2)
+                for (int b = 0; b < 5; ++b) {
+                    y[static_cast<std::size_t>(b) * n + p] =
+                        vp.inv_rho * (p11 * mi[0 * 5 + b] + p13 * mi[1 * 5 + b] - vp.two_c * c1[b]);
+                    y[static_cast<std::size_t>(5 + b) * n + p] =
+                        vp.inv_rho * (p31 * mi[0 * 5 + b] + p33 * mi[1 * 5 + b] - vp.two_c * c3[b]);
+                }
+            }
+        }
+    }
+}
+
+void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                         std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
+                         std::span<double> a1, std::span<double> a3) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, n = n1 * n3;
+    const double c4 = 2.0 * vp.two_c * vp.inv_rho, il = 1.0 / lg.l0;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t k = 0; k < n3; ++k) {
+        double* __restrict f1 = a1.data() + k * n1;
+        double* __restrict f3 = a3.data() + k * n1;
+        std::fill(f1, f1 + n1, 0.0);
+        std::fill(f3, f3 + n1, 0.0);
+        const std::int64_t row = k * n1;
+        const double* __restrict u1i = u1.data() + row;
+        const double* __restrict u3i = u3.data() + row;
+        for (const Offset& o : st.offsets) {
+            const std::int64_t kk = k + o.dk;
+            if (kk < 0 || kk >= n3) continue;
+            std::int64_t lo = 0, hi = 0;
+            column_range(n1, o.di, lo, hi);
+            const std::int64_t off = kk * n1 + o.di;
+            const double* __restrict u1j = u1.data() + off;
+            const double* __restrict u3j = u3.data() + off;
+            const double w = o.wl, lx = o.dx, lz = o.dz, q0 = 0.5 * o.dx * o.dx * il, q1 = o.dx * o.dz * il,
+                         q2 = 0.5 * o.dz * o.dz * il;
+            // Y component b of a = 1 (rows 0-4) and a = 3 (rows 5-9), at i (own row) and j.
+            auto yi = [&](int r) { return y.data() + static_cast<std::size_t>(r) * n + row; };
+            auto yj = [&](int r) { return y.data() + static_cast<std::size_t>(r) * n + off; };
+            const double *__restrict a10 = yi(0), *__restrict a11 = yi(1), *__restrict a12 = yi(2),
+                         *__restrict a13 = yi(3), *__restrict a14 = yi(4);
+            const double *__restrict a30 = yi(5), *__restrict a31 = yi(6), *__restrict a32 = yi(7),
+                         *__restrict a33 = yi(8), *__restrict a34 = yi(9);
+            const double *__restrict b10 = yj(0), *__restrict b11 = yj(1), *__restrict b12 = yj(2),
+                         *__restrict b13 = yj(3), *__restrict b14 = yj(4);
+            const double *__restrict b30 = yj(5), *__restrict b31 = yj(6), *__restrict b32 = yj(7),
+                         *__restrict b33 = yj(8), *__restrict b34 = yj(9);
+#pragma omp simd
+            for (std::int64_t i = lo; i < hi; ++i) {
+                f1[i] += w * ((a10[i] + b10[i]) * lx + (a11[i] + b11[i]) * lz + (a12[i] - b12[i]) * q0 +
+                              (a13[i] - b13[i]) * q1 + (a14[i] - b14[i]) * q2 + c4 * (u1j[i] - u1i[i]));
+                f3[i] += w * ((a30[i] + b30[i]) * lx + (a31[i] + b31[i]) * lz + (a32[i] - b32[i]) * q0 +
+                              (a33[i] - b33[i]) * q1 + (a34[i] - b34[i]) * q2 + c4 * (u3j[i] - u3i[i]));
+            }
+        }
+    }
+}
+
 UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<const double> a3,
                             std::span<double> v1, std::span<double> v3, std::span<double> u1,
                             std::span<double> u3) {

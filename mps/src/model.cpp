@@ -171,7 +171,6 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
         }
     if (s.path == NeighbourPath::stencil && s.jitter > 0.0)
         throw BadInput("mps.neighbours: \"stencil\" needs the unjittered lattice (mps.jitter = 0)");
-    if (s.variant == Variant::lsmps) throw BadInput("mps.variant: \"lsmps\" is not implemented by this mps_solver");
     if (s.variant != Variant::seed && s.path != NeighbourPath::stencil)
         throw BadInput(std::string("mps.variant: \"") + to_string(s.variant) +
                        "\" runs on the stencil path only (unjittered lattice, mps.neighbours = auto or stencil)");
@@ -238,6 +237,44 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
         vp_.inv_rho = 1.0 / m.rho;
         vp_.two_c = variant_kappa(s) / m2;  // 2c = kappa / m2 (V4, V5)
         st_.offsets = vo;
+        if (s.variant == Variant::lsmps) {
+            // (L1) M^-1 per neighbourhood type: the distances to the four faces clamped at R.
+            const std::int64_t T = R + 1;
+            lg_.l0 = l0;
+            lg_.type.assign(n, 0);
+            lg_.minv.assign(static_cast<std::size_t>(25 * T * T * T * T), 0.0);
+            bool lsingular = false;
+            for (std::int64_t t = 0; t < T * T * T * T; ++t) {
+                const std::int64_t cl = t / (T * T * T), cr = (t / (T * T)) % T, ct = (t / T) % T, cb = t % T;
+                Eigen::Matrix<double, 5, 5> M = Eigen::Matrix<double, 5, 5>::Zero();
+                for (const Offset& o : vo) {
+                    if (o.di < -cl || o.di > cr || o.dk < -ct || o.dk > cb) continue;
+                    Eigen::Matrix<double, 5, 1> phi;
+                    phi << o.dx, o.dz, 0.5 * o.dx * o.dx / l0, o.dx * o.dz / l0, 0.5 * o.dz * o.dz / l0;
+                    M += o.wl * phi * phi.transpose();
+                }
+                Eigen::JacobiSVD<Eigen::Matrix<double, 5, 5>> svd(M);
+                const auto sv = svd.singularValues();
+                if (!(sv(4) > 1e-10 * sv(0))) continue;  // left zero: refused below if a particle has it
+                const Eigen::Matrix<double, 5, 5> Mi = M.inverse();
+                for (int a = 0; a < 5; ++a)
+                    for (int b = 0; b < 5; ++b) lg_.minv[static_cast<std::size_t>(25 * t + 5 * a + b)] = Mi(a, b);
+            }
+            for (std::int64_t p = 0; p < n; ++p) {
+                const std::int64_t i = p % s.n1, k = p / s.n1;
+                const std::int64_t cl = std::min<std::int64_t>(i, R), cr = std::min<std::int64_t>(s.n1 - 1 - i, R);
+                const std::int64_t ct = std::min<std::int64_t>(k, R), cb = std::min<std::int64_t>(s.n3 - 1 - k, R);
+                const std::int64_t t = ((cl * T + cr) * T + ct) * T + cb;
+                lg_.type[p] = static_cast<std::int32_t>(t);
+                const double* mt = lg_.minv.data() + 25 * t;
+                if (mt[0] == 0.0 && mt[6] == 0.0) lsingular = true;
+            }
+            if (lsingular)
+                throw BadInput("mps.re_over_l0: a particle's second-order least-squares matrix is singular (lsmps "
+                               "needs re >= 2 l0 with faces at least 3 particles apart)");
+            ly_.assign(static_cast<std::size_t>(10 * n), 0.0);
+            lscratch_.assign(static_cast<std::size_t>(omp_get_max_threads()) * 10 * s.n1, 0.0);
+        }
         y11_.assign(n, 0.0), y13_.assign(n, 0.0), y31_.assign(n, 0.0), y33_.assign(n, 0.0);
     }
     n0_mean_ = std::accumulate(g_.n.begin(), g_.n.end(), 0.0) / static_cast<double>(n);
@@ -266,6 +303,11 @@ std::int64_t Operator::n_pairs() const {
 void Operator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                             std::span<double> a3) {
     const RotationView rv{cm1_, sn_};
+    if (s_.variant == Variant::lsmps) {
+        lsmps_fit_stencil(st_, vp_, lg_, u1, u3, ly_, lscratch_);
+        lsmps_force_stencil(st_, vp_, lg_, u1, u3, ly_, a1, a3);
+        return;
+    }
     if (is_variational()) {
         variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, scratch_);
         variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
@@ -285,7 +327,8 @@ void Operator::acceleration(std::span<const double> u1, std::span<const double> 
 double bytes_per_particle(const ModelSettings& s) {
     // u, v, a (6), rotation and stress (4), n and A^-1 (4), initial positions (2).
     double b = 16.0 * 8.0;
-    if (s.variant != Variant::seed) b += 8.0 * 8.0;  // B (3), class, Y (4)
+    if (s.variant == Variant::lsmps) b += 10.5 * 8.0;  // Y (10), type
+    else if (s.variant != Variant::seed) b += 8.0 * 8.0;  // B (3), class, Y (4)
     if (s.path == NeighbourPath::list) {
         const double pairs = 3.14159265358979 * s.re_over_l0 * s.re_over_l0 + 4.0;
         b += pairs * (4.0 + 4.0 * 8.0) * 1.5;  // CSR entry; 1.5 for the build's temporaries

@@ -45,7 +45,6 @@ ModelSettings settings_from_scene(const Scene& scene) {
         // The variational variants (mps/README.md "Variants") have no rotation pass and no n0:
         // refuse the seed's options rather than ignore them.
         const std::string v = std::string("\"") + to_string(s.variant) + "\"";
-        if (s.variant == Variant::lsmps) throw BadInput("mps.variant: " + v + " is not implemented by this mps_solver");
         if (s.path != NeighbourPath::stencil)
             throw BadInput("mps.variant: " + v + " runs on the stencil path only (mps.jitter = 0, mps.neighbours = auto or stencil)");
         if (scene.mps.rotation != "polar")
@@ -256,7 +255,8 @@ Results Solver::run() {
     if (op_->is_variational()) {
         r.set("variant_kappa", variant_kappa(ms_));
         r.set("operator", std::string("variational: least-squares gradient (V1), Green-Lagrange/PK1 stress (V2), "
-                                      "residual stabilisation kappa (V3-V5); no rotation pass, no n0"));
+                                      "residual stabilisation kappa (V3-V5); no rotation pass, no n0" +
+                                      std::string(ms_.variant == Variant::lsmps ? "; fit of order 2 (L1-L2)" : "")));
         if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
     }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));

@@ -285,7 +285,7 @@ TEST(MpsSolver, StabilityLimitWithinTwoPercentOnTheScene) {
 // key and no results file.
 TEST(MpsSolver, VariantsRunAndBadCombinationsRefused) {
     const std::string base = ts::executable("mps_solver") + " " + ts::scene_path("steel_plate_ci.toml").string();
-    for (const char* v : {"corrected", "drp"}) {
+    for (const char* v : {"corrected", "drp", "lsmps"}) {
         const std::string out = tmp(std::string("variant_") + v);
         const auto r = ts::run_command(base + " -o " + out + " --quiet --threads 1 --variant " + v);
         ASSERT_EQ(r.code, 0) << r.output;
@@ -297,7 +297,7 @@ TEST(MpsSolver, VariantsRunAndBadCombinationsRefused) {
     struct Bad {
         std::string args, key;
     };
-    for (const Bad& b : {Bad{"--variant lsmps", "mps.variant"}, Bad{"--variant corrected --jitter 0.1", "mps.variant"},
+    for (const Bad& b : {Bad{"--variant lsmps --neighbours list", "mps.variant"}, Bad{"--variant corrected --jitter 0.1", "mps.variant"},
                          Bad{"--variant drp --neighbours list", "mps.variant"},
                          Bad{"--variant corrected --rotation bond", "mps.rotation"},
                          Bad{"--variant drp --re 3.1", "mps.re_over_l0"}, Bad{"--variant nonsense", "mps.variant"}}) {

@@ -32,7 +32,7 @@ ModelSettings variant_lattice(Variant v, std::int64_t n1, std::int64_t n3, wave:
     return s;
 }
 
-constexpr Variant kVariants[] = {Variant::corrected, Variant::drp};
+constexpr Variant kVariants[] = {Variant::corrected, Variant::drp, Variant::lsmps};
 
 // The dense linearised operator K (a = -K u) by columns, from the symmetric difference
 // (a(eps e) - a(-eps e)) / 2 eps, which removes the Green-Lagrange quadratic term exactly.
@@ -204,6 +204,10 @@ TEST(MpsVariants, FourierTableMatchesClosedForm) {
         {Variant::corrected, 20, 0.8704, -0.8914, 0.7907, -0.8085},
         {Variant::drp, 10, 0.0522, -0.3212, 0.0136, -0.0845},
         {Variant::drp, 20, 0.0035, -0.0225, 0.0009, -0.0062},
+        // lsmps: no closed form here (its residual removes the quadratic part, so kappa enters only
+        // at O(k^6) and the wide gradient stencil's error shows): regression of this operator.
+        {Variant::lsmps, 10, -6.8860, -6.9603, -6.1193, -6.2600},
+        {Variant::lsmps, 20, -1.7769, -1.7817, -1.6045, -1.6134},
     };
     for (const Row& r : rows) {
         ModelSettings s = variant_lattice(r.v, 17, 17, lambda_equals_mu());
@@ -306,6 +310,41 @@ TEST(MpsVariants, SeedDefaultAndListPathRefused) {
     s.path = NeighbourPath::list;
     EXPECT_THROW(Operator{s}, wave::BadInput);
     s.variant = Variant::lsmps;
-    s.path = NeighbourPath::stencil;
     EXPECT_THROW(Operator{s}, wave::BadInput);
+    s.variant = Variant::drp;
+    EXPECT_THROW(Operator{s}, wave::BadInput);
+}
+
+// (L1): lsmps's second-order fit is exact for every quadratic field at every particle, faces and
+// corners included: gradient and second derivatives (read through the kernel with C = 0,
+// 2c = -rho: then Y = C, the fit's coefficients).
+TEST(MpsVariants, LsmpsFitExactForQuadraticsEverywhere) {
+    Operator op(variant_lattice(Variant::lsmps, 19, 13));
+    const auto n = static_cast<std::size_t>(op.size());
+    const double l0 = op.settings().l0, e = 1e-4, L = 1e-3;
+    // u1 = e L (a1 X + b1 Z + c1 X^2 + d1 X Z + f1 Z^2), X = x / L, likewise u3.
+    const double A[2][5] = {{0.3, -0.2, 0.7, -0.4, 0.9}, {0.15, -0.5, -0.3, 0.8, 0.5}};
+    std::vector<double> u1(n), u3(n), y(10 * n);
+    for (std::size_t p = 0; p < n; ++p) {
+        const double X = op.x1()[p] / L, Z = op.x3()[p] / L;
+        u1[p] = e * L * (A[0][0] * X + A[0][1] * Z + A[0][2] * X * X + A[0][3] * X * Z + A[0][4] * Z * Z);
+        u3[p] = e * L * (A[1][0] * X + A[1][1] * Z + A[1][2] * X * X + A[1][3] * X * Z + A[1][4] * Z * Z);
+    }
+    VariationalParams vp;
+    vp.inv_rho = 1.0, vp.two_c = -1.0;
+    std::vector<double> scratch(static_cast<std::size_t>(omp_get_max_threads()) * 10 * 19);
+    lsmps_fit_stencil(op.stencil(), vp, op.lsmps_geometry(), u1, u3, y, scratch);
+    double worst = 0.0;
+    for (std::size_t p = 0; p < n; ++p) {
+        const double X = op.x1()[p] / L, Z = op.x3()[p] / L;
+        for (int a = 0; a < 2; ++a) {
+            // C's columns: du/dx, du/dz, l0 d2u/dx2, l0 d2u/dxdz, l0 d2u/dz2 (phi scaled by 1/l0)
+            const double ex[5] = {e * (A[a][0] + 2 * A[a][2] * X + A[a][3] * Z), e * (A[a][1] + A[a][3] * X + 2 * A[a][4] * Z),
+                                  e / L * 2 * A[a][2] * l0, e / L * A[a][3] * l0, e / L * 2 * A[a][4] * l0};
+            for (int b = 0; b < 5; ++b) worst = std::max(worst, std::abs(y[(5 * a + b) * n + p] - ex[b]));
+        }
+    }
+    std::printf("[ info ] lsmps: max error of the second-order fit of a quadratic field over all %zu particles %.2e "
+                "(field gradients ~%.0e)\n", n, worst, e);
+    EXPECT_LT(worst, 1e-12 * e);
 }

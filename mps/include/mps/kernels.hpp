@@ -146,6 +146,30 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
                                std::span<const double> y31, std::span<const double> y33,
                                std::span<double> a1, std::span<double> a3);
 
+// lsmps (issue 9; least-squares MPS in the manner of Tamai & Koshizuka 2014): the same energy
+// (V2, V4) with the fit of order 2. Per particle the weighted least-squares Taylor fit
+//   u_j - u_i ~ C_i phi(r0_ij),  phi(r) = (x, z, x^2/2, x z, z^2/2) / (1, 1, l0, l0, l0),
+//   C_i = [sum_j W_ij (u_j - u_i) (x) phi_ij] M_i^-1,  M_i = sum_j W_ij phi_ij (x) phi_ij      (L1)
+// gives G_i = the first two columns of C_i (exact for every quadratic field at every particle
+// with M_i regular, the faces included) and the residual delta_ij = u_j - u_i - C_i phi_ij
+// (zero for quadratic fields). With g_ij = W_ij (M_i^-1 phi_ij)_{1,2}, the force is again a sum of
+// antisymmetric pair terms; phi(-r) = (-l, q) for phi(r) = (l, q):
+//   rho a_k = sum_j W_kj [ (Y_k^l + Y_j^l) l_kj + (Y_k^q - Y_j^q) q_kj + 4c (u_j - u_k) ],
+//   Y = P [M^-1]_{rows 1,2} - 2c C  (2 x 5)                                                    (L2)
+// M_i^-1 depends only on which stencil offsets exist, i.e. on the particle's distances to the four
+// faces clamped at the stencil radius: `type` indexes a small table of them.
+struct LsmpsGeometry {
+    std::vector<std::int32_t> type;     // per particle
+    std::vector<double> minv;           // 25 per type, row-major M^-1
+    double l0 = 0.0;
+};
+void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                       std::span<const double> u1, std::span<const double> u3, std::span<double> y,
+                       std::span<double> scratch);  // y: 10 arrays of n (Y_ab, a = 1, 3; b = 1..5)
+void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                         std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
+                         std::span<double> a1, std::span<double> a3);
+
 // (S13-S14) symplectic Euler, v <- v + dt a; u <- u + dt v. Returns, for the energy history, the
 // sums over particles of v_old . v_new (v^{n-1/2} . v^{n+1/2}: with the strain energy at u^n this is
 // the energy the leap-frog conserves exactly for a symmetric linear operator) and of u.a.

@@ -26,7 +26,8 @@ enum class Variant { seed, corrected, lsmps, drp };
 // minimax of the interior phase error per wavelength travelled (mps/tools/drp_design.py).
 inline constexpr double kDrpW2 = -0.2496;
 inline constexpr double kDrpKappaOverC55 = 1.331;
-// corrected: kappa = 2 C55, the seed's Laplacian modulus (then its interior P branch is the seed's).
+// corrected and lsmps: kappa = 2 C55, the seed's Laplacian modulus (then the corrected variant's
+// interior P branch is the seed's).
 inline constexpr double kCorrectedKappaOverC55 = 2.0;
 
 struct ModelSettings {
@@ -81,6 +82,7 @@ public:
     [[nodiscard]] double n0_mean_value() const { return n0_mean_; }
     [[nodiscard]] const Coefficients& coefficients() const { return c_; }
     [[nodiscard]] const VariationalParams& variational() const { return vp_; }
+    [[nodiscard]] const LsmpsGeometry& lsmps_geometry() const { return lg_; }
     [[nodiscard]] bool is_variational() const { return s_.variant != Variant::seed; }
     [[nodiscard]] const Geometry& geometry() const { return g_; }
     [[nodiscard]] const Stencil& stencil() const { return st_; }
@@ -103,6 +105,8 @@ private:
     double n0_ = 0.0, n0_interior_ = 0.0, n0_mean_ = 0.0;
     std::vector<double> cm1_, sn_, p1_, p3_, scratch_;
     std::vector<double> y11_, y13_, y31_, y33_;  // variational variants: Y / rho (V5)
+    LsmpsGeometry lg_;                          // lsmps: M^-1 per neighbourhood type (L1)
+    std::vector<double> ly_, lscratch_;         // lsmps: Y (10 n), fit accumulators
 };
 
 // Bytes the model needs per particle (for the memory estimate before setup).
