@@ -15,6 +15,23 @@
 //    acceleration   8 axis pairs x 17 + 4 diagonal pairs x 24                      = 232
 //    finalisations (polar arguments, sqrt, 3 divisions, scaling, update + sums)     ~  47
 //    = 527 (the list path executes the general pair formula on all 12: ~647).
+//
+// The issue-9 variants (stencil path; kernels.hpp V1-V5, L1-L2), counted the same way:
+//  corrected (12 offsets, two passes):
+//    bytes  pass 1 read u1 u3 B (3) write Y (4) 72 + pass 2 read u1 u3 Y (4) write a1 a3 64
+//           + update 80                                                               = 216 B
+//    flops  pass 1 12 pairs x 10 = 120; finalisation (G = M B 12, Green-Lagrange 16, S 8, P 16,
+//           Y 24) 76; pass 2 8 axis pairs x 12 + 4 diagonal x 18 = 168; update 16       = 380
+//  drp (8 axis offsets, 4 of them banded by the class array):
+//    bytes  216 + the class array in both passes 16                                   = 232 B
+//    flops  pass 1 4 x 10 + 4 banded x 12 = 88; finalisation 76; pass 2 4 x 12 + 4 banded x 29
+//           = 164; update 16                                                          = 344
+//  lsmps (12 offsets, second-order fit, 10 Y arrays):
+//    bytes  pass 1 read u1 u3 type (4 B) write Y (10) 100 + pass 2 read u1 u3 Y (10) write a1 a3
+//           112 + update 80                                                           = 292 B
+//    flops  pass 1 (axis pairs 2 basis terms, diagonal 5, x 2 components x 3) 8 x 12 + 4 x 30
+//           = 216; finalisation (C = rhs M^-1 100, strain/stress 40, Y 60) 200; pass 2 12 x 38
+//           = 456; update 16                                                          = 888
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -22,6 +39,7 @@
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "mps/model.hpp"
@@ -38,9 +56,18 @@ constexpr double flops_list = 647.0;
 // flop/cycle for the portable (SSE2, 128-bit, no FMA) build: 2 lanes x (2 multiply + 2 add pipes).
 constexpr double peak_flops_per_core = 2.1e9 * 8.0;
 
-ModelSettings steel(NeighbourPath path) {
+struct VariantCounts {
+    Variant v;
+    double bytes, flops;
+};
+constexpr VariantCounts kVariantCounts[] = {{Variant::seed, bytes_stencil, flops_stencil},
+                                            {Variant::corrected, 216.0, 380.0},
+                                            {Variant::drp, 232.0, 344.0},
+                                            {Variant::lsmps, 292.0, 888.0}};
+
+ModelSettings steel(NeighbourPath path, Variant v = Variant::seed) {
     ModelSettings s;
-    s.n1 = 1000, s.n3 = 500, s.l0 = 1e-4, s.re_over_l0 = 2.1, s.path = path;
+    s.n1 = 1000, s.n3 = 500, s.l0 = 1e-4, s.re_over_l0 = 2.1, s.path = path, s.variant = v;
     s.material = wave::Material{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
     return s;
 }
@@ -54,8 +81,13 @@ double triad_bandwidth(int threads) {
 void bm_step(benchmark::State& state) {
     const auto path = state.range(0) == 0 ? NeighbourPath::stencil : NeighbourPath::list;
     const int threads = static_cast<int>(state.range(1));
+    const VariantCounts vc = kVariantCounts[state.range(2)];
+    if (vc.v != Variant::seed && path == NeighbourPath::list) {
+        state.SkipWithError("the variants run on the stencil path only");
+        return;
+    }
     omp_set_num_threads(threads);
-    Operator op(steel(path));
+    Operator op(steel(path, vc.v));
     const auto n = static_cast<std::size_t>(op.size());
     std::vector<double> u1(n), u3(n), v1(n, 0.0), v3(n, 0.0), a1(n), a3(n);
     std::mt19937_64 rng(7);
@@ -71,12 +103,17 @@ void bm_step(benchmark::State& state) {
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double bw = triad_bandwidth(threads);
     const double pairs = static_cast<double>(op.n_pairs()) / static_cast<double>(n);
-    const double bytes = bytes_stencil + (path == NeighbourPath::list ? 3.0 * pairs * 36.0 : 0.0);
+    const double bytes = vc.bytes + (path == NeighbourPath::list ? 3.0 * pairs * 36.0 : 0.0);
     const double steps = static_cast<double>(state.iterations()) * static_cast<double>(n);
     state.counters["particle_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
     state.counters["bytes_per_particle_step"] = bytes;
-    const double flops = path == NeighbourPath::list ? flops_list : flops_stencil;
+    const double flops = path == NeighbourPath::list ? flops_list : vc.flops;
     state.counters["flops_per_particle_step"] = flops;
+    // The suite's common counter names (verification/bench.py).
+    state.counters["updates_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
+    state.counters["bytes_per_update"] = bytes;
+    state.counters["flops_per_update"] = flops;
+    state.counters["triad_bytes_per_s"] = bw;
     state.counters["triad_GBps"] = bw / 1e9;
     state.counters["bound_bw_particle_steps_per_s"] = bw / bytes;
     state.counters["bound_flops_particle_steps_per_s"] = threads * peak_flops_per_core / flops;
@@ -84,12 +121,15 @@ void bm_step(benchmark::State& state) {
     state.counters["threads"] = threads;
     const double bound = std::min(bw / bytes, threads * peak_flops_per_core / flops);
     state.counters["ratio_to_bound"] = steps / secs / bound;
-    state.SetLabel(path == NeighbourPath::stencil ? "stencil" : "list");
+    state.SetLabel(std::string(path == NeighbourPath::stencil ? "stencil" : "list") + " " + to_string(vc.v));
 }
 
 }  // namespace
 
-BENCHMARK(bm_step)->ArgsProduct({{0, 1}, {1, 2}})->ArgNames({"list", "threads"})->Unit(benchmark::kMillisecond)
-    ->UseRealTime()->MinTime(2.0);
+// variant: 0 seed, 1 corrected, 2 drp, 3 lsmps (kVariantCounts); the variants on the stencil path.
+BENCHMARK(bm_step)->ArgsProduct({{0, 1}, {1, 2}, {0}})->ArgNames({"list", "threads", "variant"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {1, 2, 3}})->ArgNames({"list", "threads", "variant"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 BENCHMARK_MAIN();

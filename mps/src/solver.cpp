@@ -149,6 +149,18 @@ void Solver::impose_source(double t) {
     if (scene_.source.kind != SourceKind::displacement) return;
     const TimeFunction& f = scene_.source.time_function;
     const double s = f.value(t), ds = f.derivative(t);
+    if (op_->is_variational()) {
+        // The variants impose the source at the face x3 = 0, not at the particle row l0/2 below
+        // it (an O(l0) offset of the wave's origin, measured to cap the seed's order at ~1): the
+        // linear extrapolation of rows 0 and 1 to the face, 3/2 u_0 - 1/2 u_1, equals s(t).
+        const std::int64_t n1 = ms_.n1;
+        for (std::size_t e = 0; e < source_index_.size(); ++e) {
+            const std::int64_t p = source_index_[e];
+            u3_[p] = (s * source_profile_[e] + 0.5 * u3_[p + n1]) / 1.5;
+            v3_[p] = (ds * source_profile_[e] + 0.5 * v3_[p + n1]) / 1.5;
+        }
+        return;
+    }
     for (std::size_t e = 0; e < source_index_.size(); ++e) {
         u3_[source_index_[e]] = s * source_profile_[e];  // r3 = r3^0 + s(t) profile (S15)
         v3_[source_index_[e]] = ds * source_profile_[e];
@@ -258,8 +270,10 @@ Results Solver::run() {
                                       "residual stabilisation kappa (V3-V5); no rotation pass, no n0" +
                                       std::string(ms_.variant == Variant::lsmps ? "; fit of order 2 (L1-L2)" : "")));
         if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
+        r.set("source_position", std::string("face x3 = 0 (rows 0, 1 extrapolated linearly)"));
     }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
+    if (!op_->is_variational()) r.set("source_position", std::string("top particle row (x3 = l0/2)"));
     r.set("receiver_interpolation", std::string(ms_.jitter == 0.0 ? "bilinear" : "weighted_least_squares"));
     r.set("energy_measure",
           std::string("kinetic 1/2 m v(t_n - dt/2).v(t_n + dt/2); strain -1/2 m u.a(u) (linearised operator)"));
