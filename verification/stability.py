@@ -65,6 +65,29 @@ class Case:
     slow: bool = False           # the long run: full mode only
     long_run: bool = False       # stable run of exactly LONG_STEPS steps
     grid_share: bool = False     # measure the snapshot's grid-scale share
+    extra: tuple[str, ...] = ()  # solver arguments of every run of the case (e.g. an MPS variant)
+
+
+# The MPS variants of issue 9 (mps/README.md "Variants") on the hard cases their stencil path
+# supports: not the jittered sets (list path), not re 3.1 / 4.0 for drp (its own fixed stencil).
+MPS_VARIANTS = ("corrected", "drp", "lsmps")
+
+
+def _variant_cases():
+    out = []
+    for v in MPS_VARIANTS:
+        x = ("--variant", v)
+        out += [Case(f"cfrp_{v}", "scenes/hard/cfrp.toml", methods=("mps",), quick=True, grid_share=True, extra=x),
+                Case(f"zinc_{v}", "scenes/hard/zinc.toml", methods=("mps",), quick=True, extra=x),
+                Case(f"near_fluid_{v}", "scenes/hard/near_fluid.toml", methods=("mps",), quick=True,
+                     grid_share=True, extra=x),
+                Case(f"corners_{v}", "scenes/hard/corners.toml", methods=("mps",), extra=x),
+                Case(f"long_run_{v}", "scenes/hard/long_run.toml", methods=("mps",), slow=True, long_run=True,
+                     extra=x)]
+        if v != "drp":
+            out += [Case(f"mps_re31_{v}", "scenes/hard/mps_re31.toml", methods=("mps",), extra=x),
+                    Case(f"mps_re40_{v}", "scenes/hard/mps_re40.toml", methods=("mps",), extra=x)]
+    return tuple(out)
 
 
 CASES = (
@@ -77,7 +100,7 @@ CASES = (
     Case("mps_re40", "scenes/hard/mps_re40.toml", methods=("mps",)),
     Case("corners", "scenes/hard/corners.toml"),
     Case("long_run", "scenes/hard/long_run.toml", slow=True, long_run=True),
-)
+) + _variant_cases()
 
 
 def growth_per_step(excess: float) -> float:
@@ -167,7 +190,7 @@ def bisect_limit(case: Case, method: str, limit: float, safety: float, scene: st
         courant = x / safety
         # end just below steps x dt: the solver takes n = ceil(end/dt) = steps steps, dt = end/steps.
         end = steps * courant * safety * limit * (1 - 1e-7)
-        spec = RunSpec(method, scene, end=end, courant=courant, extra=("--force",))
+        spec = RunSpec(method, scene, end=end, courant=courant, extra=case.extra + ("--force",))
         try:
             r = run(spec, threads=threads, show_progress=False)
         except SolverFailed as e:
@@ -208,12 +231,12 @@ def bisect_limit(case: Case, method: str, limit: float, safety: float, scene: st
 
 def stable_run(case: Case, method: str, threads: int) -> RunResults:
     if not case.long_run:
-        return run(RunSpec(method, case.scene), threads=threads, show_progress=False)
+        return run(RunSpec(method, case.scene, extra=case.extra), threads=threads, show_progress=False)
     # Exactly LONG_STEPS steps at the scene's courant: read dt_max from a short probe first.
     courant = tomllib.loads((ROOT / case.scene).read_text())["time"]["courant"]
-    probe = run(RunSpec(method, case.scene, end=2e-6), threads=threads, show_progress=False)
+    probe = run(RunSpec(method, case.scene, end=2e-6, extra=case.extra), threads=threads, show_progress=False)
     end = LONG_STEPS * courant * probe.attrs["stable_dt"] * (1 - 1e-7)
-    r = run(RunSpec(method, case.scene, end=end), threads=threads, show_progress=False)
+    r = run(RunSpec(method, case.scene, end=end, extra=case.extra), threads=threads, show_progress=False)
     if r.attrs["n_steps"] != LONG_STEPS:
         raise RuntimeError(f"{case.name}/{method}: ran {r.attrs['n_steps']} steps, not {LONG_STEPS}")
     return r
@@ -250,7 +273,7 @@ def evaluate_one(case: Case, method: str, threads: int = 1, steps: int = STEPS) 
         r = stable_run(case, method, threads)
     except SolverFailed as e:
         # Still measure the limit: the prediction from a short run, then the bisection.
-        probe = run(RunSpec(method, case.scene, end=1e-6), threads=threads, show_progress=False)
+        probe = run(RunSpec(method, case.scene, end=1e-6, extra=case.extra), threads=threads, show_progress=False)
         limit, safety = predicted_limit(probe.attrs)
         b = bisect_limit(case, method, limit, safety, bisection_scene(case), threads, steps)
         row.update(predicted_s=limit, stable_dt_s=float(probe.attrs["stable_dt"]), safety=safety,

@@ -10,6 +10,7 @@ struct Options {
     double re = 0.0;
     std::string n0, rotation, neighbours, variant;
     double jitter = -1.0;
+    bool source_at_face = false;
 };
 Options opt;
 }  // namespace
@@ -27,6 +28,8 @@ int main(int argc, char** argv) {
         app.add_option("--neighbours", opt.neighbours, "Neighbour path: auto | stencil | list")
             ->check(CLI::IsMember({"auto", "stencil", "list"}));
         app.add_option("--variant", opt.variant, "Operator: seed | corrected | lsmps | drp (scene mps.variant)");
+        app.add_flag("--source-at-face", opt.source_at_face,
+                     "Variants: impose the displacement source at the face (rows 0, 1 extrapolated)");
         app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");
     };
     d.apply_options = [](wave::Scene& s) {
@@ -45,7 +48,7 @@ int main(int argc, char** argv) {
         return n * wave::mps::bytes_per_particle(m) + snap;
     };
     d.run = [](const wave::Scene& s, const wave::RunContext& ctx) {
-        wave::mps::Solver solver(s, ctx);
+        wave::mps::Solver solver(s, ctx, wave::mps::SolverOptions{opt.source_at_face});
         return solver.run();
     };
     return wave::solver_main(argc, argv, d);

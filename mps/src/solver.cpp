@@ -93,11 +93,15 @@ StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap) {
     return {estimate_stable_dt(2 * n, apply, o), s.n1, s.n3};
 }
 
-Solver::Solver(const Scene& scene, const RunContext& ctx) : scene_(scene), ctx_(ctx) {}
+Solver::Solver(const Scene& scene, const RunContext& ctx, SolverOptions opt) : scene_(scene), ctx_(ctx), opt_(opt) {}
 
 void Solver::setup() {
     const auto t0 = std::chrono::steady_clock::now();
     ms_ = settings_from_scene(scene_);
+    if (opt_.source_at_face && ms_.variant == Variant::seed)
+        throw BadInput("--source-at-face: only with mps.variant = corrected, lsmps or drp (the seed keeps its source row)");
+    if (opt_.source_at_face && (scene_.source.kind != SourceKind::displacement || ms_.n3 < 2))
+        throw BadInput("--source-at-face: needs a displacement source and at least two particle rows");
     op_ = std::make_unique<Operator>(ms_);
     const auto n = static_cast<std::size_t>(op_->size());
     u1_.assign(n, 0.0), u3_.assign(n, 0.0), v1_.assign(n, 0.0), v3_.assign(n, 0.0);
@@ -149,10 +153,9 @@ void Solver::impose_source(double t) {
     if (scene_.source.kind != SourceKind::displacement) return;
     const TimeFunction& f = scene_.source.time_function;
     const double s = f.value(t), ds = f.derivative(t);
-    if (op_->is_variational()) {
-        // The variants impose the source at the face x3 = 0, not at the particle row l0/2 below
-        // it (an O(l0) offset of the wave's origin, measured to cap the seed's order at ~1): the
-        // linear extrapolation of rows 0 and 1 to the face, 3/2 u_0 - 1/2 u_1, equals s(t).
+    if (opt_.source_at_face) {
+        // At the face x3 = 0, not at the particle row l0/2 below it (an O(l0) offset of the wave's
+        // origin): the linear extrapolation of rows 0 and 1 to the face, 3/2 u_0 - 1/2 u_1 = s(t).
         const std::int64_t n1 = ms_.n1;
         for (std::size_t e = 0; e < source_index_.size(); ++e) {
             const std::int64_t p = source_index_[e];
@@ -270,10 +273,10 @@ Results Solver::run() {
                                       "residual stabilisation kappa (V3-V5); no rotation pass, no n0" +
                                       std::string(ms_.variant == Variant::lsmps ? "; fit of order 2 (L1-L2)" : "")));
         if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
-        r.set("source_position", std::string("face x3 = 0 (rows 0, 1 extrapolated linearly)"));
     }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
-    if (!op_->is_variational()) r.set("source_position", std::string("top particle row (x3 = l0/2)"));
+    r.set("source_position", std::string(opt_.source_at_face ? "face x3 = 0 (rows 0, 1 extrapolated linearly)"
+                                                                : "top particle row (x3 = l0/2)"));
     r.set("receiver_interpolation", std::string(ms_.jitter == 0.0 ? "bilinear" : "weighted_least_squares"));
     r.set("energy_measure",
           std::string("kinetic 1/2 m v(t_n - dt/2).v(t_n + dt/2); strain -1/2 m u.a(u) (linearised operator)"));

@@ -308,3 +308,22 @@ TEST(MpsSolver, VariantsRunAndBadCombinationsRefused) {
         EXPECT_FALSE(std::filesystem::exists(out)) << b.args;
     }
 }
+
+// --source-at-face: accepted with a variant (attribute source_position says where), refused for
+// the seed (exit 2, naming the option); the default is the seed's particle row for every variant.
+TEST(MpsSolver, SourceAtFaceOption) {
+    const std::string base = ts::executable("mps_solver") + " " + ts::scene_path("steel_plate_ci.toml").string();
+    const std::string out = tmp("face");
+    auto r = ts::run_command(base + " -o " + out + " --quiet --threads 1 --variant drp --source-at-face");
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_EQ(read_string(out, "source_position"), "face x3 = 0 (rows 0, 1 extrapolated linearly)");
+    r = ts::run_command(base + " -o " + out + " --quiet --threads 1 --variant drp");
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_EQ(read_string(out, "source_position"), "top particle row (x3 = l0/2)");
+    std::filesystem::remove(out);
+    std::filesystem::remove(std::filesystem::path(out).replace_extension(".xdmf"));
+    r = ts::run_command(base + " -o " + out + " --quiet --threads 1 --source-at-face");
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("--source-at-face"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(out));
+}

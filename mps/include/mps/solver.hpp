@@ -29,9 +29,18 @@ struct StableDtResult {
 };
 [[nodiscard]] StableDtResult stable_dt(const ModelSettings& s, std::int64_t cap = 96);
 
+// Options of the executable that are not scene keys.
+struct SolverOptions {
+    // Variants only: impose the displacement source at the face x3 = 0 (rows 0 and 1 extrapolated
+    // linearly, 3/2 u_0 - 1/2 u_1 = s) instead of on the particle row at x3 = l0/2. Off by default:
+    // the slaving u_0 = (s + u_1/2) / (3/2) makes the step non-symmetric (measured: energy growth
+    // on scenes/hard/zinc, a 0.65 x lower observed limit on near_fluid for corrected).
+    bool source_at_face = false;
+};
+
 class Solver {
 public:
-    Solver(const Scene& scene, const RunContext& ctx);
+    Solver(const Scene& scene, const RunContext& ctx, SolverOptions opt = {});
 
     void setup();
     // One step from t to t + dt: a(u^n), v^{n+1} = v^n + dt a, u^{n+1} = u^n + dt v^{n+1}, then the
@@ -48,6 +57,7 @@ private:
 
     const Scene& scene_;
     RunContext ctx_;
+    SolverOptions opt_;
     ModelSettings ms_;
     std::unique_ptr<Operator> op_;
     std::vector<double> u1_, u3_, v1_, v3_, a1_, a3_;
