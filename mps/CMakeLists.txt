@@ -11,6 +11,9 @@ target_link_libraries(mps_solver PRIVATE mps_core CLI11::CLI11 wave::warnings)
 add_executable(mps_fourier src/fourier_main.cpp)
 target_link_libraries(mps_fourier PRIVATE mps_core CLI11::CLI11 wave::warnings)
 
+add_executable(mps_plane_wave tools/plane_wave_offset.cpp)
+target_link_libraries(mps_plane_wave PRIVATE mps_core wave::warnings)
+
 if(WAVE_WITH_BENCHMARKS)
   add_executable(bench_mps bench/bench_mps.cpp)
   target_link_libraries(bench_mps PRIVATE mps_core benchmark::benchmark wave::warnings)
