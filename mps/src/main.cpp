@@ -8,8 +8,9 @@
 namespace {
 struct Options {
     double re = 0.0;
-    std::string n0, rotation, neighbours;
+    std::string n0, rotation, neighbours, variant;
     double jitter = -1.0;
+    bool source_at_face = false;
 };
 Options opt;
 }  // namespace
@@ -26,6 +27,9 @@ int main(int argc, char** argv) {
             ->check(CLI::IsMember({"polar", "bond", "none"}));
         app.add_option("--neighbours", opt.neighbours, "Neighbour path: auto | stencil | list")
             ->check(CLI::IsMember({"auto", "stencil", "list"}));
+        app.add_option("--variant", opt.variant, "Operator: seed | corrected | lsmps | drp (scene mps.variant)");
+        app.add_flag("--source-at-face", opt.source_at_face,
+                     "Variants: impose the displacement source at the face (rows 0, 1 extrapolated)");
         app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");
     };
     d.apply_options = [](wave::Scene& s) {
@@ -34,6 +38,7 @@ int main(int argc, char** argv) {
         if (!opt.rotation.empty()) s.mps.rotation = opt.rotation;
         if (!opt.neighbours.empty()) s.mps.neighbours = opt.neighbours;
         if (opt.jitter >= 0.0) s.mps.jitter = opt.jitter;
+        if (!opt.variant.empty()) s.mps.variant = opt.variant;
     };
     d.estimate_memory_bytes = [](const wave::Scene& s) {
         const wave::mps::ModelSettings m = wave::mps::settings_from_scene(s);
@@ -43,7 +48,7 @@ int main(int argc, char** argv) {
         return n * wave::mps::bytes_per_particle(m) + snap;
     };
     d.run = [](const wave::Scene& s, const wave::RunContext& ctx) {
-        wave::mps::Solver solver(s, ctx);
+        wave::mps::Solver solver(s, ctx, wave::mps::SolverOptions{opt.source_at_face});
         return solver.run();
     };
     return wave::solver_main(argc, argv, d);

@@ -35,13 +35,25 @@ ModelSettings settings_from_scene(const Scene& scene) {
     s.n0_interior = scene.mps.n0 == "interior";
     s.rotation = parse_rotation(scene.mps.rotation);
     s.material = scene.material;
-    if (scene.mps.variant != "seed")
-        throw BadInput("mps.variant: \"" + scene.mps.variant + "\" is not implemented by this mps_solver yet");
+    s.variant = parse_variant(scene.mps.variant);
     const std::string& nb = scene.mps.neighbours;
     if (nb == "stencil" && s.jitter > 0.0)
         throw BadInput("mps.neighbours: \"stencil\" needs mps.jitter = 0 (jitter forces the list)");
     s.path = (nb == "list" || (nb == "auto" && s.jitter > 0.0)) ? NeighbourPath::list
                                                                  : NeighbourPath::stencil;
+    if (s.variant != Variant::seed) {
+        // The variational variants (mps/README.md "Variants") have no rotation pass and no n0:
+        // refuse the seed's options rather than ignore them.
+        const std::string v = std::string("\"") + to_string(s.variant) + "\"";
+        if (s.path != NeighbourPath::stencil)
+            throw BadInput("mps.variant: " + v + " runs on the stencil path only (mps.jitter = 0, mps.neighbours = auto or stencil)");
+        if (scene.mps.rotation != "polar")
+            throw BadInput("mps.rotation: the " + v + " variant has no rotation pass (Green-Lagrange strain); leave it at polar");
+        if (scene.mps.n0 != "mean")
+            throw BadInput("mps.n0: the " + v + " variant has no n0 (its operators are normalised per particle); leave it at mean");
+        if (s.variant == Variant::drp && std::abs(s.re_over_l0 - 2.1) > 1e-12)
+            throw BadInput("mps.re_over_l0: the \"drp\" variant has its own fixed stencil; leave re_over_l0 at 2.1");
+    }
     return s;
 }
 
@@ -81,11 +93,15 @@ StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap) {
     return {estimate_stable_dt(2 * n, apply, o), s.n1, s.n3};
 }
 
-Solver::Solver(const Scene& scene, const RunContext& ctx) : scene_(scene), ctx_(ctx) {}
+Solver::Solver(const Scene& scene, const RunContext& ctx, SolverOptions opt) : scene_(scene), ctx_(ctx), opt_(opt) {}
 
 void Solver::setup() {
     const auto t0 = std::chrono::steady_clock::now();
     ms_ = settings_from_scene(scene_);
+    if (opt_.source_at_face && ms_.variant == Variant::seed)
+        throw BadInput("--source-at-face: only with mps.variant = corrected, lsmps or drp (the seed keeps its source row)");
+    if (opt_.source_at_face && (scene_.source.kind != SourceKind::displacement || ms_.n3 < 2))
+        throw BadInput("--source-at-face: needs a displacement source and at least two particle rows");
     op_ = std::make_unique<Operator>(ms_);
     const auto n = static_cast<std::size_t>(op_->size());
     u1_.assign(n, 0.0), u3_.assign(n, 0.0), v1_.assign(n, 0.0), v3_.assign(n, 0.0);
@@ -137,6 +153,17 @@ void Solver::impose_source(double t) {
     if (scene_.source.kind != SourceKind::displacement) return;
     const TimeFunction& f = scene_.source.time_function;
     const double s = f.value(t), ds = f.derivative(t);
+    if (opt_.source_at_face) {
+        // At the face x3 = 0, not at the particle row l0/2 below it (an O(l0) offset of the wave's
+        // origin): the linear extrapolation of rows 0 and 1 to the face, 3/2 u_0 - 1/2 u_1 = s(t).
+        const std::int64_t n1 = ms_.n1;
+        for (std::size_t e = 0; e < source_index_.size(); ++e) {
+            const std::int64_t p = source_index_[e];
+            u3_[p] = (s * source_profile_[e] + 0.5 * u3_[p + n1]) / 1.5;
+            v3_[p] = (ds * source_profile_[e] + 0.5 * v3_[p + n1]) / 1.5;
+        }
+        return;
+    }
     for (std::size_t e = 0; e < source_index_.size(); ++e) {
         u3_[source_index_[e]] = s * source_profile_[e];  // r3 = r3^0 + s(t) profile (S15)
         v3_[source_index_[e]] = ds * source_profile_[e];
@@ -240,7 +267,16 @@ Results Solver::run() {
     r.set("jitter", ms_.jitter);
     r.set("seed", static_cast<std::int64_t>(ms_.seed));
     r.set("variant", scene_.mps.variant);
+    if (op_->is_variational()) {
+        r.set("variant_kappa", variant_kappa(ms_));
+        r.set("operator", std::string("variational: least-squares gradient (V1), Green-Lagrange/PK1 stress (V2), "
+                                      "residual stabilisation kappa (V3-V5); no rotation pass, no n0" +
+                                      std::string(ms_.variant == Variant::lsmps ? "; fit of order 2 (L1-L2)" : "")));
+        if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
+    }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
+    r.set("source_position", std::string(opt_.source_at_face ? "face x3 = 0 (rows 0, 1 extrapolated linearly)"
+                                                                : "top particle row (x3 = l0/2)"));
     r.set("receiver_interpolation", std::string(ms_.jitter == 0.0 ? "bilinear" : "weighted_least_squares"));
     r.set("energy_measure",
           std::string("kinetic 1/2 m v(t_n - dt/2).v(t_n + dt/2); strain -1/2 m u.a(u) (linearised operator)"));
