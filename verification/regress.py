@@ -117,18 +117,22 @@ def run_regression(methods: list[str] | None = None, update: bool = False,
                    threads: int | None = None) -> list[Check]:
     methods = methods or built_methods()
     checks: list[Check] = []
+    # Each method at the scene's settings, plus the variants the baselines also hold (the best
+    # MPS variant, issue 9), each under its own label.
+    runs = [(m, m, ()) for m in methods]
+    runs += [(label, m, extra) for label, (m, extra) in config.REGRESSION_VARIANTS.items() if m in methods]
     for scene, scene_file in config.REGRESSION_SCENES.items():
-        for m in methods:
-            spec = RunSpec(m, scene_file)
+        for label, m, extra in runs:
+            spec = RunSpec(m, scene_file, extra=extra)
             r = run(spec, threads=threads, show_progress=False, label="regress")
             if update:
-                path = baseline_path(scene, m)
-                moved = regression_checks(scene, scene_file, m, r) if path.exists() else []
+                path = baseline_path(scene, label)
+                moved = regression_checks(scene, scene_file, label, r) if path.exists() else []
                 write_baseline(path, r, spec)
                 for c in moved:
                     print(f"[regress] {c.name} moved by {c.value:.3e}", file=sys.stderr)
                 print(f"[regress] wrote {path.relative_to(ROOT)}", file=sys.stderr)
-            checks += regression_checks(scene, scene_file, m, r)
+            checks += regression_checks(scene, scene_file, label, r)
     if not update and {"efit", "fem", "mps"} <= set(methods):
         checks += cross_method_checks(threads)
     return checks
