@@ -6,6 +6,7 @@ import base64
 import datetime
 import html
 import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -363,11 +364,51 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
     return summary, section
 
 
+MPS_VARIANTS = ("seed", "corrected", "lsmps", "drp")
+FOURIER_PPW = (6, 8, 10, 15, 20, 30)
+
+
+def fourier_section(res: Path, summary: dict) -> list[str]:
+    """The planar Fourier analysis of each MPS variant's interior operator on steel (mps_fourier,
+    semi-discrete): worst phase-velocity error over directions at each particles-per-wavelength,
+    and the interior stability limit. Written by build/bin/mps_fourier when not yet in results/."""
+    from verification.runner import build_dir
+    tool = build_dir() / "bin" / "mps_fourier"
+    tables = {}
+    for v in MPS_VARIANTS:
+        path = res / f"mps_fourier_{v}_steel.json"
+        if not path.exists() and tool.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            subprocess.run([str(tool), "--variant", v, "--material", "steel", "-o", str(path)],
+                           capture_output=True, text=True)
+        if path.exists():
+            tables[v] = json.loads(path.read_text())
+    if not tables:
+        return []
+    rows, out = [], {}
+    for v, d in tables.items():
+        by_ppw = {r["ppw"]: r for r in d["rows"]}
+        cells = []
+        for n in FOURIER_PPW:
+            r = by_ppw.get(n)
+            cells += [r["worst_P"], r["worst_S"]] if r else [None, None]
+        rows.append([v] + cells + [d.get("interior_limit_dt_cP_over_l0")])
+        out[v] = {"worst_phase_error": {str(n): {"P": by_ppw[n]["worst_P"], "S": by_ppw[n]["worst_S"]}
+                                        for n in FOURIER_PPW if n in by_ppw},
+                  "interior_limit_dt_cP_over_l0": d.get("interior_limit_dt_cP_over_l0")}
+    summary["mps_fourier_steel"] = out
+    header = ["variant"] + [f"{b} {n} ppw" for n in FOURIER_PPW for b in ("P", "S")] + ["Δt c_P / l0 limit"]
+    return ["<h2>MPS variants: Fourier analysis (steel, interior, semi-discrete)</h2>",
+            "<p>Worst phase-velocity error over propagation directions, ω_h/ω − 1, at each number of "
+            "particles per wavelength; and the interior stability limit. From <code>mps_fourier</code>.</p>",
+            _table(header, rows)]
+
+
 def extra_sections(out_dir: Path, summary: dict) -> list[str]:
     """What other commands left in results/: convergence studies, benchmarks, stability table."""
     from verification.runner import results_dir
     res = results_dir()
-    sections = []
+    sections = fourier_section(res, summary)
     conv = sorted(res.glob("convergence_*.json"))
     if conv:
         sections.append("<h2>Convergence studies</h2>")
