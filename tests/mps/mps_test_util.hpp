@@ -41,4 +41,37 @@ inline void random_field(std::vector<double>& f, double amp, std::uint64_t seed)
     for (double& v : f) v = d(rng);
 }
 
+// The time step at which a small random state of `op`'s lattice grows by 1e6 within 400 steps of
+// the symplectic Euler loop, bisected (12 halvings) in [0.9, 1.1] x `predicted`; `bracketed` says
+// whether the bracket held (stable at its bottom, blown up at its top).
+struct ObservedBlowUp {
+    double dt = 0.0;
+    bool bracketed = false;
+};
+
+inline ObservedBlowUp observed_blow_up(Operator& op, double predicted) {
+    const auto n = static_cast<std::size_t>(op.size());
+    std::vector<double> u1(n), u3(n), v1(n), v3(n), a1(n), a3(n);
+    auto blows_up = [&](double dt) {
+        random_field(u1, 1e-10, 11), random_field(u3, 1e-10, 12);
+        std::fill(v1.begin(), v1.end(), 0.0), std::fill(v3.begin(), v3.end(), 0.0);
+        const double u0 = std::max(max_abs(u1), max_abs(u3));
+        for (int step = 0; step < 400; ++step) {
+            op.acceleration(u1, u3, a1, a3);
+            (void)symplectic_euler(dt, a1, a3, v1, v3, u1, u3);
+            if (!(std::max(max_abs(u1), max_abs(u3)) < 1e6 * u0)) return true;
+        }
+        return false;
+    };
+    double lo = 0.9 * predicted, hi = 1.1 * predicted;
+    ObservedBlowUp out;
+    out.bracketed = !blows_up(lo) && blows_up(hi);
+    for (int it = 0; out.bracketed && it < 12; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (blows_up(mid) ? hi : lo) = mid;
+    }
+    out.dt = 0.5 * (lo + hi);
+    return out;
+}
+
 }  // namespace wave::mps::testing

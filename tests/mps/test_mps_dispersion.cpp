@@ -166,27 +166,9 @@ TEST(MpsDispersion, PowerIterationMatchesObservedBlowUp) {
         ModelSettings s = lattice(30, 18, NeighbourPath::stencil, rot);
         const StableDtResult pred = stable_dt(s, 0);
         Operator op(s);
-        const auto n = static_cast<std::size_t>(op.size());
-        std::vector<double> u1(n), u3(n), v1(n), v3(n), a1(n), a3(n);
-        auto blows_up = [&](double dt) {
-            random_field(u1, 1e-10, 11), random_field(u3, 1e-10, 12);
-            std::fill(v1.begin(), v1.end(), 0.0), std::fill(v3.begin(), v3.end(), 0.0);
-            const double u0 = std::max(max_abs(u1), max_abs(u3));
-            for (int step = 0; step < 400; ++step) {
-                op.acceleration(u1, u3, a1, a3);
-                (void)symplectic_euler(dt, a1, a3, v1, v3, u1, u3);
-                if (!(std::max(max_abs(u1), max_abs(u3)) < 1e6 * u0)) return true;
-            }
-            return false;
-        };
-        double lo = 0.9 * pred.dt.dt_limit, hi = 1.1 * pred.dt.dt_limit;
-        ASSERT_FALSE(blows_up(lo));
-        ASSERT_TRUE(blows_up(hi));
-        for (int it = 0; it < 12; ++it) {
-            const double mid = 0.5 * (lo + hi);
-            (blows_up(mid) ? hi : lo) = mid;
-        }
-        const double observed = 0.5 * (lo + hi);
+        const ObservedBlowUp blow = observed_blow_up(op, pred.dt.dt_limit);
+        ASSERT_TRUE(blow.bracketed) << "no blow-up between 0.9 and 1.1 x the predicted limit";
+        const double observed = blow.dt;
         const double cP = std::sqrt(s.material.C11 / s.material.rho);
         std::printf("[ info ] %s, 30x18 steel lattice: predicted dt_limit %.5f l0/c_P (%d iterations), "
                     "observed blow-up at %.5f l0/c_P: ratio %.4f\n",
