@@ -106,7 +106,7 @@ def run_bench(exe: Path, min_time: float | None) -> list[dict]:
 
 
 # The kernel each solver's row of the table stands for (the others are listed beside it).
-HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0", "fem": "BM_fem_step/p:4/sparse:0"}
+HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0/variant:0", "fem": "BM_fem_step/p:4/sparse:0"}
 
 # Whole runs for the 1 -> 2 thread scaling of the real programs (FEM scales by MPI ranks: its
 # matrix-free operator runs one thread per rank). steel_plate at the scene resolutions, 5 us.
