@@ -126,7 +126,7 @@ def whole_runs(threads_list=(1, 2)) -> dict:
                 spec = RunSpec(method, "scenes/steel_plate.toml", end=WHOLE_RUN_END,
                                ranks=n if method == "fem" else 1)
                 path = Path(tmp) / f"{method}_{n}.h5"
-                cmd = spec.command(path, threads=n if method != "fem" else n)
+                cmd = spec.command(path, threads=n)
                 print(f"[bench] whole run: {' '.join(cmd)}", file=sys.stderr, flush=True)
                 proc = subprocess.run(cmd, capture_output=True, text=True)
                 if proc.returncode != 0:
