@@ -18,3 +18,6 @@ if(WAVE_WITH_BENCHMARKS)
   add_executable(bench_mps bench/bench_mps.cpp)
   target_link_libraries(bench_mps PRIVATE mps_core benchmark::benchmark wave::warnings)
 endif()
+
+# sqrt without errno (nothing here reads errno) lets the rotation pass's row loop vectorise.
+set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)

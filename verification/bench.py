@@ -48,7 +48,9 @@ def assumed_peak_flops_per_core() -> tuple[float, str]:
 def build_peak_flops_per_core(native: bool) -> tuple[float, str]:
     """The peak the portable build can reach: x86-64 baseline code has SSE2 (2 lanes) and no FMA,
     so at best one 2-lane multiply and one 2-lane add per pipe pair: 8 flops/cycle on a core with
-    two multiply and two add pipes (Zen 4). A native build can use the hardware peak."""
+    two multiply and two add pipes (Zen 4). A native build can use the hardware peak, and so can the
+    kernels in MULTIVERSIONED, which the portable build compiles for three instruction sets and
+    picks at run time."""
     if native:
         return assumed_peak_flops_per_core()
     ghz, _, _, _ = _cpuinfo()
@@ -143,6 +145,10 @@ def whole_runs(threads_list=(1, 2)) -> dict:
     return out
 
 
+# Benchmarks whose kernels are compiled for the baseline, AVX2 + FMA and AVX-512 and picked by the
+# CPU at run time (GCC target_clones): the MPS seed's stencil passes (mps/src/kernels.cpp).
+MULTIVERSIONED = {"bm_step/list:0/variant:0"}
+
 # SPECFEM2D's throughput on this kind of machine (issue 8): ~35 M GLL points per second per core.
 SPECFEM2D_POINTS_PER_S_PER_CORE = 35e6
 
@@ -175,7 +181,8 @@ def gather(min_time: float | None = None, native: bool = False) -> dict:
             flops = two["flops_per_update"]
             bound_bw = bw / two["bytes_per_update"] if bw else None
             bound_fl = peak_core * two["threads"] / flops if flops else None
-            build_fl = build_core * two["threads"] / flops if flops else None
+            core = peak_core if key in MULTIVERSIONED else build_core
+            build_fl = core * two["threads"] / flops if flops else None
             bound = min(b for b in (bound_bw, bound_fl) if b) if (bound_bw or bound_fl) else None
             bound_build = min(b for b in (bound_bw, build_fl) if b) if (bound_bw or build_fl) else None
             label = solver if key == HEADLINE[solver] else f"{solver}:{key.split('/', 1)[-1]}"

@@ -10,11 +10,11 @@
 //    update                 read a1 a3 v1 v3 u1 u3             write v1 v3 u1 u3 -> 80 B
 //    = 248 B (+ the list path's CSR: 3 passes x 12 x (4 B index + 4 x 8 B constants)).
 //  flops executed (add, sub, mul each 1, FMA 2), stencil path, per particle-step:
-//    rotation      12 pairs x 10                                                   = 120
+//    rotation      8 axis pairs x 6 (their zero component's terms skipped) + 4 x 10 =  88
 //    stress         8 axis pairs x 7 (one component) + 4 diagonal pairs x 18       = 128
 //    acceleration   8 axis pairs x 17 + 4 diagonal pairs x 24                      = 232
 //    finalisations (polar arguments, sqrt, 3 divisions, scaling, update + sums)     ~  47
-//    = 527 (the list path executes the general pair formula on all 12: ~647).
+//    = 495 (the list path executes the general pair formula on all 12: ~647).
 //
 // The issue-9 variants (stencil path; kernels.hpp V1-V5, L1-L2), counted the same way:
 //  corrected (12 offsets, two passes):
@@ -50,11 +50,19 @@ namespace {
 using namespace wave::mps;
 
 constexpr double bytes_stencil = 248.0;
-constexpr double flops_stencil = 527.0;
+constexpr double flops_stencil = 495.0;
 constexpr double flops_list = 647.0;
-// Assumed peak per core: this machine's AMD EPYC (Zen 4) at its 2.1 GHz nominal clock x 8 double
-// flop/cycle for the portable (SSE2, 128-bit, no FMA) build: 2 lanes x (2 multiply + 2 add pipes).
-constexpr double peak_flops_per_core = 2.1e9 * 8.0;
+// Assumed peak per core at the 2.1 GHz nominal clock, by the instruction set the seed's stencil
+// kernels run on this CPU (they are compiled for three and picked at run time, mps/src/kernels.cpp):
+// AVX-512 with two FMA units 32 double flop/cycle, AVX2 + FMA 16, the SSE2 baseline 8 (2 lanes x
+// (2 multiply + 2 add pipes)). The variants' and the list path's kernels are baseline code; the
+// harness (verification/bench.py) states both peaks.
+const double peak_flops_per_core = [] {
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx512f")) return 2.1e9 * 32.0;
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return 2.1e9 * 16.0;
+    return 2.1e9 * 8.0;
+}();
 
 struct VariantCounts {
     Variant v;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace wave::mps {
 
@@ -37,67 +38,295 @@ inline void column_range(std::int64_t n1, int di, std::int64_t& lo, std::int64_t
 
 }  // namespace
 
-void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
-                      std::span<const double> u3, RotationView out, std::span<double> scratch) {
-    const std::int64_t n1 = st.n1, n3 = st.n3;
-    if (rot == Rotation::none) {
+// ---------------------------------------------------------------------------------------------
+// The seed's stencil passes. Each pass visits a particle once and sums its pairs in registers:
+// on the rows and columns where every offset of the stencil exists (all but R rows and columns at
+// each face) a vectorised loop over the row with the offsets as an inner loop; elsewhere the same
+// sums with each offset checked for existence. The offsets are grouped by kind (Plan): the axis
+// pairs have a zero component whose terms are skipped (the same arithmetic: they would add +-0).
+namespace {
+
+struct Plan {
+    static constexpr int kMax = 64;
+    int nx = 0, nz = 0, nd = 0;  // offsets along x1 (dk = 0), along x3 (di = 0), diagonal
+    int R = 0;                   // max |di|, |dk|
+    std::int64_t off[kMax];      // (dk n1 + di), grouped x | z | diagonal
+    int di[kMax], dk[kMax];
+    double dx[kMax], dz[kMax], w[kMax], wl[kMax];
+    [[nodiscard]] int size() const { return nx + nz + nd; }
+};
+
+Plan make_plan(const Stencil& st) {
+    Plan pl;
+    if (static_cast<int>(st.offsets.size()) > Plan::kMax) throw std::length_error("mps: stencil too large");
+    int m = 0;
+    auto add = [&](const Offset& o) {
+        pl.off[m] = o.dk * st.n1 + o.di, pl.di[m] = o.di, pl.dk[m] = o.dk;
+        pl.dx[m] = o.dx, pl.dz[m] = o.dz, pl.w[m] = o.w, pl.wl[m] = o.wl;
+        pl.R = std::max({pl.R, std::abs(o.di), std::abs(o.dk)});
+        ++m;
+    };
+    for (const Offset& o : st.offsets) if (o.dk == 0) add(o), ++pl.nx;
+    for (const Offset& o : st.offsets) if (o.di == 0 && o.dk != 0) add(o), ++pl.nz;
+    for (const Offset& o : st.offsets) if (o.di != 0 && o.dk != 0) add(o), ++pl.nd;
+    return pl;
+}
+
+// Rows of the full stencil: R <= k < n3 - R; columns likewise. `body(k, i_begin, i_end, full)`.
+template <class Body>
+void for_each_row(const Stencil& st, const Plan& pl, Body&& body) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R;
 #pragma omp parallel for schedule(static)
-        for (std::int64_t p = 0; p < n1 * n3; ++p) out.cm1[p] = out.sn[p] = 0.0;
-        return;
-    }
-#pragma omp parallel
-    {
-        double* acc = scratch.data() + static_cast<std::int64_t>(omp_get_thread_num()) * 4 * n1;
-        double* __restrict a0 = acc;
-        double* __restrict a1 = acc + n1;
-        double* __restrict a2 = acc + 2 * n1;
-        double* __restrict a3 = acc + 3 * n1;
-#pragma omp for schedule(static)
-        for (std::int64_t k = 0; k < n3; ++k) {
-            std::fill(acc, acc + 4 * n1, 0.0);
-            const double* __restrict u1i = u1.data() + k * n1;
-            const double* __restrict u3i = u3.data() + k * n1;
-            for (const Offset& o : st.offsets) {
-                const std::int64_t kk = k + o.dk;
-                if (kk < 0 || kk >= n3) continue;
-                std::int64_t lo = 0, hi = 0;
-                column_range(n1, o.di, lo, hi);
-                const double* __restrict u1j = u1.data() + kk * n1 + o.di;
-                const double* __restrict u3j = u3.data() + kk * n1 + o.di;
-                if (rot == Rotation::polar) {
-                    const double wdx = o.w * o.dx, wdz = o.w * o.dz;
-#pragma omp simd
-                    for (std::int64_t i = lo; i < hi; ++i) {
-                        const double du1 = u1j[i] - u1i[i], du3 = u3j[i] - u3i[i];
-                        a0[i] += du1 * wdx;
-                        a1[i] += du1 * wdz;
-                        a2[i] += du3 * wdx;
-                        a3[i] += du3 * wdz;
-                    }
-                } else {
-                    const double wdx = o.wl * o.dx, wdz = o.wl * o.dz;
-#pragma omp simd
-                    for (std::int64_t i = lo; i < hi; ++i) {
-                        const double du1 = u1j[i] - u1i[i], du3 = u3j[i] - u3i[i];
-                        a0[i] += wdx * du3 - wdz * du1;  // r0 x r / |r0|^2 (r0 x r0 = 0)
-                        a1[i] += wdx * du1 + wdz * du3;  // r0 . r / |r0|^2 minus the 1 in w
-                    }
-                }
-            }
-            for (std::int64_t i = 0; i < n1; ++i) {
-                const std::int64_t p = k * n1 + i;
-                double carg = 0.0, sarg = 0.0;
-                if (rot == Rotation::polar) {
-                    polar_arguments(a0[i], a1[i], a2[i], a3[i], g.ainv11[p], g.ainv13[p], g.ainv33[p],
-                                    carg, sarg);
-                } else {
-                    carg = g.n[p] + a1[i];
-                    sarg = a0[i];
-                }
-                store_rotation(carg, sarg, out.cm1[p], out.sn[p]);
-            }
+    for (std::int64_t k = 0; k < n3; ++k) {
+        if (k < R || k >= n3 - R || n1 <= 2 * R) {
+            body(k, std::int64_t{0}, n1, false);
+        } else {
+            body(k, std::int64_t{0}, R, false);
+            body(k, R, n1 - R, true);
+            body(k, n1 - R, n1, false);
         }
     }
+}
+
+inline bool exists(const Stencil& st, const Plan& pl, int o, std::int64_t i, std::int64_t k) {
+    const std::int64_t ii = i + pl.di[o], kk = k + pl.dk[o];
+    return ii >= 0 && ii < st.n1 && kk >= 0 && kk < st.n3;
+}
+
+// The full-stencil rows [pb, pe) of each pass. NX, NZ, ND > 0 fix the stencil at compile time
+// (re = 2.1: 4, 4, 4; re = 3.1: 6, 6, 16) so the offset loops unroll and their constants sit in
+// registers; NX = 0 takes the counts from the plan (any other stencil).
+template <int NX, int NZ, int ND>
+[[gnu::always_inline]] inline void polar_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
+                 const double* __restrict U3, const double* __restrict A11, const double* __restrict A13,
+                 const double* __restrict A33, double* __restrict cm1, double* __restrict sn,
+                 const double* wdx_, const double* wdz_) {
+    const int nx = NX > 0 ? NX : pl.nx;
+    const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
+    const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
+    std::int64_t off[Plan::kMax];
+    double wdx[Plan::kMax], wdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o) off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o];
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p];
+        double b0 = 0.0, b1 = 0.0, b2 = 0.0, b3 = 0.0;
+        #pragma GCC unroll 32
+        for (int o = 0; o < nx; ++o) {  // dz = 0
+            b0 += (U1[p + off[o]] - u1c) * wdx[o];
+            b2 += (U3[p + off[o]] - u3c) * wdx[o];
+        }
+        #pragma GCC unroll 32
+        for (int o = nx; o < nxz; ++o) {  // dx = 0
+            b1 += (U1[p + off[o]] - u1c) * wdz[o];
+            b3 += (U3[p + off[o]] - u3c) * wdz[o];
+        }
+        #pragma GCC unroll 32
+        for (int o = nxz; o < nall; ++o) {
+            const double du1 = U1[p + off[o]] - u1c, du3 = U3[p + off[o]] - u3c;
+            b0 += du1 * wdx[o], b1 += du1 * wdz[o], b2 += du3 * wdx[o], b3 += du3 * wdz[o];
+        }
+        double carg, sarg;
+        polar_arguments(b0, b1, b2, b3, A11[p], A13[p], A33[p], carg, sarg);
+        store_rotation(carg, sarg, cm1[p], sn[p]);
+    }
+}
+
+template <int NX, int NZ, int ND>
+[[gnu::always_inline]] inline void stress_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
+                  const double* __restrict U3, const double* __restrict CM, const double* __restrict SN,
+                  double* __restrict P1, double* __restrict P3, const double* wdx_, const double* wdz_,
+                  double ds, double q11, double q13, double q33) {
+    const int nx = NX > 0 ? NX : pl.nx;
+    const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
+    const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
+    std::int64_t off[Plan::kMax];
+    double wdx[Plan::kMax], wdz[Plan::kMax], dx[Plan::kMax], dz[Plan::kMax];
+    for (int o = 0; o < nall; ++o)
+        off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o], dx[o] = pl.dx[o], dz[o] = pl.dz[o];
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p], cc = CM[p], sc = SN[p];
+        double e11 = 0.0, e33 = 0.0;
+        #pragma GCC unroll 32
+        for (int o = 0; o < nx; ++o) {  // dz = 0: only e11 gets a term
+            const std::int64_t j = p + off[o];
+            e11 += wdx[o] * (U1[j] - u1c - 0.5 * (cc + CM[j]) * dx[o]);
+        }
+        #pragma GCC unroll 32
+        for (int o = nx; o < nxz; ++o) {  // dx = 0: only e33
+            const std::int64_t j = p + off[o];
+            e33 += wdz[o] * (U3[j] - u3c - 0.5 * (cc + CM[j]) * dz[o]);
+        }
+        #pragma GCC unroll 32
+        for (int o = nxz; o < nall; ++o) {
+            const std::int64_t j = p + off[o];
+            double q1, q3;
+            relative_displacement(U1[j] - u1c, U3[j] - u3c, dx[o], dz[o], cc + CM[j], sc + SN[j], q1, q3);
+            e11 += wdx[o] * q1;
+            e33 += wdz[o] * q3;
+        }
+        const double a = ds * e11, b = ds * e33;
+        P1[p] = q11 * a + q13 * b;
+        P3[p] = q13 * a + q33 * b;
+    }
+}
+
+template <int NX, int NZ, int ND>
+[[gnu::always_inline]] inline void accel_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
+                 const double* __restrict U3, const double* __restrict CM, const double* __restrict SN,
+                 const double* __restrict P1, const double* __restrict P3, double* __restrict A1,
+                 double* __restrict A3, const double* wlg_, const double* hwdx_, const double* hwdz_,
+                 double as) {
+    const int nx = NX > 0 ? NX : pl.nx;
+    const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
+    const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
+    std::int64_t off[Plan::kMax];
+    double wlg[Plan::kMax], hwdx[Plan::kMax], hwdz[Plan::kMax], dx[Plan::kMax], dz[Plan::kMax];
+    for (int o = 0; o < nall; ++o)
+        off[o] = pl.off[o], wlg[o] = wlg_[o], hwdx[o] = hwdx_[o], hwdz[o] = hwdz_[o], dx[o] = pl.dx[o],
+        dz[o] = pl.dz[o];
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p], cc = CM[p], sc = SN[p], p1c = P1[p], p3c = P3[p];
+        double f1 = 0.0, f3 = 0.0;
+        #pragma GCC unroll 32
+        for (int o = 0; o < nx; ++o) {  // dz = 0
+            const std::int64_t j = p + off[o];
+            const double q1 = U1[j] - u1c - 0.5 * (cc + CM[j]) * dx[o];
+            const double q3 = U3[j] - u3c - 0.5 * (sc + SN[j]) * dx[o];
+            f1 += hwdx[o] * (p1c + P1[j]) + wlg[o] * q1;
+            f3 += wlg[o] * q3;
+        }
+        #pragma GCC unroll 32
+        for (int o = nx; o < nxz; ++o) {  // dx = 0
+            const std::int64_t j = p + off[o];
+            const double q1 = U1[j] - u1c + 0.5 * (sc + SN[j]) * dz[o];
+            const double q3 = U3[j] - u3c - 0.5 * (cc + CM[j]) * dz[o];
+            f1 += wlg[o] * q1;
+            f3 += hwdz[o] * (p3c + P3[j]) + wlg[o] * q3;
+        }
+        #pragma GCC unroll 32
+        for (int o = nxz; o < nall; ++o) {
+            const std::int64_t j = p + off[o];
+            double q1, q3;
+            relative_displacement(U1[j] - u1c, U3[j] - u3c, dx[o], dz[o], cc + CM[j], sc + SN[j], q1, q3);
+            f1 += hwdx[o] * (p1c + P1[j]) + wlg[o] * q1;
+            f3 += hwdz[o] * (p3c + P3[j]) + wlg[o] * q3;
+        }
+        A1[p] = as * f1;
+        A3[p] = as * f3;
+    }
+}
+
+// Dispatch on the stencil's shape. Each row function is compiled for three instruction sets
+// and picked at run time by the CPU (GCC function multi-versioning): the build stays portable
+// (x86-64 baseline, SSE2) and an AVX2/FMA or AVX-512 machine runs its wider vectors. FMA
+// contraction makes the last bits differ between CPUs (the regression tier's 1e-3 is far above).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(WAVE_NATIVE_BUILD)
+#define WAVE_MPS_CLONES __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
+#else
+#define WAVE_MPS_CLONES
+#endif
+
+#define WAVE_MPS_DISPATCH(fn, pl, ...)                                                             \
+    do {                                                                                           \
+        if ((pl).nx == 4 && (pl).nz == 4 && (pl).nd == 4)                                          \
+            fn##_t<4, 4, 4>(pl, __VA_ARGS__);                                                      \
+        else if ((pl).nx == 6 && (pl).nz == 6 && (pl).nd == 16)                                    \
+            fn##_t<6, 6, 16>(pl, __VA_ARGS__);                                                     \
+        else                                                                                       \
+            fn##_t<0, 0, 0>(pl, __VA_ARGS__);                                                      \
+    } while (false)
+
+WAVE_MPS_CLONES void polar_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
+                               const double* U3, const double* A11, const double* A13, const double* A33,
+                               double* cm1, double* sn, const double* wdx, const double* wdz) {
+    WAVE_MPS_DISPATCH(polar_row, pl, pb, pe, U1, U3, A11, A13, A33, cm1, sn, wdx, wdz);
+}
+WAVE_MPS_CLONES void stress_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
+                                const double* U3, const double* CM, const double* SN, double* P1, double* P3,
+                                const double* wdx, const double* wdz, double ds, double q11, double q13,
+                                double q33) {
+    WAVE_MPS_DISPATCH(stress_row, pl, pb, pe, U1, U3, CM, SN, P1, P3, wdx, wdz, ds, q11, q13, q33);
+}
+WAVE_MPS_CLONES void accel_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
+                               const double* U3, const double* CM, const double* SN, const double* P1,
+                               const double* P3, double* A1, double* A3, const double* wlg, const double* hwdx,
+                               const double* hwdz, double as) {
+    WAVE_MPS_DISPATCH(accel_row, pl, pb, pe, U1, U3, CM, SN, P1, P3, A1, A3, wlg, hwdx, hwdz, as);
+}
+
+}  // namespace
+
+void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
+                      std::span<const double> u3, RotationView out) {
+    const std::int64_t n1 = st.n1;
+    if (rot == Rotation::none) {
+#pragma omp parallel for schedule(static)
+        for (std::int64_t p = 0; p < n1 * st.n3; ++p) out.cm1[p] = out.sn[p] = 0.0;
+        return;
+    }
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    double* __restrict cm1 = out.cm1.data();
+    double* __restrict sn = out.sn.data();
+    const double* __restrict A11 = g.ainv11.data();
+    const double* __restrict A13 = g.ainv13.data();
+    const double* __restrict A33 = g.ainv33.data();
+    const double* __restrict N = g.n.data();
+    // polar: (b0, b1, b2, b3) = sum w du (x) r0; bond: (b0, b1) = sum wl (r0 x du, r0 . du).
+    double wdx[Plan::kMax], wdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o) {
+        const double f = rot == Rotation::polar ? pl.w[o] : pl.wl[o];
+        wdx[o] = f * pl.dx[o], wdz[o] = f * pl.dz[o];
+    }
+    auto finish = [&](std::int64_t p, double b0, double b1, double b2, double b3) {
+        double carg, sarg;
+        if (rot == Rotation::polar) {
+            polar_arguments(b0, b1, b2, b3, A11[p], A13[p], A33[p], carg, sarg);
+        } else {
+            carg = N[p] + b1;
+            sarg = b0;
+        }
+        store_rotation(carg, sarg, cm1[p], sn[p]);
+    };
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+        const std::int64_t row = k * n1;
+        if (!full) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double b0 = 0.0, b1 = 0.0, b2 = 0.0, b3 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const double du1 = U1[p + pl.off[o]] - U1[p], du3 = U3[p + pl.off[o]] - U3[p];
+                    if (rot == Rotation::polar) {
+                        b0 += du1 * wdx[o], b1 += du1 * wdz[o], b2 += du3 * wdx[o], b3 += du3 * wdz[o];
+                    } else {
+                        b0 += wdx[o] * du3 - wdz[o] * du1, b1 += wdx[o] * du1 + wdz[o] * du3;
+                    }
+                }
+                finish(p, b0, b1, b2, b3);
+            }
+            return;
+        }
+        if (rot == Rotation::polar) {
+            polar_row(pl, row + ib, row + ie, U1, U3, A11, A13, A33, cm1, sn, wdx, wdz);
+        } else {
+#pragma omp simd
+            for (std::int64_t p = row + ib; p < row + ie; ++p) {
+                const double u1c = U1[p], u3c = U3[p];
+                double b0 = 0.0, b1 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    const double du1 = U1[p + pl.off[o]] - u1c, du3 = U3[p + pl.off[o]] - u3c;
+                    b0 += wdx[o] * du3 - wdz[o] * du1, b1 += wdx[o] * du1 + wdz[o] * du3;
+                }
+                finish(p, b0, b1, 0.0, 0.0);
+            }
+        }
+    });
 }
 
 void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std::span<const double> u1,
@@ -139,55 +368,43 @@ void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std
 void stress_stencil(const Stencil& st, const Coefficients& c, std::span<const double> u1,
                     std::span<const double> u3, std::span<const double> cm1, std::span<const double> sn,
                     std::span<double> p1, std::span<double> p3) {
-    const std::int64_t n1 = st.n1, n3 = st.n3;
-#pragma omp parallel for schedule(static)
-    for (std::int64_t k = 0; k < n3; ++k) {
-        double* __restrict e11 = p1.data() + k * n1;
-        double* __restrict e33 = p3.data() + k * n1;
-        std::fill(e11, e11 + n1, 0.0);
-        std::fill(e33, e33 + n1, 0.0);
-        const double* __restrict u1i = u1.data() + k * n1;
-        const double* __restrict u3i = u3.data() + k * n1;
-        const double* __restrict ci = cm1.data() + k * n1;
-        const double* __restrict si = sn.data() + k * n1;
-        for (const Offset& o : st.offsets) {
-            const std::int64_t kk = k + o.dk;
-            if (kk < 0 || kk >= n3) continue;
-            std::int64_t lo = 0, hi = 0;
-            column_range(n1, o.di, lo, hi);
-            const std::int64_t off = kk * n1 + o.di;
-            const double* __restrict u1j = u1.data() + off;
-            const double* __restrict u3j = u3.data() + off;
-            const double* __restrict cj = cm1.data() + off;
-            const double* __restrict sj = sn.data() + off;
-            // Axis offsets (8 of the 12 at re = 2.1) have one zero component: their loops skip the
-            // terms it multiplies (the same arithmetic, fewer flops and loads).
-            const double dx = o.dx, dz = o.dz, wdx = o.wl * o.dx, wdz = o.wl * o.dz;
-            if (o.dk == 0) {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i)  // dz = 0: only e11 gets a term
-                    e11[i] += wdx * (u1j[i] - u1i[i] - 0.5 * (ci[i] + cj[i]) * dx);
-            } else if (o.di == 0) {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i)  // dx = 0: only e33 gets a term
-                    e33[i] += wdz * (u3j[i] - u3i[i] - 0.5 * (ci[i] + cj[i]) * dz);
-            } else {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i) {
+    const std::int64_t n1 = st.n1;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    const double* __restrict CM = cm1.data();
+    const double* __restrict SN = sn.data();
+    double* __restrict P1 = p1.data();
+    double* __restrict P3 = p3.data();
+    double wdx[Plan::kMax], wdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o) wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o];
+    const double* dx = pl.dx;
+    const double* dz = pl.dz;
+    const double ds = c.div_scale, q11 = c.q11, q13 = c.q13, q33 = c.q33;
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+        const std::int64_t row = k * n1;
+        if (!full) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double e11 = 0.0, e33 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
                     double q1, q3;
-                    relative_displacement(u1j[i] - u1i[i], u3j[i] - u3i[i], dx, dz, ci[i] + cj[i],
-                                          si[i] + sj[i], q1, q3);
-                    e11[i] += wdx * q1;
-                    e33[i] += wdz * q3;
+                    relative_displacement(U1[j] - U1[p], U3[j] - U3[p], dx[o], dz[o], CM[p] + CM[j],
+                                          SN[p] + SN[j], q1, q3);
+                    e11 += wdx[o] * q1;
+                    e33 += wdz[o] * q3;
                 }
+                const double a = ds * e11, b = ds * e33;
+                P1[p] = q11 * a + q13 * b;
+                P3[p] = q13 * a + q33 * b;
             }
+            return;
         }
-        for (std::int64_t i = 0; i < n1; ++i) {
-            const double a = c.div_scale * e11[i], b = c.div_scale * e33[i];
-            e11[i] = c.q11 * a + c.q13 * b;
-            e33[i] = c.q13 * a + c.q33 * b;
-        }
-    }
+        stress_row(pl, row + ib, row + ie, U1, U3, CM, SN, P1, P3, wdx, wdz, ds, q11, q13, q33);
+    });
 }
 
 void stress_list(const NeighbourList& nl, const Coefficients& c, std::span<const double> u1,
@@ -215,66 +432,45 @@ void acceleration_stencil(const Stencil& st, const Coefficients& c, std::span<co
                           std::span<const double> u3, std::span<const double> cm1,
                           std::span<const double> sn, std::span<const double> p1,
                           std::span<const double> p3, std::span<double> a1, std::span<double> a3) {
-    const std::int64_t n1 = st.n1, n3 = st.n3;
-    const double g = c.c55x2;
-#pragma omp parallel for schedule(static)
-    for (std::int64_t k = 0; k < n3; ++k) {
-        double* __restrict f1 = a1.data() + k * n1;
-        double* __restrict f3 = a3.data() + k * n1;
-        std::fill(f1, f1 + n1, 0.0);
-        std::fill(f3, f3 + n1, 0.0);
-        const double* __restrict u1i = u1.data() + k * n1;
-        const double* __restrict u3i = u3.data() + k * n1;
-        const double* __restrict ci = cm1.data() + k * n1;
-        const double* __restrict si = sn.data() + k * n1;
-        const double* __restrict p1i = p1.data() + k * n1;
-        const double* __restrict p3i = p3.data() + k * n1;
-        for (const Offset& o : st.offsets) {
-            const std::int64_t kk = k + o.dk;
-            if (kk < 0 || kk >= n3) continue;
-            std::int64_t lo = 0, hi = 0;
-            column_range(n1, o.di, lo, hi);
-            const std::int64_t off = kk * n1 + o.di;
-            const double* __restrict u1j = u1.data() + off;
-            const double* __restrict u3j = u3.data() + off;
-            const double* __restrict cj = cm1.data() + off;
-            const double* __restrict sj = sn.data() + off;
-            const double* __restrict p1j = p1.data() + off;
-            const double* __restrict p3j = p3.data() + off;
-            const double dx = o.dx, dz = o.dz, wlg = o.wl * g, hwdx = 0.5 * o.wl * o.dx,
-                         hwdz = 0.5 * o.wl * o.dz;
-            if (o.dk == 0) {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i) {  // dz = 0
-                    const double q1 = u1j[i] - u1i[i] - 0.5 * (ci[i] + cj[i]) * dx;
-                    const double q3 = u3j[i] - u3i[i] - 0.5 * (si[i] + sj[i]) * dx;
-                    f1[i] += hwdx * (p1i[i] + p1j[i]) + wlg * q1;
-                    f3[i] += wlg * q3;
-                }
-            } else if (o.di == 0) {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i) {  // dx = 0
-                    const double q1 = u1j[i] - u1i[i] + 0.5 * (si[i] + sj[i]) * dz;
-                    const double q3 = u3j[i] - u3i[i] - 0.5 * (ci[i] + cj[i]) * dz;
-                    f1[i] += wlg * q1;
-                    f3[i] += hwdz * (p3i[i] + p3j[i]) + wlg * q3;
-                }
-            } else {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i) {
+    const std::int64_t n1 = st.n1;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    const double* __restrict CM = cm1.data();
+    const double* __restrict SN = sn.data();
+    const double* __restrict P1 = p1.data();
+    const double* __restrict P3 = p3.data();
+    double* __restrict A1 = a1.data();
+    double* __restrict A3 = a3.data();
+    double wlg[Plan::kMax], hwdx[Plan::kMax], hwdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o)
+        wlg[o] = pl.wl[o] * c.c55x2, hwdx[o] = 0.5 * pl.wl[o] * pl.dx[o], hwdz[o] = 0.5 * pl.wl[o] * pl.dz[o];
+    const double* dx = pl.dx;
+    const double* dz = pl.dz;
+    const double as = c.acc_scale;
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+        const std::int64_t row = k * n1;
+        if (!full) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double f1 = 0.0, f3 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
                     double q1, q3;
-                    relative_displacement(u1j[i] - u1i[i], u3j[i] - u3i[i], dx, dz, ci[i] + cj[i],
-                                          si[i] + sj[i], q1, q3);
-                    f1[i] += hwdx * (p1i[i] + p1j[i]) + wlg * q1;
-                    f3[i] += hwdz * (p3i[i] + p3j[i]) + wlg * q3;
+                    relative_displacement(U1[j] - U1[p], U3[j] - U3[p], dx[o], dz[o], CM[p] + CM[j],
+                                          SN[p] + SN[j], q1, q3);
+                    f1 += hwdx[o] * (P1[p] + P1[j]) + wlg[o] * q1;
+                    f3 += hwdz[o] * (P3[p] + P3[j]) + wlg[o] * q3;
                 }
+                A1[p] = as * f1;
+                A3[p] = as * f3;
             }
+            return;
         }
-        for (std::int64_t i = 0; i < n1; ++i) {
-            f1[i] *= c.acc_scale;
-            f3[i] *= c.acc_scale;
-        }
-    }
+        accel_row(pl, row + ib, row + ie, U1, U3, CM, SN, P1, P3, A1, A3, wlg, hwdx, hwdz, as);
+    });
 }
 
 void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span<const double> u1,

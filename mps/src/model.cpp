@@ -290,7 +290,8 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     c_.rotation = s.rotation;
 
     cm1_.assign(n, 0.0), sn_.assign(n, 0.0), p1_.assign(n, 0.0), p3_.assign(n, 0.0);
-    scratch_.assign(static_cast<std::size_t>(omp_get_max_threads()) * 4 * s.n1, 0.0);
+    if (s.variant == Variant::corrected || s.variant == Variant::drp)  // their gradient pass's rows
+        scratch_.assign(static_cast<std::size_t>(omp_get_max_threads()) * 4 * s.n1, 0.0);
 }
 
 std::int64_t Operator::n_pairs() const {
@@ -314,7 +315,7 @@ void Operator::acceleration(std::span<const double> u1, std::span<const double> 
         return;
     }
     if (s_.path == NeighbourPath::stencil) {
-        rotation_stencil(st_, s_.rotation, g_, u1, u3, rv, scratch_);
+        rotation_stencil(st_, s_.rotation, g_, u1, u3, rv);
         stress_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_);
         acceleration_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_, a1, a3);
     } else {

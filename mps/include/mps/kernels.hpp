@@ -83,10 +83,11 @@ inline void relative_displacement(double du1, double du3, double dx, double dz, 
 // Pass 1, (S6-S7) with formulation.md's three options: theta_i from the current displacements.
 // polar: F_i = I + [sum_j w du (x) r0] A_i^-1, theta = atan2(F31 - F13, F11 + F33);
 // bond:  theta = atan2(sum_j wl r0 x r, sum_j wl r0 . r); none: theta = 0.
-// cos and sin are the normalised atan2 arguments (no trigonometry). `scratch` holds 4 n1 doubles
-// per OpenMP thread (stencil path only).
+// cos and sin are the normalised atan2 arguments (no trigonometry).
+// The stencil passes sum each particle's pairs in registers, one vectorised loop per row over the
+// particles whose whole stencil exists (mps/src/kernels.cpp).
 void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
-                      std::span<const double> u3, RotationView out, std::span<double> scratch);
+                      std::span<const double> u3, RotationView out);
 void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std::span<const double> u1,
                    std::span<const double> u3, RotationView out);
 
