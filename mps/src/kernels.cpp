@@ -72,19 +72,42 @@ Plan make_plan(const Stencil& st) {
     return pl;
 }
 
-// Rows of the full stencil: R <= k < n3 - R; columns likewise. `body(k, i_begin, i_end, full)`.
+// The offsets of `pl` whose neighbour row k + dk exists, in the same order: the stencil of row k's
+// particles away from the side faces (all of `pl` on the rows R <= k < n3 - R).
+Plan row_plan(const Plan& pl, std::int64_t k, std::int64_t n3) {
+    Plan rp;
+    rp.R = pl.R;
+    int m = 0;
+    for (int o = 0; o < pl.size(); ++o) {
+        if (k + pl.dk[o] < 0 || k + pl.dk[o] >= n3) continue;
+        rp.off[m] = pl.off[o], rp.di[m] = pl.di[o], rp.dk[m] = pl.dk[o];
+        rp.dx[m] = pl.dx[o], rp.dz[m] = pl.dz[o], rp.w[m] = pl.w[o], rp.wl[m] = pl.wl[o];
+        (o < pl.nx ? rp.nx : o < pl.nx + pl.nz ? rp.nz : rp.nd) += 1;
+        ++m;
+    }
+    return rp;
+}
+
+// Each row k in three parts: `body(k, i_begin, i_end, plan)` with plan = nullptr on the R columns
+// next to each side face (every offset checked there), else the row's plan, every offset of which
+// exists on columns R <= i < n1 - R.
 template <class Body>
 void for_each_row(const Stencil& st, const Plan& pl, Body&& body) {
     const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R;
 #pragma omp parallel for schedule(static)
     for (std::int64_t k = 0; k < n3; ++k) {
-        if (k < R || k >= n3 - R || n1 <= 2 * R) {
-            body(k, std::int64_t{0}, n1, false);
-        } else {
-            body(k, std::int64_t{0}, R, false);
-            body(k, R, n1 - R, true);
-            body(k, n1 - R, n1, false);
+        if (n1 <= 2 * R) {
+            body(k, std::int64_t{0}, n1, static_cast<const Plan*>(nullptr));
+            continue;
         }
+        body(k, std::int64_t{0}, R, static_cast<const Plan*>(nullptr));
+        if (k < R || k >= n3 - R) {
+            const Plan rp = row_plan(pl, k, n3);
+            body(k, R, n1 - R, &rp);
+        } else {
+            body(k, R, n1 - R, &pl);
+        }
+        body(k, n1 - R, n1, static_cast<const Plan*>(nullptr));
     }
 }
 
@@ -94,19 +117,19 @@ inline bool exists(const Stencil& st, const Plan& pl, int o, std::int64_t i, std
 }
 
 // The full-stencil rows [pb, pe) of each pass. NX, NZ, ND > 0 fix the stencil at compile time
-// (re = 2.1: 4, 4, 4; re = 3.1: 6, 6, 16) so the offset loops unroll and their constants sit in
+// (re = 2.1: 4, 4, 4, and 4, 2, 2 / 4, 3, 4 on the rows next to the top and bottom faces;
+// re = 3.1: 6, 6, 16) so the offset loops unroll and their constants sit in
 // registers; NX = 0 takes the counts from the plan (any other stencil).
 template <int NX, int NZ, int ND>
 [[gnu::always_inline]] inline void polar_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
                  const double* __restrict U3, const double* __restrict A11, const double* __restrict A13,
-                 const double* __restrict A33, double* __restrict cm1, double* __restrict sn,
-                 const double* wdx_, const double* wdz_) {
+                 const double* __restrict A33, double* __restrict cm1, double* __restrict sn) {
     const int nx = NX > 0 ? NX : pl.nx;
     const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
     const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
     std::int64_t off[Plan::kMax];
     double wdx[Plan::kMax], wdz[Plan::kMax];
-    for (int o = 0; o < nall; ++o) off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o];
+    for (int o = 0; o < nall; ++o) off[o] = pl.off[o], wdx[o] = pl.w[o] * pl.dx[o], wdz[o] = pl.w[o] * pl.dz[o];
 #pragma omp simd
     for (std::int64_t p = pb; p < pe; ++p) {
         const double u1c = U1[p], u3c = U3[p];
@@ -135,15 +158,16 @@ template <int NX, int NZ, int ND>
 template <int NX, int NZ, int ND>
 [[gnu::always_inline]] inline void stress_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
                   const double* __restrict U3, const double* __restrict CM, const double* __restrict SN,
-                  double* __restrict P1, double* __restrict P3, const double* wdx_, const double* wdz_,
-                  double ds, double q11, double q13, double q33) {
+                  double* __restrict P1, double* __restrict P3, double ds, double q11, double q13,
+                  double q33) {
     const int nx = NX > 0 ? NX : pl.nx;
     const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
     const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
     std::int64_t off[Plan::kMax];
     double wdx[Plan::kMax], wdz[Plan::kMax], dx[Plan::kMax], dz[Plan::kMax];
     for (int o = 0; o < nall; ++o)
-        off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o], dx[o] = pl.dx[o], dz[o] = pl.dz[o];
+        off[o] = pl.off[o], wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], dx[o] = pl.dx[o],
+        dz[o] = pl.dz[o];
 #pragma omp simd
     for (std::int64_t p = pb; p < pe; ++p) {
         const double u1c = U1[p], u3c = U3[p], cc = CM[p], sc = SN[p];
@@ -176,16 +200,15 @@ template <int NX, int NZ, int ND>
 [[gnu::always_inline]] inline void accel_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
                  const double* __restrict U3, const double* __restrict CM, const double* __restrict SN,
                  const double* __restrict P1, const double* __restrict P3, double* __restrict A1,
-                 double* __restrict A3, const double* wlg_, const double* hwdx_, const double* hwdz_,
-                 double as) {
+                 double* __restrict A3, double g, double as) {
     const int nx = NX > 0 ? NX : pl.nx;
     const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
     const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
     std::int64_t off[Plan::kMax];
     double wlg[Plan::kMax], hwdx[Plan::kMax], hwdz[Plan::kMax], dx[Plan::kMax], dz[Plan::kMax];
     for (int o = 0; o < nall; ++o)
-        off[o] = pl.off[o], wlg[o] = wlg_[o], hwdx[o] = hwdx_[o], hwdz[o] = hwdz_[o], dx[o] = pl.dx[o],
-        dz[o] = pl.dz[o];
+        off[o] = pl.off[o], wlg[o] = pl.wl[o] * g, hwdx[o] = 0.5 * pl.wl[o] * pl.dx[o],
+        hwdz[o] = 0.5 * pl.wl[o] * pl.dz[o], dx[o] = pl.dx[o], dz[o] = pl.dz[o];
 #pragma omp simd
     for (std::int64_t p = pb; p < pe; ++p) {
         const double u1c = U1[p], u3c = U3[p], cc = CM[p], sc = SN[p], p1c = P1[p], p3c = P3[p];
@@ -233,6 +256,10 @@ template <int NX, int NZ, int ND>
     do {                                                                                           \
         if ((pl).nx == 4 && (pl).nz == 4 && (pl).nd == 4)                                          \
             fn##_t<4, 4, 4>(pl, __VA_ARGS__);                                                      \
+        else if ((pl).nx == 4 && (pl).nz == 2 && (pl).nd == 2)                                     \
+            fn##_t<4, 2, 2>(pl, __VA_ARGS__);                                                      \
+        else if ((pl).nx == 4 && (pl).nz == 3 && (pl).nd == 4)                                     \
+            fn##_t<4, 3, 4>(pl, __VA_ARGS__);                                                      \
         else if ((pl).nx == 6 && (pl).nz == 6 && (pl).nd == 16)                                    \
             fn##_t<6, 6, 16>(pl, __VA_ARGS__);                                                     \
         else                                                                                       \
@@ -241,20 +268,18 @@ template <int NX, int NZ, int ND>
 
 WAVE_MPS_CLONES void polar_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
                                const double* U3, const double* A11, const double* A13, const double* A33,
-                               double* cm1, double* sn, const double* wdx, const double* wdz) {
-    WAVE_MPS_DISPATCH(polar_row, pl, pb, pe, U1, U3, A11, A13, A33, cm1, sn, wdx, wdz);
+                               double* cm1, double* sn) {
+    WAVE_MPS_DISPATCH(polar_row, pl, pb, pe, U1, U3, A11, A13, A33, cm1, sn);
 }
 WAVE_MPS_CLONES void stress_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
                                 const double* U3, const double* CM, const double* SN, double* P1, double* P3,
-                                const double* wdx, const double* wdz, double ds, double q11, double q13,
-                                double q33) {
-    WAVE_MPS_DISPATCH(stress_row, pl, pb, pe, U1, U3, CM, SN, P1, P3, wdx, wdz, ds, q11, q13, q33);
+                                double ds, double q11, double q13, double q33) {
+    WAVE_MPS_DISPATCH(stress_row, pl, pb, pe, U1, U3, CM, SN, P1, P3, ds, q11, q13, q33);
 }
 WAVE_MPS_CLONES void accel_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
                                const double* U3, const double* CM, const double* SN, const double* P1,
-                               const double* P3, double* A1, double* A3, const double* wlg, const double* hwdx,
-                               const double* hwdz, double as) {
-    WAVE_MPS_DISPATCH(accel_row, pl, pb, pe, U1, U3, CM, SN, P1, P3, A1, A3, wlg, hwdx, hwdz, as);
+                               const double* P3, double* A1, double* A3, double g, double as) {
+    WAVE_MPS_DISPATCH(accel_row, pl, pb, pe, U1, U3, CM, SN, P1, P3, A1, A3, g, as);
 }
 
 }  // namespace
@@ -293,9 +318,10 @@ void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::s
         }
         store_rotation(carg, sarg, cm1[p], sn[p]);
     };
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
         const std::int64_t row = k * n1;
-        if (!full) {
+        // bond: the vectorised loop on the full-stencil rows only (rows next to a face: per particle).
+        if (rp == nullptr || (rot != Rotation::polar && rp != &pl)) {
             for (std::int64_t i = ib; i < ie; ++i) {
                 const std::int64_t p = row + i;
                 double b0 = 0.0, b1 = 0.0, b2 = 0.0, b3 = 0.0;
@@ -313,7 +339,7 @@ void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::s
             return;
         }
         if (rot == Rotation::polar) {
-            polar_row(pl, row + ib, row + ie, U1, U3, A11, A13, A33, cm1, sn, wdx, wdz);
+            polar_row(*rp, row + ib, row + ie, U1, U3, A11, A13, A33, cm1, sn);
         } else {
 #pragma omp simd
             for (std::int64_t p = row + ib; p < row + ie; ++p) {
@@ -382,9 +408,9 @@ void stress_stencil(const Stencil& st, const Coefficients& c, std::span<const do
     const double* dx = pl.dx;
     const double* dz = pl.dz;
     const double ds = c.div_scale, q11 = c.q11, q13 = c.q13, q33 = c.q33;
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
         const std::int64_t row = k * n1;
-        if (!full) {
+        if (rp == nullptr) {
             for (std::int64_t i = ib; i < ie; ++i) {
                 const std::int64_t p = row + i;
                 double e11 = 0.0, e33 = 0.0;
@@ -403,7 +429,7 @@ void stress_stencil(const Stencil& st, const Coefficients& c, std::span<const do
             }
             return;
         }
-        stress_row(pl, row + ib, row + ie, U1, U3, CM, SN, P1, P3, wdx, wdz, ds, q11, q13, q33);
+        stress_row(*rp, row + ib, row + ie, U1, U3, CM, SN, P1, P3, ds, q11, q13, q33);
     });
 }
 
@@ -449,9 +475,9 @@ void acceleration_stencil(const Stencil& st, const Coefficients& c, std::span<co
     const double* dx = pl.dx;
     const double* dz = pl.dz;
     const double as = c.acc_scale;
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
         const std::int64_t row = k * n1;
-        if (!full) {
+        if (rp == nullptr) {
             for (std::int64_t i = ib; i < ie; ++i) {
                 const std::int64_t p = row + i;
                 double f1 = 0.0, f3 = 0.0;
@@ -469,7 +495,7 @@ void acceleration_stencil(const Stencil& st, const Coefficients& c, std::span<co
             }
             return;
         }
-        accel_row(pl, row + ib, row + ie, U1, U3, CM, SN, P1, P3, A1, A3, wlg, hwdx, hwdz, as);
+        accel_row(*rp, row + ib, row + ie, U1, U3, CM, SN, P1, P3, A1, A3, c.c55x2, as);
     });
 }
 
