@@ -17,15 +17,16 @@
 //    = 495 (the list path executes the general pair formula on all 12: ~647).
 //
 // The issue-9 variants (stencil path; kernels.hpp V1-V5, L1-L2), counted the same way:
-//  corrected (12 offsets, two passes):
+//  corrected (12 offsets, two passes, each particle's pairs summed in registers like the seed's):
 //    bytes  pass 1 read u1 u3 B (3) write Y (4) 72 + pass 2 read u1 u3 Y (4) write a1 a3 64
 //           + update 80                                                               = 216 B
-//    flops  pass 1 12 pairs x 10 = 120; finalisation (G = M B 12, Green-Lagrange 16, S 8, P 16,
-//           Y 24) 76; pass 2 8 axis pairs x 12 + 4 diagonal x 18 = 168; update 16       = 380
+//    flops  pass 1 8 axis pairs x 6 (zero component skipped) + 4 diagonal x 10 = 88;
+//           finalisation (G = M B 12, Green-Lagrange 16, S 8, P 16, Y 24) 76;
+//           pass 2 8 axis pairs x 12 + 4 diagonal x 18 = 168; update 16                 = 348
 //  drp (8 axis offsets, 4 of them banded by the class array):
 //    bytes  216 + the class array in both passes 16                                   = 232 B
-//    flops  pass 1 4 x 10 + 4 banded x 12 = 88; finalisation 76; pass 2 4 x 12 + 4 banded x 29
-//           = 164; update 16                                                          = 344
+//    flops  pass 1 4 x 6 + 4 banded x 8 (cls_i du) = 56; finalisation 76; pass 2 4 x 12
+//           + 4 banded x 16 (cls_j Y_j, cls_i + cls_j) + 4 (cls_i Y_i once) = 116; update 16 = 264
 //  lsmps (12 offsets, second-order fit, 10 Y arrays):
 //    bytes  pass 1 read u1 u3 type (4 B) write Y (10) 100 + pass 2 read u1 u3 Y (10) write a1 a3
 //           112 + update 80                                                           = 292 B
@@ -55,8 +56,9 @@ constexpr double flops_list = 647.0;
 // Assumed peak per core at the 2.1 GHz nominal clock, by the instruction set the seed's stencil
 // kernels run on this CPU (they are compiled for three and picked at run time, mps/src/kernels.cpp):
 // AVX-512 with two FMA units 32 double flop/cycle, AVX2 + FMA 16, the SSE2 baseline 8 (2 lanes x
-// (2 multiply + 2 add pipes)). The variants' and the list path's kernels are baseline code; the
-// harness (verification/bench.py) states both peaks.
+// (2 multiply + 2 add pipes)). corrected's and drp's stencil passes are compiled the same way;
+// lsmps's and the list path's kernels are baseline code; the harness (verification/bench.py)
+// states both peaks.
 const double peak_flops_per_core = [] {
     __builtin_cpu_init();
     if (__builtin_cpu_supports("avx512f")) return 2.1e9 * 32.0;
@@ -69,8 +71,8 @@ struct VariantCounts {
     double bytes, flops;
 };
 constexpr VariantCounts kVariantCounts[] = {{Variant::seed, bytes_stencil, flops_stencil},
-                                            {Variant::corrected, 216.0, 380.0},
-                                            {Variant::drp, 232.0, 344.0},
+                                            {Variant::corrected, 216.0, 348.0},
+                                            {Variant::drp, 232.0, 264.0},
                                             {Variant::lsmps, 292.0, 888.0}};
 
 ModelSettings steel(NeighbourPath path, Variant v = Variant::seed) {

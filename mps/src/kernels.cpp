@@ -49,9 +49,11 @@ namespace {
 struct Plan {
     static constexpr int kMax = 64;
     int nx = 0, nz = 0, nd = 0;  // offsets along x1 (dk = 0), along x3 (di = 0), diagonal
+    int bx = 0, bz = 0, bd = 0;  // of which `banded` (variational variants): the last of each group
     int R = 0;                   // max |di|, |dk|
-    std::int64_t off[kMax];      // (dk n1 + di), grouped x | z | diagonal
+    std::int64_t off[kMax];      // (dk n1 + di), grouped x | z | diagonal, each ordinary | banded
     int di[kMax], dk[kMax];
+    bool banded[kMax];
     double dx[kMax], dz[kMax], w[kMax], wl[kMax];
     [[nodiscard]] int size() const { return nx + nz + nd; }
 };
@@ -61,14 +63,18 @@ Plan make_plan(const Stencil& st) {
     if (static_cast<int>(st.offsets.size()) > Plan::kMax) throw std::length_error("mps: stencil too large");
     int m = 0;
     auto add = [&](const Offset& o) {
-        pl.off[m] = o.dk * st.n1 + o.di, pl.di[m] = o.di, pl.dk[m] = o.dk;
+        pl.off[m] = o.dk * st.n1 + o.di, pl.di[m] = o.di, pl.dk[m] = o.dk, pl.banded[m] = o.banded;
         pl.dx[m] = o.dx, pl.dz[m] = o.dz, pl.w[m] = o.w, pl.wl[m] = o.wl;
         pl.R = std::max({pl.R, std::abs(o.di), std::abs(o.dk)});
         ++m;
     };
-    for (const Offset& o : st.offsets) if (o.dk == 0) add(o), ++pl.nx;
-    for (const Offset& o : st.offsets) if (o.di == 0 && o.dk != 0) add(o), ++pl.nz;
-    for (const Offset& o : st.offsets) if (o.di != 0 && o.dk != 0) add(o), ++pl.nd;
+    auto group = [&](auto in_group, int& count, int& banded) {
+        for (const Offset& o : st.offsets) if (in_group(o) && !o.banded) add(o), ++count;
+        for (const Offset& o : st.offsets) if (in_group(o) && o.banded) add(o), ++count, ++banded;
+    };
+    group([](const Offset& o) { return o.dk == 0; }, pl.nx, pl.bx);
+    group([](const Offset& o) { return o.di == 0 && o.dk != 0; }, pl.nz, pl.bz);
+    group([](const Offset& o) { return o.di != 0 && o.dk != 0; }, pl.nd, pl.bd);
     return pl;
 }
 
@@ -496,71 +502,234 @@ void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// The variational variants' stencil passes (V1-V5), in the manner of the seed's: each particle's
+// pairs summed in registers, one vectorised loop per row over the full-stencil columns, the edges
+// with each offset checked for existence. The axis pairs skip their zero component's terms (they
+// would add +-0). A banded offset carries W_o cls_i: its terms are multiplied by the class of the
+// particle (and, in the force, of its neighbour) exactly as (V1, V5) are written.
+namespace {
+
+// (V1, V2, V5): G = M B, Green-Lagrange E, S = C : E, P = F S, Y = (P B - 2c G) / rho.
+[[gnu::always_inline]] inline void variational_y(const VariationalParams& vp, double m11, double m13, double m31,
+                                                 double m33, double b11, double b13, double b33, double& y11,
+                                                 double& y13, double& y31, double& y33) {
+    // G = M B (V1)
+    const double g11 = m11 * b11 + m13 * b13, g13 = m11 * b13 + m13 * b33;
+    const double g31 = m31 * b11 + m33 * b13, g33 = m31 * b13 + m33 * b33;
+    // Green-Lagrange strain E = 1/2 (G + G^T + G^T G) and S = C : E (V2)
+    const double e11 = g11 + 0.5 * (g11 * g11 + g31 * g31);
+    const double e33 = g33 + 0.5 * (g13 * g13 + g33 * g33);
+    const double e13 = 0.5 * (g13 + g31 + g11 * g13 + g31 * g33);
+    const double s11 = vp.C11 * e11 + vp.C13 * e33, s33 = vp.C13 * e11 + vp.C33 * e33;
+    const double s13 = 2.0 * vp.C55 * e13;
+    // First Piola-Kirchhoff P = F S, F = I + G (V2)
+    const double p11 = (1.0 + g11) * s11 + g13 * s13, p13 = (1.0 + g11) * s13 + g13 * s33;
+    const double p31 = g31 * s11 + (1.0 + g33) * s13, p33 = g31 * s13 + (1.0 + g33) * s33;
+    // Y = (P B - 2c G) / rho (V5)
+    y11 = vp.inv_rho * (p11 * b11 + p13 * b13 - vp.two_c * g11);
+    y13 = vp.inv_rho * (p11 * b13 + p13 * b33 - vp.two_c * g13);
+    y31 = vp.inv_rho * (p31 * b11 + p33 * b13 - vp.two_c * g31);
+    y33 = vp.inv_rho * (p31 * b13 + p33 * b33 - vp.two_c * g33);
+}
+
+// The full-stencil rows [pb, pe). NX, NZ, ND > 0 fix the stencil's shape at compile time and
+// BX, BZ, BD how many of each group are banded (corrected at re = 2.1: 4, 4, 4 / 0, 0, 0; drp:
+// 4, 4, 0 / 2, 2, 0); NX = 0 takes all six from the plan.
+template <int NX, int NZ, int ND, int BX, int BZ, int BD>
+[[gnu::always_inline]] inline void vgrad_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe,
+                                               const double* __restrict U1, const double* __restrict U3,
+                                               const double* __restrict CL, const double* __restrict B11,
+                                               const double* __restrict B13, const double* __restrict B33,
+                                               double* __restrict Y11, double* __restrict Y13,
+                                               double* __restrict Y31, double* __restrict Y33, const double* wdx_,
+                                               const double* wdz_, VariationalParams vp) {
+    const int xb = NX > 0 ? NX - BX : pl.nx - pl.bx;  // group x: [0, xb) ordinary, [xb, nx) banded
+    const int nx = NX > 0 ? NX : pl.nx;
+    const int zb = NX > 0 ? NX + NZ - BZ : pl.nx + pl.nz - pl.bz;
+    const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
+    const int db = NX > 0 ? NX + NZ + ND - BD : pl.nx + pl.nz + pl.nd - pl.bd;
+    const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
+    const bool any_banded = NX > 0 ? BX + BZ + BD > 0 : pl.bx + pl.bz + pl.bd > 0;
+    std::int64_t off[Plan::kMax];
+    double wdx[Plan::kMax], wdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o) off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o];
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p];
+        const double sc = any_banded ? CL[p] : 1.0;
+        // (V1) M = sum_j W du (x) r0
+        double m11 = 0.0, m13 = 0.0, m31 = 0.0, m33 = 0.0;
+        #pragma GCC unroll 32
+        for (int o = 0; o < xb; ++o) {  // dz = 0
+            m11 += (U1[p + off[o]] - u1c) * wdx[o];
+            m31 += (U3[p + off[o]] - u3c) * wdx[o];
+        }
+        #pragma GCC unroll 32
+        for (int o = xb; o < nx; ++o) {
+            m11 += sc * (U1[p + off[o]] - u1c) * wdx[o];
+            m31 += sc * (U3[p + off[o]] - u3c) * wdx[o];
+        }
+        #pragma GCC unroll 32
+        for (int o = nx; o < zb; ++o) {  // dx = 0
+            m13 += (U1[p + off[o]] - u1c) * wdz[o];
+            m33 += (U3[p + off[o]] - u3c) * wdz[o];
+        }
+        #pragma GCC unroll 32
+        for (int o = zb; o < nxz; ++o) {
+            m13 += sc * (U1[p + off[o]] - u1c) * wdz[o];
+            m33 += sc * (U3[p + off[o]] - u3c) * wdz[o];
+        }
+        #pragma GCC unroll 32
+        for (int o = nxz; o < db; ++o) {
+            const double du1 = U1[p + off[o]] - u1c, du3 = U3[p + off[o]] - u3c;
+            m11 += du1 * wdx[o], m13 += du1 * wdz[o], m31 += du3 * wdx[o], m33 += du3 * wdz[o];
+        }
+        #pragma GCC unroll 32
+        for (int o = db; o < nall; ++o) {
+            const double du1 = sc * (U1[p + off[o]] - u1c), du3 = sc * (U3[p + off[o]] - u3c);
+            m11 += du1 * wdx[o], m13 += du1 * wdz[o], m31 += du3 * wdx[o], m33 += du3 * wdz[o];
+        }
+        variational_y(vp, m11, m13, m31, m33, B11[p], B13[p], B33[p], Y11[p], Y13[p], Y31[p], Y33[p]);
+    }
+}
+
+template <int NX, int NZ, int ND, int BX, int BZ, int BD>
+[[gnu::always_inline]] inline void vforce_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe,
+                                                const double* __restrict U1, const double* __restrict U3,
+                                                const double* __restrict CL, const double* __restrict Y11,
+                                                const double* __restrict Y13, const double* __restrict Y31,
+                                                const double* __restrict Y33, double* __restrict A1,
+                                                double* __restrict A3, const double* wdx_, const double* wdz_,
+                                                const double* wc_) {
+    const int xb = NX > 0 ? NX - BX : pl.nx - pl.bx;
+    const int nx = NX > 0 ? NX : pl.nx;
+    const int zb = NX > 0 ? NX + NZ - BZ : pl.nx + pl.nz - pl.bz;
+    const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
+    const int db = NX > 0 ? NX + NZ + ND - BD : pl.nx + pl.nz + pl.nd - pl.bd;
+    const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
+    const bool any_banded = NX > 0 ? BX + BZ + BD > 0 : pl.bx + pl.bz + pl.bd > 0;
+    std::int64_t off[Plan::kMax];
+    double wdx[Plan::kMax], wdz[Plan::kMax], wc[Plan::kMax], wc2[Plan::kMax];
+    for (int o = 0; o < nall; ++o)
+        off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o], wc[o] = wc_[o], wc2[o] = 2.0 * wc_[o];
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p];
+        const double a11 = Y11[p], a13 = Y13[p], a31 = Y31[p], a33 = Y33[p];
+        const double sk = any_banded ? CL[p] : 1.0;
+        const double sa11 = sk * a11, sa13 = sk * a13, sa31 = sk * a31, sa33 = sk * a33;
+        double f1 = 0.0, f3 = 0.0;
+        // (V5) ordinary: W_kj = W_jk = W; banded: W_kj = W cls_k, W_jk = W cls_j
+        #pragma GCC unroll 32
+        for (int o = 0; o < xb; ++o) {  // dz = 0
+            const std::int64_t j = p + off[o];
+            f1 += wdx[o] * (a11 + Y11[j]) + wc2[o] * (U1[j] - u1c);
+            f3 += wdx[o] * (a31 + Y31[j]) + wc2[o] * (U3[j] - u3c);
+        }
+        #pragma GCC unroll 32
+        for (int o = xb; o < nx; ++o) {
+            const std::int64_t j = p + off[o];
+            const double sl = CL[j], ss = sk + sl;
+            f1 += wdx[o] * (sa11 + sl * Y11[j]) + wc[o] * ss * (U1[j] - u1c);
+            f3 += wdx[o] * (sa31 + sl * Y31[j]) + wc[o] * ss * (U3[j] - u3c);
+        }
+        #pragma GCC unroll 32
+        for (int o = nx; o < zb; ++o) {  // dx = 0
+            const std::int64_t j = p + off[o];
+            f1 += wdz[o] * (a13 + Y13[j]) + wc2[o] * (U1[j] - u1c);
+            f3 += wdz[o] * (a33 + Y33[j]) + wc2[o] * (U3[j] - u3c);
+        }
+        #pragma GCC unroll 32
+        for (int o = zb; o < nxz; ++o) {
+            const std::int64_t j = p + off[o];
+            const double sl = CL[j], ss = sk + sl;
+            f1 += wdz[o] * (sa13 + sl * Y13[j]) + wc[o] * ss * (U1[j] - u1c);
+            f3 += wdz[o] * (sa33 + sl * Y33[j]) + wc[o] * ss * (U3[j] - u3c);
+        }
+        #pragma GCC unroll 32
+        for (int o = nxz; o < db; ++o) {
+            const std::int64_t j = p + off[o];
+            f1 += wdx[o] * (a11 + Y11[j]) + wdz[o] * (a13 + Y13[j]) + wc2[o] * (U1[j] - u1c);
+            f3 += wdx[o] * (a31 + Y31[j]) + wdz[o] * (a33 + Y33[j]) + wc2[o] * (U3[j] - u3c);
+        }
+        #pragma GCC unroll 32
+        for (int o = db; o < nall; ++o) {
+            const std::int64_t j = p + off[o];
+            const double sl = CL[j], ss = sk + sl;
+            f1 += wdx[o] * (sa11 + sl * Y11[j]) + wdz[o] * (sa13 + sl * Y13[j]) + wc[o] * ss * (U1[j] - u1c);
+            f3 += wdx[o] * (sa31 + sl * Y31[j]) + wdz[o] * (sa33 + sl * Y33[j]) + wc[o] * ss * (U3[j] - u3c);
+        }
+        A1[p] = f1;
+        A3[p] = f3;
+    }
+}
+
+#define WAVE_MPS_VDISPATCH(fn, pl, ...)                                                            \
+    do {                                                                                           \
+        const bool plain_ = (pl).bx == 0 && (pl).bz == 0 && (pl).bd == 0;                          \
+        if ((pl).nx == 4 && (pl).nz == 4 && (pl).nd == 4 && plain_)                                \
+            fn##_t<4, 4, 4, 0, 0, 0>(pl, __VA_ARGS__);                                             \
+        else if ((pl).nx == 4 && (pl).nz == 4 && (pl).nd == 0 && (pl).bx == 2 && (pl).bz == 2)     \
+            fn##_t<4, 4, 0, 2, 2, 0>(pl, __VA_ARGS__);                                             \
+        else                                                                                       \
+            fn##_t<0, 0, 0, 0, 0, 0>(pl, __VA_ARGS__);                                             \
+    } while (false)
+
+WAVE_MPS_CLONES void vgrad_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1, const double* U3,
+                               const double* CL, const double* B11, const double* B13, const double* B33,
+                               double* Y11, double* Y13, double* Y31, double* Y33, const double* wdx,
+                               const double* wdz, VariationalParams vp) {
+    WAVE_MPS_VDISPATCH(vgrad_row, pl, pb, pe, U1, U3, CL, B11, B13, B33, Y11, Y13, Y31, Y33, wdx, wdz, vp);
+}
+WAVE_MPS_CLONES void vforce_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
+                                const double* U3, const double* CL, const double* Y11, const double* Y13,
+                                const double* Y31, const double* Y33, double* A1, double* A3, const double* wdx,
+                                const double* wdz, const double* wc) {
+    WAVE_MPS_VDISPATCH(vforce_row, pl, pb, pe, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc);
+}
+
+}  // namespace
+
 void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
                                   std::span<const double> u1, std::span<const double> u3,
                                   std::span<double> y11, std::span<double> y13, std::span<double> y31,
-                                  std::span<double> y33, std::span<double> scratch) {
-    const std::int64_t n1 = st.n1, n3 = st.n3;
-#pragma omp parallel
-    {
-        double* acc = scratch.data() + static_cast<std::int64_t>(omp_get_thread_num()) * 4 * n1;
-        double* __restrict m11 = acc;
-        double* __restrict m13 = acc + n1;
-        double* __restrict m31 = acc + 2 * n1;
-        double* __restrict m33 = acc + 3 * n1;
-#pragma omp for schedule(static)
-        for (std::int64_t k = 0; k < n3; ++k) {
-            std::fill(acc, acc + 4 * n1, 0.0);
-            const double* __restrict u1i = u1.data() + k * n1;
-            const double* __restrict u3i = u3.data() + k * n1;
-            const double* __restrict si = g.cls.data() + k * n1;
-            for (const Offset& o : st.offsets) {
-                const std::int64_t kk = k + o.dk;
-                if (kk < 0 || kk >= n3) continue;
-                std::int64_t lo = 0, hi = 0;
-                column_range(n1, o.di, lo, hi);
-                const double* __restrict u1j = u1.data() + kk * n1 + o.di;
-                const double* __restrict u3j = u3.data() + kk * n1 + o.di;
-                const double wdx = o.wl * o.dx, wdz = o.wl * o.dz;
-                // (V1) numerator sum_j W du (x) r0; a banded offset counts for interior-class i only.
-                if (o.banded) {
-#pragma omp simd
-                    for (std::int64_t i = lo; i < hi; ++i) {
-                        const double du1 = si[i] * (u1j[i] - u1i[i]), du3 = si[i] * (u3j[i] - u3i[i]);
-                        m11[i] += du1 * wdx, m13[i] += du1 * wdz, m31[i] += du3 * wdx, m33[i] += du3 * wdz;
-                    }
-                } else {
-#pragma omp simd
-                    for (std::int64_t i = lo; i < hi; ++i) {
-                        const double du1 = u1j[i] - u1i[i], du3 = u3j[i] - u3i[i];
-                        m11[i] += du1 * wdx, m13[i] += du1 * wdz, m31[i] += du3 * wdx, m33[i] += du3 * wdz;
-                    }
+                                  std::span<double> y33) {
+    const std::int64_t n1 = st.n1;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    const double* __restrict CL = g.cls.data();
+    const double* __restrict B11 = g.binv11.data();
+    const double* __restrict B13 = g.binv13.data();
+    const double* __restrict B33 = g.binv33.data();
+    double* __restrict Y11 = y11.data();
+    double* __restrict Y13 = y13.data();
+    double* __restrict Y31 = y31.data();
+    double* __restrict Y33 = y33.data();
+    double wdx[Plan::kMax], wdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o) wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o];
+    const VariationalParams v = vp;
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+        const std::int64_t row = k * n1;
+        if (!full) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double m11 = 0.0, m13 = 0.0, m31 = 0.0, m33 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
+                    double du1 = U1[j] - U1[p], du3 = U3[j] - U3[p];
+                    if (pl.banded[o]) du1 = CL[p] * du1, du3 = CL[p] * du3;  // W cls_i
+                    m11 += du1 * wdx[o], m13 += du1 * wdz[o], m31 += du3 * wdx[o], m33 += du3 * wdz[o];
                 }
+                variational_y(v, m11, m13, m31, m33, B11[p], B13[p], B33[p], Y11[p], Y13[p], Y31[p], Y33[p]);
             }
-#pragma omp simd
-            for (std::int64_t i = 0; i < n1; ++i) {
-                const std::int64_t p = k * n1 + i;
-                const double b11 = g.binv11[p], b13 = g.binv13[p], b33 = g.binv33[p];
-                // G = M B (V1)
-                const double g11 = m11[i] * b11 + m13[i] * b13, g13 = m11[i] * b13 + m13[i] * b33;
-                const double g31 = m31[i] * b11 + m33[i] * b13, g33 = m31[i] * b13 + m33[i] * b33;
-                // Green-Lagrange strain E = 1/2 (G + G^T + G^T G) and S = C : E (V2)
-                const double e11 = g11 + 0.5 * (g11 * g11 + g31 * g31);
-                const double e33 = g33 + 0.5 * (g13 * g13 + g33 * g33);
-                const double e13 = 0.5 * (g13 + g31 + g11 * g13 + g31 * g33);
-                const double s11 = vp.C11 * e11 + vp.C13 * e33, s33 = vp.C13 * e11 + vp.C33 * e33;
-                const double s13 = 2.0 * vp.C55 * e13;
-                // First Piola-Kirchhoff P = F S, F = I + G (V2)
-                const double p11 = (1.0 + g11) * s11 + g13 * s13, p13 = (1.0 + g11) * s13 + g13 * s33;
-                const double p31 = g31 * s11 + (1.0 + g33) * s13, p33 = g31 * s13 + (1.0 + g33) * s33;
-                // Y = (P B - 2c G) / rho (V5)
-                y11[p] = vp.inv_rho * (p11 * b11 + p13 * b13 - vp.two_c * g11);
-                y13[p] = vp.inv_rho * (p11 * b13 + p13 * b33 - vp.two_c * g13);
-                y31[p] = vp.inv_rho * (p31 * b11 + p33 * b13 - vp.two_c * g31);
-                y33[p] = vp.inv_rho * (p31 * b13 + p33 * b33 - vp.two_c * g33);
-            }
+            return;
         }
-    }
+        vgrad_row(pl, row + ib, row + ie, U1, U3, CL, B11, B13, B33, Y11, Y13, Y31, Y33, wdx, wdz, v);
+    });
 }
 
 void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
@@ -568,67 +737,51 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
                                std::span<const double> y11, std::span<const double> y13,
                                std::span<const double> y31, std::span<const double> y33,
                                std::span<double> a1, std::span<double> a3) {
-    const std::int64_t n1 = st.n1, n3 = st.n3;
+    const std::int64_t n1 = st.n1;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    const double* __restrict CL = g.cls.data();
+    const double* __restrict Y11 = y11.data();
+    const double* __restrict Y13 = y13.data();
+    const double* __restrict Y31 = y31.data();
+    const double* __restrict Y33 = y33.data();
+    double* __restrict A1 = a1.data();
+    double* __restrict A3 = a3.data();
     const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho
-#pragma omp parallel for schedule(static)
-    for (std::int64_t k = 0; k < n3; ++k) {
-        double* __restrict f1 = a1.data() + k * n1;
-        double* __restrict f3 = a3.data() + k * n1;
-        std::fill(f1, f1 + n1, 0.0);
-        std::fill(f3, f3 + n1, 0.0);
+    double wdx[Plan::kMax], wdz[Plan::kMax], wc[Plan::kMax];
+    for (int o = 0; o < nall; ++o)
+        wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], wc[o] = pl.wl[o] * c2;
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
         const std::int64_t row = k * n1;
-        const double* __restrict u1i = u1.data() + row;
-        const double* __restrict u3i = u3.data() + row;
-        const double* __restrict a11 = y11.data() + row;
-        const double* __restrict a13 = y13.data() + row;
-        const double* __restrict a31 = y31.data() + row;
-        const double* __restrict a33 = y33.data() + row;
-        const double* __restrict si = g.cls.data() + row;
-        for (const Offset& o : st.offsets) {
-            const std::int64_t kk = k + o.dk;
-            if (kk < 0 || kk >= n3) continue;
-            std::int64_t lo = 0, hi = 0;
-            column_range(n1, o.di, lo, hi);
-            const std::int64_t off = kk * n1 + o.di;
-            const double* __restrict u1j = u1.data() + off;
-            const double* __restrict u3j = u3.data() + off;
-            const double* __restrict b11 = y11.data() + off;
-            const double* __restrict b13 = y13.data() + off;
-            const double* __restrict b31 = y31.data() + off;
-            const double* __restrict b33 = y33.data() + off;
-            const double* __restrict sj = g.cls.data() + off;
-            const double wdx = o.wl * o.dx, wdz = o.wl * o.dz, wc = o.wl * c2;
-            if (o.banded) {
-                // W_kj = W cls_k, W_jk = W cls_j (V5)
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i) {
-                    const double sk = si[i], sl = sj[i], ss = sk + sl;
-                    f1[i] += wdx * (sk * a11[i] + sl * b11[i]) + wdz * (sk * a13[i] + sl * b13[i]) +
-                             wc * ss * (u1j[i] - u1i[i]);
-                    f3[i] += wdx * (sk * a31[i] + sl * b31[i]) + wdz * (sk * a33[i] + sl * b33[i]) +
-                             wc * ss * (u3j[i] - u3i[i]);
+        if (!full) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                const double sk = CL[p];
+                double f1 = 0.0, f3 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
+                    const double du1 = U1[j] - U1[p], du3 = U3[j] - U3[p];
+                    if (pl.banded[o]) {  // W_kj = W cls_k, W_jk = W cls_j (V5)
+                        const double sl = CL[j], ss = sk + sl;
+                        f1 += wdx[o] * (sk * Y11[p] + sl * Y11[j]) + wdz[o] * (sk * Y13[p] + sl * Y13[j]) +
+                              wc[o] * ss * du1;
+                        f3 += wdx[o] * (sk * Y31[p] + sl * Y31[j]) + wdz[o] * (sk * Y33[p] + sl * Y33[j]) +
+                              wc[o] * ss * du3;
+                    } else {
+                        f1 += wdx[o] * (Y11[p] + Y11[j]) + wdz[o] * (Y13[p] + Y13[j]) + 2.0 * wc[o] * du1;
+                        f3 += wdx[o] * (Y31[p] + Y31[j]) + wdz[o] * (Y33[p] + Y33[j]) + 2.0 * wc[o] * du3;
+                    }
                 }
-            } else if (o.dk == 0) {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i) {  // dz = 0
-                    f1[i] += wdx * (a11[i] + b11[i]) + 2.0 * wc * (u1j[i] - u1i[i]);
-                    f3[i] += wdx * (a31[i] + b31[i]) + 2.0 * wc * (u3j[i] - u3i[i]);
-                }
-            } else if (o.di == 0) {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i) {  // dx = 0
-                    f1[i] += wdz * (a13[i] + b13[i]) + 2.0 * wc * (u1j[i] - u1i[i]);
-                    f3[i] += wdz * (a33[i] + b33[i]) + 2.0 * wc * (u3j[i] - u3i[i]);
-                }
-            } else {
-#pragma omp simd
-                for (std::int64_t i = lo; i < hi; ++i) {
-                    f1[i] += wdx * (a11[i] + b11[i]) + wdz * (a13[i] + b13[i]) + 2.0 * wc * (u1j[i] - u1i[i]);
-                    f3[i] += wdx * (a31[i] + b31[i]) + wdz * (a33[i] + b33[i]) + 2.0 * wc * (u3j[i] - u3i[i]);
-                }
+                A1[p] = f1;
+                A3[p] = f3;
             }
+            return;
         }
-    }
+        vforce_row(pl, row + ib, row + ie, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc);
+    });
 }
 
 void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,

@@ -290,8 +290,6 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     c_.rotation = s.rotation;
 
     cm1_.assign(n, 0.0), sn_.assign(n, 0.0), p1_.assign(n, 0.0), p3_.assign(n, 0.0);
-    if (s.variant == Variant::corrected || s.variant == Variant::drp)  // their gradient pass's rows
-        scratch_.assign(static_cast<std::size_t>(omp_get_max_threads()) * 4 * s.n1, 0.0);
 }
 
 std::int64_t Operator::n_pairs() const {
@@ -310,7 +308,7 @@ void Operator::acceleration(std::span<const double> u1, std::span<const double> 
         return;
     }
     if (is_variational()) {
-        variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, scratch_);
+        variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_);
         variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
         return;
     }

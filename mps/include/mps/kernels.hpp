@@ -136,10 +136,18 @@ struct VariationalParams {
 };
 
 // Pass 1 of a variational variant: G_i (V1), then Y_i / rho (V2, V5) into y11, y13, y31, y33.
+// Both passes sum each particle's pairs in registers, like the seed's (mps/src/kernels.cpp).
 void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
                                   std::span<const double> u1, std::span<const double> u3,
                                   std::span<double> y11, std::span<double> y13, std::span<double> y31,
-                                  std::span<double> y33, std::span<double> scratch);
+                                  std::span<double> y33);
+// The former form with per-thread row accumulators, which the pass no longer needs (ignored).
+inline void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+                                         std::span<const double> u1, std::span<const double> u3,
+                                         std::span<double> y11, std::span<double> y13, std::span<double> y31,
+                                         std::span<double> y33, std::span<double> /*scratch*/) {
+    variational_gradient_stencil(st, vp, g, u1, u3, y11, y13, y31, y33);
+}
 // Pass 2: a_k = sum_j [ (W_kj Y_k + W_jk Y_j) r0_kj + 2c (W_kj + W_jk)(u_j - u_k) ] / rho (V5).
 void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
                                std::span<const double> u1, std::span<const double> u3,

@@ -103,7 +103,7 @@ private:
     Coefficients c_;
     VariationalParams vp_;
     double n0_ = 0.0, n0_interior_ = 0.0, n0_mean_ = 0.0;
-    std::vector<double> cm1_, sn_, p1_, p3_, scratch_;
+    std::vector<double> cm1_, sn_, p1_, p3_;
     std::vector<double> y11_, y13_, y31_, y33_;  // variational variants: Y / rho (V5)
     LsmpsGeometry lg_;                          // lsmps: M^-1 per neighbourhood type (L1)
     std::vector<double> ly_, lscratch_;         // lsmps: Y (10 n), fit accumulators
