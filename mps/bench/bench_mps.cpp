@@ -30,9 +30,9 @@
 //  lsmps (12 offsets, second-order fit, 10 Y arrays):
 //    bytes  pass 1 read u1 u3 type (4 B) write Y (10) 100 + pass 2 read u1 u3 Y (10) write a1 a3
 //           112 + update 80                                                           = 292 B
-//    flops  pass 1 (axis pairs 2 basis terms, diagonal 5, x 2 components x 3) 8 x 12 + 4 x 30
-//           = 216; finalisation (C = rhs M^-1 100, strain/stress 40, Y 60) 200; pass 2 12 x 38
-//           = 456; update 16                                                          = 888
+//    flops  pass 1 (du once per pair, then axis pairs 2 basis terms, diagonal 5, x 2 components
+//           x FMA) 8 x 10 + 4 x 22 = 168; finalisation (C = rhs M^-1 100, strain/stress 40, Y 60)
+//           200; pass 2 8 axis pairs x 20 (2 basis terms) + 4 diagonal x 38 = 312; update 16 = 696
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -56,9 +56,8 @@ constexpr double flops_list = 647.0;
 // Assumed peak per core at the 2.1 GHz nominal clock, by the instruction set the seed's stencil
 // kernels run on this CPU (they are compiled for three and picked at run time, mps/src/kernels.cpp):
 // AVX-512 with two FMA units 32 double flop/cycle, AVX2 + FMA 16, the SSE2 baseline 8 (2 lanes x
-// (2 multiply + 2 add pipes)). corrected's and drp's stencil passes are compiled the same way;
-// lsmps's and the list path's kernels are baseline code; the harness (verification/bench.py)
-// states both peaks.
+// (2 multiply + 2 add pipes)). The variants' stencil passes are compiled the same way; the list
+// path's kernels are baseline code; the harness (verification/bench.py) states both peaks.
 const double peak_flops_per_core = [] {
     __builtin_cpu_init();
     if (__builtin_cpu_supports("avx512f")) return 2.1e9 * 32.0;
@@ -73,7 +72,7 @@ struct VariantCounts {
 constexpr VariantCounts kVariantCounts[] = {{Variant::seed, bytes_stencil, flops_stencil},
                                             {Variant::corrected, 216.0, 348.0},
                                             {Variant::drp, 232.0, 264.0},
-                                            {Variant::lsmps, 292.0, 888.0}};
+                                            {Variant::lsmps, 292.0, 696.0}};
 
 ModelSettings steel(NeighbourPath path, Variant v = Variant::seed) {
     ModelSettings s;

@@ -1,7 +1,5 @@
 #include "mps/kernels.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -28,12 +26,6 @@ inline void polar_arguments(double g11, double g13, double g31, double g33, doub
     const double m33 = g31 * a13 + g33 * a33;
     carg = 2.0 + m11 + m33;  // F11 + F33
     sarg = m31 - m13;        // F31 - F13
-}
-
-// The stencil offset o exists for columns [lo, hi) of a row whose neighbour row is inside.
-inline void column_range(std::int64_t n1, int di, std::int64_t& lo, std::int64_t& hi) {
-    lo = std::max<std::int64_t>(0, -di);
-    hi = std::min<std::int64_t>(n1, n1 - di);
 }
 
 }  // namespace
@@ -784,114 +776,239 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
     });
 }
 
-void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
-                       std::span<const double> u1, std::span<const double> u3, std::span<double> y,
-                       std::span<double> scratch) {
-    const std::int64_t n1 = st.n1, n3 = st.n3, n = n1 * n3;
-    const double il = 1.0 / lg.l0;
-#pragma omp parallel
-    {
-        double* acc = scratch.data() + static_cast<std::int64_t>(omp_get_thread_num()) * 10 * n1;
-#pragma omp for schedule(static)
-        for (std::int64_t k = 0; k < n3; ++k) {
-            std::fill(acc, acc + 10 * n1, 0.0);
-            const double* __restrict u1i = u1.data() + k * n1;
-            const double* __restrict u3i = u3.data() + k * n1;
-            for (const Offset& o : st.offsets) {
-                const std::int64_t kk = k + o.dk;
-                if (kk < 0 || kk >= n3) continue;
-                std::int64_t lo = 0, hi = 0;
-                column_range(n1, o.di, lo, hi);
-                const double* __restrict u1j = u1.data() + kk * n1 + o.di;
-                const double* __restrict u3j = u3.data() + kk * n1 + o.di;
-                // W phi(r0) (L1)
-                const double f[5] = {o.wl * o.dx, o.wl * o.dz, o.wl * 0.5 * o.dx * o.dx * il, o.wl * o.dx * o.dz * il,
-                                     o.wl * 0.5 * o.dz * o.dz * il};
-                for (int m = 0; m < 5; ++m) {
-                    double* __restrict r1 = acc + m * n1;
-                    double* __restrict r3 = acc + (5 + m) * n1;
-                    const double fm = f[m];
-                    if (fm == 0.0) continue;
+// lsmps (L1, L2) the same way: the fit's ten sums and the force's pair terms in registers, the
+// axis pairs skipping the basis terms their zero component makes zero (the former passes skipped
+// them too). The full-stencil columns all have the same neighbourhood type (every offset present),
+// so a row segment whose types agree reads one M^-1 (broadcast); any other segment takes the
+// per-particle loop.
+namespace {
+
+// (L1, L2): C = rhs M^-1, G = C's first two columns, Y = (P [M^-1]_{rows 1,2} - 2c C) / rho into
+// y[b n + p] (a = 1: b = 0..4, a = 3: b = 5..9).
+// The fit's sums rhs = sum_j W (u_j - u_i) (x) phi_ij as scalars (r1m, r3m: component 1, 3; basis m).
+[[gnu::always_inline]] inline void lsmps_y(const VariationalParams& vp, const double* mi, double r10, double r11,
+                                           double r12, double r13, double r14, double r30, double r31, double r32,
+                                           double r33, double r34, double* __restrict y, std::int64_t n,
+                                           std::int64_t p) {
+    const double r1[5] = {r10, r11, r12, r13, r14}, r3[5] = {r30, r31, r32, r33, r34};
+    double c1[5], c3[5];  // C = rhs M^-1 (M symmetric)
+    #pragma GCC unroll 5
+    for (int b = 0; b < 5; ++b) {
+        double s1 = 0.0, s3 = 0.0;
+        #pragma GCC unroll 5
+        for (int m = 0; m < 5; ++m) s1 += r1[m] * mi[m * 5 + b], s3 += r3[m] * mi[m * 5 + b];
+        c1[b] = s1, c3[b] = s3;
+    }
+    const double g11 = c1[0], g13 = c1[1], g31 = c3[0], g33 = c3[1];
+    const double e11 = g11 + 0.5 * (g11 * g11 + g31 * g31);
+    const double e33 = g33 + 0.5 * (g13 * g13 + g33 * g33);
+    const double e13 = 0.5 * (g13 + g31 + g11 * g13 + g31 * g33);
+    const double s11 = vp.C11 * e11 + vp.C13 * e33, s33 = vp.C13 * e11 + vp.C33 * e33;
+    const double s13 = 2.0 * vp.C55 * e13;
+    const double p11 = (1.0 + g11) * s11 + g13 * s13, p13 = (1.0 + g11) * s13 + g13 * s33;
+    const double p31 = g31 * s11 + (1.0 + g33) * s13, p33 = g31 * s13 + (1.0 + g33) * s33;
+    // Y = (P [M^-1]_{rows 1,2} - 2c C) / rho (L2)
+    #pragma GCC unroll 5
+    for (int b = 0; b < 5; ++b) {
+        y[b * n + p] = vp.inv_rho * (p11 * mi[0 * 5 + b] + p13 * mi[1 * 5 + b] - vp.two_c * c1[b]);
+        y[(5 + b) * n + p] = vp.inv_rho * (p31 * mi[0 * 5 + b] + p33 * mi[1 * 5 + b] - vp.two_c * c3[b]);
+    }
+}
+
+// ph[m * kMax + o]: W phi_m(r0_o) (L1).
+template <int NX, int NZ, int ND>
+[[gnu::always_inline]] inline void lfit_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe,
+                                              const double* __restrict U1, const double* __restrict U3,
+                                              const double* __restrict MI, double* __restrict Y, std::int64_t n,
+                                              const double* ph_, VariationalParams vp) {
+    const int nx = NX > 0 ? NX : pl.nx;
+    const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
+    const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
+    std::int64_t off[Plan::kMax];
+    double ph[5][Plan::kMax], mi[25];
+    for (int o = 0; o < nall; ++o) {
+        off[o] = pl.off[o];
+        for (int m = 0; m < 5; ++m) ph[m][o] = ph_[m * Plan::kMax + o];
+    }
+    for (int m = 0; m < 25; ++m) mi[m] = MI[m];
 #pragma omp simd
-                    for (std::int64_t i = lo; i < hi; ++i) {
-                        r1[i] += fm * (u1j[i] - u1i[i]);
-                        r3[i] += fm * (u3j[i] - u3i[i]);
-                    }
-                }
-            }
-            for (std::int64_t i = 0; i < n1; ++i) {
-                const std::int64_t p = k * n1 + i;
-                const double* mi = lg.minv.data() + 25 * static_cast<std::size_t>(lg.type[p]);
-                double c1[5], c3[5];  // C = rhs M^-1 (M symmetric)
-                for (int b = 0; b < 5; ++b) {
-                    double s1 = 0.0, s3 = 0.0;
-                    for (int m = 0; m < 5; ++m) s1 += acc[m * n1 + i] * mi[m * 5 + b], s3 += acc[(5 + m) * n1 + i] * mi[m * 5 + b];
-                    c1[b] = s1, c3[b] = s3;
-                }
-                const double g11 = c1[0], g13 = c1[1], g31 = c3[0], g33 = c3[1];
-                const double e11 = g11 + 0.5 * (g11 * g11 + g31 * g31);
-                const double e33 = g33 + 0.5 * (g13 * g13 + g33 * g33);
-                const double e13 = 0.5 * (g13 + g31 + g11 * g13 + g31 * g33);
-                const double s11 = vp.C11 * e11 + vp.C13 * e33, s33 = vp.C13 * e11 + vp.C33 * e33;
-                const double s13 = 2.0 * vp.C55 * e13;
-                const double p11 = (1.0 + g11) * s11 + g13 * s13, p13 = (1.0 + g11) * s13 + g13 * s33;
-                const double p31 = g31 * s11 + (1.0 + g33) * s13, p33 = g31 * s13 + (1.0 + g33) * s33;
-                // Y = (P [M^-1]_{rows 1,2} - 2c C) / rho (L2)
-                for (int b = 0; b < 5; ++b) {
-                    y[static_cast<std::size_t>(b) * n + p] =
-                        vp.inv_rho * (p11 * mi[0 * 5 + b] + p13 * mi[1 * 5 + b] - vp.two_c * c1[b]);
-                    y[static_cast<std::size_t>(5 + b) * n + p] =
-                        vp.inv_rho * (p31 * mi[0 * 5 + b] + p33 * mi[1 * 5 + b] - vp.two_c * c3[b]);
-                }
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p];
+        double r10 = 0.0, r11 = 0.0, r12 = 0.0, r13 = 0.0, r14 = 0.0;
+        double r30 = 0.0, r31 = 0.0, r32 = 0.0, r33 = 0.0, r34 = 0.0;
+        #pragma GCC unroll 32
+        for (int o = 0; o < nx; ++o) {  // dz = 0: phi = (dx, 0, dx^2 / 2 l0, 0, 0)
+            const double du1 = U1[p + off[o]] - u1c, du3 = U3[p + off[o]] - u3c;
+            r10 += ph[0][o] * du1, r30 += ph[0][o] * du3;
+            r12 += ph[2][o] * du1, r32 += ph[2][o] * du3;
+        }
+        #pragma GCC unroll 32
+        for (int o = nx; o < nxz; ++o) {  // dx = 0: phi = (0, dz, 0, 0, dz^2 / 2 l0)
+            const double du1 = U1[p + off[o]] - u1c, du3 = U3[p + off[o]] - u3c;
+            r11 += ph[1][o] * du1, r31 += ph[1][o] * du3;
+            r14 += ph[4][o] * du1, r34 += ph[4][o] * du3;
+        }
+        #pragma GCC unroll 32
+        for (int o = nxz; o < nall; ++o) {
+            const double du1 = U1[p + off[o]] - u1c, du3 = U3[p + off[o]] - u3c;
+            r10 += ph[0][o] * du1, r30 += ph[0][o] * du3;
+            r11 += ph[1][o] * du1, r31 += ph[1][o] * du3;
+            r12 += ph[2][o] * du1, r32 += ph[2][o] * du3;
+            r13 += ph[3][o] * du1, r33 += ph[3][o] * du3;
+            r14 += ph[4][o] * du1, r34 += ph[4][o] * du3;
+        }
+        lsmps_y(vp, mi, r10, r11, r12, r13, r14, r30, r31, r32, r33, r34, Y, n, p);
+    }
+}
+
+// lq[m * kMax + o]: (w, dx, dz, q0, q1, q2) of offset o, q = (dx^2 / 2, dx dz, dz^2 / 2) / l0.
+template <int NX, int NZ, int ND>
+[[gnu::always_inline]] inline void lforce_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe,
+                                                const double* __restrict U1, const double* __restrict U3,
+                                                const double* __restrict Y, std::int64_t n, double* __restrict A1,
+                                                double* __restrict A3, const double* lq_, double c4) {
+    const int nx = NX > 0 ? NX : pl.nx;
+    const int nxz = NX > 0 ? NX + NZ : pl.nx + pl.nz;
+    const int nall = NX > 0 ? NX + NZ + ND : pl.nx + pl.nz + pl.nd;
+    std::int64_t off[Plan::kMax];
+    double w[Plan::kMax], lx[Plan::kMax], lz[Plan::kMax], q0[Plan::kMax], q1[Plan::kMax], q2[Plan::kMax];
+    for (int o = 0; o < nall; ++o) {
+        off[o] = pl.off[o], w[o] = lq_[o], lx[o] = lq_[Plan::kMax + o], lz[o] = lq_[2 * Plan::kMax + o];
+        q0[o] = lq_[3 * Plan::kMax + o], q1[o] = lq_[4 * Plan::kMax + o], q2[o] = lq_[5 * Plan::kMax + o];
+    }
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p];
+        const double a10 = Y[p], a11 = Y[n + p], a12 = Y[2 * n + p], a13 = Y[3 * n + p], a14 = Y[4 * n + p];
+        const double a30 = Y[5 * n + p], a31 = Y[6 * n + p], a32 = Y[7 * n + p], a33 = Y[8 * n + p],
+                     a34 = Y[9 * n + p];
+        double f1 = 0.0, f3 = 0.0;
+        #pragma GCC unroll 32
+        for (int o = 0; o < nx; ++o) {  // dz = 0: lz = q1 = q2 = 0
+            const std::int64_t j = p + off[o];
+            f1 += w[o] * ((a10 + Y[j]) * lx[o] + (a12 - Y[2 * n + j]) * q0[o] + c4 * (U1[j] - u1c));
+            f3 += w[o] * ((a30 + Y[5 * n + j]) * lx[o] + (a32 - Y[7 * n + j]) * q0[o] + c4 * (U3[j] - u3c));
+        }
+        #pragma GCC unroll 32
+        for (int o = nx; o < nxz; ++o) {  // dx = 0: lx = q0 = q1 = 0
+            const std::int64_t j = p + off[o];
+            f1 += w[o] * ((a11 + Y[n + j]) * lz[o] + (a14 - Y[4 * n + j]) * q2[o] + c4 * (U1[j] - u1c));
+            f3 += w[o] * ((a31 + Y[6 * n + j]) * lz[o] + (a34 - Y[9 * n + j]) * q2[o] + c4 * (U3[j] - u3c));
+        }
+        #pragma GCC unroll 32
+        for (int o = nxz; o < nall; ++o) {
+            const std::int64_t j = p + off[o];
+            f1 += w[o] * ((a10 + Y[j]) * lx[o] + (a11 + Y[n + j]) * lz[o] + (a12 - Y[2 * n + j]) * q0[o] +
+                          (a13 - Y[3 * n + j]) * q1[o] + (a14 - Y[4 * n + j]) * q2[o] + c4 * (U1[j] - u1c));
+            f3 += w[o] * ((a30 + Y[5 * n + j]) * lx[o] + (a31 + Y[6 * n + j]) * lz[o] + (a32 - Y[7 * n + j]) * q0[o] +
+                          (a33 - Y[8 * n + j]) * q1[o] + (a34 - Y[9 * n + j]) * q2[o] + c4 * (U3[j] - u3c));
+        }
+        A1[p] = f1;
+        A3[p] = f3;
+    }
+}
+
+WAVE_MPS_CLONES void lfit_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1, const double* U3,
+                              const double* MI, double* Y, std::int64_t n, const double* ph, VariationalParams vp) {
+    WAVE_MPS_DISPATCH(lfit_row, pl, pb, pe, U1, U3, MI, Y, n, ph, vp);
+}
+WAVE_MPS_CLONES void lforce_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
+                                const double* U3, const double* Y, std::int64_t n, double* A1, double* A3,
+                                const double* lq, double c4) {
+    WAVE_MPS_DISPATCH(lforce_row, pl, pb, pe, U1, U3, Y, n, A1, A3, lq, c4);
+}
+
+}  // namespace
+
+void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                       std::span<const double> u1, std::span<const double> u3, std::span<double> y) {
+    const std::int64_t n1 = st.n1, n = st.n1 * st.n3;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    const double il = 1.0 / lg.l0;
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    const std::int32_t* __restrict T = lg.type.data();
+    const double* MINV = lg.minv.data();
+    double* __restrict Y = y.data();
+    // W phi(r0) (L1)
+    double ph[5 * Plan::kMax];
+    for (int o = 0; o < nall; ++o) {
+        const double wl = pl.wl[o], dx = pl.dx[o], dz = pl.dz[o];
+        const double f[5] = {wl * dx, wl * dz, wl * 0.5 * dx * dx * il, wl * dx * dz * il, wl * 0.5 * dz * dz * il};
+        for (int m = 0; m < 5; ++m) ph[m * Plan::kMax + o] = f[m];
+    }
+    const VariationalParams v = vp;
+    auto particle = [&](std::int64_t i, std::int64_t k) {
+        const std::int64_t p = k * n1 + i;
+        double r1[5] = {0.0, 0.0, 0.0, 0.0, 0.0}, r3[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+        for (int o = 0; o < nall; ++o) {
+            if (!exists(st, pl, o, i, k)) continue;
+            const double du1 = U1[p + pl.off[o]] - U1[p], du3 = U3[p + pl.off[o]] - U3[p];
+            for (int m = 0; m < 5; ++m) {
+                const double fm = ph[m * Plan::kMax + o];
+                if (fm == 0.0) continue;
+                r1[m] += fm * du1, r3[m] += fm * du3;
             }
         }
-    }
+        lsmps_y(v, MINV + 25 * static_cast<std::size_t>(T[p]), r1[0], r1[1], r1[2], r1[3], r1[4], r3[0], r3[1],
+                r3[2], r3[3], r3[4], Y, n, p);
+    };
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+        const std::int64_t row = k * n1;
+        bool uniform = full;
+        for (std::int64_t i = ib; uniform && i < ie; ++i) uniform = T[row + i] == T[row + ib];
+        if (!uniform) {
+            for (std::int64_t i = ib; i < ie; ++i) particle(i, k);
+            return;
+        }
+        lfit_row(pl, row + ib, row + ie, U1, U3, MINV + 25 * static_cast<std::size_t>(T[row + ib]), Y, n, ph, v);
+    });
 }
 
 void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
                          std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
                          std::span<double> a1, std::span<double> a3) {
-    const std::int64_t n1 = st.n1, n3 = st.n3, n = n1 * n3;
+    const std::int64_t n1 = st.n1, n = st.n1 * st.n3;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
     const double c4 = 2.0 * vp.two_c * vp.inv_rho, il = 1.0 / lg.l0;
-#pragma omp parallel for schedule(static)
-    for (std::int64_t k = 0; k < n3; ++k) {
-        double* __restrict f1 = a1.data() + k * n1;
-        double* __restrict f3 = a3.data() + k * n1;
-        std::fill(f1, f1 + n1, 0.0);
-        std::fill(f3, f3 + n1, 0.0);
-        const std::int64_t row = k * n1;
-        const double* __restrict u1i = u1.data() + row;
-        const double* __restrict u3i = u3.data() + row;
-        for (const Offset& o : st.offsets) {
-            const std::int64_t kk = k + o.dk;
-            if (kk < 0 || kk >= n3) continue;
-            std::int64_t lo = 0, hi = 0;
-            column_range(n1, o.di, lo, hi);
-            const std::int64_t off = kk * n1 + o.di;
-            const double* __restrict u1j = u1.data() + off;
-            const double* __restrict u3j = u3.data() + off;
-            const double w = o.wl, lx = o.dx, lz = o.dz, q0 = 0.5 * o.dx * o.dx * il, q1 = o.dx * o.dz * il,
-                         q2 = 0.5 * o.dz * o.dz * il;
-            // Y component b of a = 1 (rows 0-4) and a = 3 (rows 5-9), at i (own row) and j.
-            auto yi = [&](int r) { return y.data() + static_cast<std::size_t>(r) * n + row; };
-            auto yj = [&](int r) { return y.data() + static_cast<std::size_t>(r) * n + off; };
-            const double *__restrict a10 = yi(0), *__restrict a11 = yi(1), *__restrict a12 = yi(2),
-                         *__restrict a13 = yi(3), *__restrict a14 = yi(4);
-            const double *__restrict a30 = yi(5), *__restrict a31 = yi(6), *__restrict a32 = yi(7),
-                         *__restrict a33 = yi(8), *__restrict a34 = yi(9);
-            const double *__restrict b10 = yj(0), *__restrict b11 = yj(1), *__restrict b12 = yj(2),
-                         *__restrict b13 = yj(3), *__restrict b14 = yj(4);
-            const double *__restrict b30 = yj(5), *__restrict b31 = yj(6), *__restrict b32 = yj(7),
-                         *__restrict b33 = yj(8), *__restrict b34 = yj(9);
-#pragma omp simd
-            for (std::int64_t i = lo; i < hi; ++i) {
-                f1[i] += w * ((a10[i] + b10[i]) * lx + (a11[i] + b11[i]) * lz + (a12[i] - b12[i]) * q0 +
-                              (a13[i] - b13[i]) * q1 + (a14[i] - b14[i]) * q2 + c4 * (u1j[i] - u1i[i]));
-                f3[i] += w * ((a30[i] + b30[i]) * lx + (a31[i] + b31[i]) * lz + (a32[i] - b32[i]) * q0 +
-                              (a33[i] - b33[i]) * q1 + (a34[i] - b34[i]) * q2 + c4 * (u3j[i] - u3i[i]));
-            }
-        }
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    const double* __restrict Y = y.data();
+    double* __restrict A1 = a1.data();
+    double* __restrict A3 = a3.data();
+    double lq[6 * Plan::kMax];
+    for (int o = 0; o < nall; ++o) {
+        const double dx = pl.dx[o], dz = pl.dz[o];
+        lq[o] = pl.wl[o], lq[Plan::kMax + o] = dx, lq[2 * Plan::kMax + o] = dz;
+        lq[3 * Plan::kMax + o] = 0.5 * dx * dx * il, lq[4 * Plan::kMax + o] = dx * dz * il;
+        lq[5 * Plan::kMax + o] = 0.5 * dz * dz * il;
     }
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, bool full) {
+        const std::int64_t row = k * n1;
+        if (!full) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double f1 = 0.0, f3 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
+                    const double w = lq[o], lx = lq[Plan::kMax + o], lz = lq[2 * Plan::kMax + o];
+                    const double q0 = lq[3 * Plan::kMax + o], q1 = lq[4 * Plan::kMax + o], q2 = lq[5 * Plan::kMax + o];
+                    auto Yb = [&](int r, std::int64_t q) { return Y[r * n + q]; };
+                    f1 += w * ((Yb(0, p) + Yb(0, j)) * lx + (Yb(1, p) + Yb(1, j)) * lz + (Yb(2, p) - Yb(2, j)) * q0 +
+                               (Yb(3, p) - Yb(3, j)) * q1 + (Yb(4, p) - Yb(4, j)) * q2 + c4 * (U1[j] - U1[p]));
+                    f3 += w * ((Yb(5, p) + Yb(5, j)) * lx + (Yb(6, p) + Yb(6, j)) * lz + (Yb(7, p) - Yb(7, j)) * q0 +
+                               (Yb(8, p) - Yb(8, j)) * q1 + (Yb(9, p) - Yb(9, j)) * q2 + c4 * (U3[j] - U3[p]));
+                }
+                A1[p] = f1;
+                A3[p] = f3;
+            }
+            return;
+        }
+        lforce_row(pl, row + ib, row + ie, U1, U3, Y, n, A1, A3, lq, c4);
+    });
 }
 
 UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<const double> a3,

@@ -1,7 +1,5 @@
 #include "mps/model.hpp"
 
-#include <omp.h>
-
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
@@ -273,7 +271,6 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
                 throw BadInput("mps.re_over_l0: a particle's second-order least-squares matrix is singular (lsmps "
                                "needs re >= 2 l0 with faces at least 3 particles apart)");
             ly_.assign(static_cast<std::size_t>(10 * n), 0.0);
-            lscratch_.assign(static_cast<std::size_t>(omp_get_max_threads()) * 10 * s.n1, 0.0);
         }
         y11_.assign(n, 0.0), y13_.assign(n, 0.0), y31_.assign(n, 0.0), y33_.assign(n, 0.0);
     }
@@ -303,7 +300,7 @@ void Operator::acceleration(std::span<const double> u1, std::span<const double> 
                             std::span<double> a3) {
     const RotationView rv{cm1_, sn_};
     if (s_.variant == Variant::lsmps) {
-        lsmps_fit_stencil(st_, vp_, lg_, u1, u3, ly_, lscratch_);
+        lsmps_fit_stencil(st_, vp_, lg_, u1, u3, ly_);
         lsmps_force_stencil(st_, vp_, lg_, u1, u3, ly_, a1, a3);
         return;
     }

@@ -173,8 +173,14 @@ struct LsmpsGeometry {
     double l0 = 0.0;
 };
 void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
-                       std::span<const double> u1, std::span<const double> u3, std::span<double> y,
-                       std::span<double> scratch);  // y: 10 arrays of n (Y_ab, a = 1, 3; b = 1..5)
+                       std::span<const double> u1, std::span<const double> u3,
+                       std::span<double> y);  // y: 10 arrays of n (Y_ab, a = 1, 3; b = 1..5)
+// The former form with per-thread row accumulators, which the pass no longer needs (ignored).
+inline void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                              std::span<const double> u1, std::span<const double> u3, std::span<double> y,
+                              std::span<double> /*scratch*/) {
+    lsmps_fit_stencil(st, vp, lg, u1, u3, y);
+}
 void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
                          std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
                          std::span<double> a1, std::span<double> a3);

@@ -106,7 +106,7 @@ private:
     std::vector<double> cm1_, sn_, p1_, p3_;
     std::vector<double> y11_, y13_, y31_, y33_;  // variational variants: Y / rho (V5)
     LsmpsGeometry lg_;                          // lsmps: M^-1 per neighbourhood type (L1)
-    std::vector<double> ly_, lscratch_;         // lsmps: Y (10 n), fit accumulators
+    std::vector<double> ly_;                    // lsmps: Y (10 n)
 };
 
 // Bytes the model needs per particle (for the memory estimate before setup).
