@@ -146,8 +146,9 @@ def whole_runs(threads_list=(1, 2)) -> dict:
 
 
 # Benchmarks whose kernels are compiled for the baseline, AVX2 + FMA and AVX-512 and picked by the
-# CPU at run time (GCC target_clones): the MPS seed's stencil passes (mps/src/kernels.cpp).
-MULTIVERSIONED = {"bm_step/list:0/variant:0"}
+# CPU at run time (GCC target_clones): the MPS stencil passes of the seed and of the variants
+# (mps/src/kernels.cpp); the list path's are baseline code.
+MULTIVERSIONED = {f"bm_step/list:0/variant:{v}" for v in range(4)}
 
 # SPECFEM2D's throughput on this kind of machine (issue 8): ~35 M GLL points per second per core.
 SPECFEM2D_POINTS_PER_S_PER_CORE = 35e6

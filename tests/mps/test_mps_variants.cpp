@@ -116,8 +116,7 @@ TEST(MpsVariants, GradientExactForLinearFieldsEverywhere) {
         }
         VariationalParams vp;
         vp.inv_rho = 1.0, vp.two_c = -1.0;
-        std::vector<double> scratch(static_cast<std::size_t>(omp_get_max_threads()) * 4 * 20);
-        variational_gradient_stencil(op.stencil(), vp, op.geometry(), u1, u3, y11, y13, y31, y33, scratch);
+        variational_gradient_stencil(op.stencil(), vp, op.geometry(), u1, u3, y11, y13, y31, y33);
         double worst = 0.0;
         for (std::size_t p = 0; p < n; ++p)
             worst = std::max({worst, std::abs(y11[p] - g11), std::abs(y13[p] - g13), std::abs(y31[p] - g31),
@@ -314,8 +313,7 @@ TEST(MpsVariants, LsmpsFitExactForQuadraticsEverywhere) {
     }
     VariationalParams vp;
     vp.inv_rho = 1.0, vp.two_c = -1.0;
-    std::vector<double> scratch(static_cast<std::size_t>(omp_get_max_threads()) * 10 * 19);
-    lsmps_fit_stencil(op.stencil(), vp, op.lsmps_geometry(), u1, u3, y, scratch);
+    lsmps_fit_stencil(op.stencil(), vp, op.lsmps_geometry(), u1, u3, y);
     double worst = 0.0;
     for (std::size_t p = 0; p < n; ++p) {
         const double X = op.x1()[p] / L, Z = op.x3()[p] / L;

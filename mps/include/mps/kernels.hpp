@@ -136,10 +136,11 @@ struct VariationalParams {
 };
 
 // Pass 1 of a variational variant: G_i (V1), then Y_i / rho (V2, V5) into y11, y13, y31, y33.
+// Both passes sum each particle's pairs in registers, like the seed's (mps/src/kernels.cpp).
 void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
                                   std::span<const double> u1, std::span<const double> u3,
                                   std::span<double> y11, std::span<double> y13, std::span<double> y31,
-                                  std::span<double> y33, std::span<double> scratch);
+                                  std::span<double> y33);
 // Pass 2: a_k = sum_j [ (W_kj Y_k + W_jk Y_j) r0_kj + 2c (W_kj + W_jk)(u_j - u_k) ] / rho (V5).
 void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
                                std::span<const double> u1, std::span<const double> u3,
@@ -165,8 +166,8 @@ struct LsmpsGeometry {
     double l0 = 0.0;
 };
 void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
-                       std::span<const double> u1, std::span<const double> u3, std::span<double> y,
-                       std::span<double> scratch);  // y: 10 arrays of n (Y_ab, a = 1, 3; b = 1..5)
+                       std::span<const double> u1, std::span<const double> u3,
+                       std::span<double> y);  // y: 10 arrays of n (Y_ab, a = 1, 3; b = 1..5)
 void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
                          std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
                          std::span<double> a1, std::span<double> a3);
