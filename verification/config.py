@@ -41,6 +41,11 @@ CROSSCHECK_REFINEMENT = 2  # finest cross-check level = scene EFIT spacing / thi
 # 0.5 mm cells and patch edges at 47.5 / 52.5 mm, 5/3 does).
 COARSE_FACTORS = (2.0, 5.0 / 3.0, 1.5, 4.0 / 3.0)
 FEM_RANKS = 2
+# Levels raised past the default three (issue 6: the uncertainty at A exceeded 0.5 %), by scene
+# name and method, coarsest first (m). Steel's cross-check is EFIT at its scene spacing, half and
+# a quarter of it: on the seed's patch EFIT converges at first order from below, and its default
+# levels (0.1 / 0.05 / 0.025 mm) are pre-asymptotic.
+RAISED_LEVELS = {("steel_plate", "efit"): (5e-5, 2.5e-5, 1.25e-5)}
 
 
 def scene_table(scene_file: str) -> dict:
@@ -74,6 +79,7 @@ def level_specs(scene_file: str, method: str) -> list[RunSpec]:
     coarse = next((float(f"{f * h:.12g}") for f in COARSE_FACTORS if _tiles(table, f * h)), None)
     # No coarser level tiles the scene (a coarse CI scene): refine once more instead.
     levels = (coarse, h, fine) if coarse is not None else (h, fine, fine / 2)
+    levels = RAISED_LEVELS.get((table.get("name"), method), levels)
     ranks = FEM_RANKS if method == "fem" else 1
     spacing = lambda x: None if x == h else x  # noqa: E731 (the scene's own: one cache entry)
     return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks) for x in levels]

@@ -39,3 +39,14 @@ def test_non_converging_levels_fall_back_to_the_finest():
     ref, info = richardson(runs, 10e-6)
     assert not info.extrapolated and info.order is None and ref is runs[-1]
     assert solve_order((2.0, 1.0, 0.5), 1.0, 2.0) is None
+
+
+# Harness unit: the levels the report runs (config.level_specs), coarsest first.
+def test_level_specs_default_and_raised():
+    from verification import config
+    fem = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "fem")]
+    assert fem[1] is None and fem[0] == pytest.approx(5e-4 * 5 / 3) and fem[2] == pytest.approx(2.5e-4)
+    efit = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "efit")]
+    assert efit == [None, 2.5e-5, 1.25e-5]  # raised: the scene's 0.05 mm, half and a quarter
+    cfrp = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "efit")]
+    assert cfrp[0] == pytest.approx(1e-4) and cfrp[1] is None and cfrp[2] == pytest.approx(2.5e-5)
