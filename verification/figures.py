@@ -113,12 +113,18 @@ def difference_figure(runs: dict[str, RunResults], reference: str, path: Path, t
 
 
 def speed_error_figure(points: list[dict], path: Path, title: str) -> Path:
-    """Wall time against rel-L2 at A for every run in the cache, log-log, one colour a method."""
+    """Wall time against rel-L2 at A for every run in the cache, log-log, one colour a method and
+    one marker and line style a series of it (e.g. the MPS variants)."""
     fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    styles = [("o", "-"), ("s", "--"), ("^", "-."), ("D", ":"), ("v", (0, (5, 1)))]
+    seen: dict[str, int] = {}
     for method in sorted({p["method"] for p in points}):
-        pts = sorted((p for p in points if p["method"] == method), key=lambda p: p["wall_time_s"])
-        ax.loglog([p["rel_l2"] for p in pts], [p["wall_time_s"] for p in pts], "o-",
-                  color=COLOURS.get(method.split(":")[0]), label=method)
+        base = method.split(":")[0]
+        marker, line = styles[seen.get(base, 0) % len(styles)]
+        seen[base] = seen.get(base, 0) + 1
+        pts = sorted((p for p in points if p["method"] == method), key=lambda p: -p["spacing"])
+        ax.loglog([p["rel_l2"] for p in pts], [p["wall_time_s"] for p in pts], marker=marker, ls=line,
+                  color=COLOURS.get(base), label=method)
         for p in pts:
             ax.annotate(p["label"], (p["rel_l2"], p["wall_time_s"]), fontsize=7,
                         textcoords="offset points", xytext=(3, 3))
@@ -127,7 +133,7 @@ def speed_error_figure(points: list[dict], path: Path, title: str) -> Path:
     ax.set_xlabel("rel-L2 error at A (vector u)")
     ax.set_ylabel("wall time (s)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend()
+    ax.legend(fontsize=8)
     ax.set_title(title)
     return _save(fig, path)
 

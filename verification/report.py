@@ -96,7 +96,19 @@ def speed_error_points(scene_name: str, ref: RunResults, end: float) -> list[dic
                        "wall_time_s": float(r.attrs["wall_time_s"]), "n_steps": int(r.attrs["n_steps"]),
                        "n_unknowns": int(r.attrs["n_unknowns"]), "threads": r.attrs.get("threads"),
                        "label": f"{r.attrs['spacing'] * 1e3:.3g}mm"})
-    return points
+    return fastest_per_spacing(points)
+
+
+def fastest_per_spacing(points: list[dict]) -> list[dict]:
+    """One point per series and spacing: the fastest of the runs the cache holds for it (the same
+    computation made twice, e.g. by a convergence study and the report's levels with the spacing
+    spelled differently, or once on a loaded machine)."""
+    best: dict = {}
+    for p in points:
+        key = (p["method"], float(f"{p['spacing']:.9g}"))
+        if key not in best or p["wall_time_s"] < best[key]["wall_time_s"]:
+            best[key] = p
+    return list(best.values())
 
 
 def time_to_error(points: list[dict], targets=TARGETS) -> dict:

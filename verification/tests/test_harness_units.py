@@ -60,3 +60,14 @@ def test_time_to_error_interpolates_and_limits_extrapolation():
     assert t["0.01"]["how"].startswith("extrapolated") and np.isclose(t["0.01"]["wall_time_s"], 64.0)
     assert t["0.003"]["wall_time_s"] is None and t["0.003"]["how"] == "not reached"  # > 3x below
     assert t["0.1"]["how"].startswith("at most") and t["0.1"]["wall_time_s"] == 1.0
+
+
+# Harness unit: the speed-against-error series keep one point per spacing, the fastest run.
+def test_speed_points_keep_the_fastest_run_per_spacing():
+    from verification import report
+    pts = [{"method": "fem", "spacing": 0.0008333333333333334, "wall_time_s": 34.2, "rel_l2": 0.051},
+           {"method": "fem", "spacing": 0.000833333333333, "wall_time_s": 3.5, "rel_l2": 0.051},
+           {"method": "fem", "spacing": 0.0005, "wall_time_s": 17.9, "rel_l2": 0.024},
+           {"method": "efit", "spacing": 0.0005, "wall_time_s": 99.0, "rel_l2": 0.3}]
+    out = report.fastest_per_spacing(pts)
+    assert sorted((p["method"], p["wall_time_s"]) for p in out) == [("efit", 99.0), ("fem", 3.5), ("fem", 17.9)]
