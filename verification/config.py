@@ -6,6 +6,7 @@ combined by Richardson extrapolation of the two finest with the order observed o
 (verification/reference.py). The independent cross-check is EFIT treated the same way: twice the
 scene's spacing, the scene's, and half of it. Their difference is the reference's own uncertainty,
 reported beside every error, together with the finest runs' differences from the extrapolations.
+Scenes in RAISED_LEVELS use finer levels instead (steel: the scene's spacing, half and a quarter).
 
 FEM runs use 2 MPI ranks (the solver scales with ranks, not threads; one rank and two give the same
 histories to 1e-14), so every method uses the machine's two cores.
@@ -42,10 +43,12 @@ CROSSCHECK_REFINEMENT = 2  # finest cross-check level = scene EFIT spacing / thi
 COARSE_FACTORS = (2.0, 5.0 / 3.0, 1.5, 4.0 / 3.0)
 FEM_RANKS = 2
 # Levels raised past the default three (issue 6: the uncertainty at A exceeded 0.5 %), by scene
-# name and method, coarsest first (m). Steel's cross-check is EFIT at its scene spacing, half and
-# a quarter of it: on the seed's patch EFIT converges at first order from below, and its default
-# levels (0.1 / 0.05 / 0.025 mm) are pre-asymptotic.
-RAISED_LEVELS = {("steel_plate", "efit"): (5e-5, 2.5e-5, 1.25e-5)}
+# name and method, coarsest first (m): on steel, each method at its scene spacing, half and a
+# quarter of it. On the seed's patch both converge at first order from opposite sides, and the
+# default levels are pre-asymptotic; the uncertainty at A fell 2.19 -> 1.16 % (EFIT raised) ->
+# 0.80 % (both raised).
+RAISED_LEVELS = {("steel_plate", "efit"): (5e-5, 2.5e-5, 1.25e-5),
+                 ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4)}
 
 
 def scene_table(scene_file: str) -> dict:

@@ -45,7 +45,9 @@ def test_non_converging_levels_fall_back_to_the_finest():
 def test_level_specs_default_and_raised():
     from verification import config
     fem = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "fem")]
-    assert fem[1] is None and fem[0] == pytest.approx(5e-4 * 5 / 3) and fem[2] == pytest.approx(2.5e-4)
+    assert fem == [None, 2.5e-4, 1.25e-4]  # raised: the scene's 0.5 mm, half and a quarter
+    cfem = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "fem")]
+    assert cfem[1] is None and cfem[0] == pytest.approx(5e-4 * 5 / 3) and cfem[2] == pytest.approx(2.5e-4)
     efit = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "efit")]
     assert efit == [None, 2.5e-5, 1.25e-5]  # raised: the scene's 0.05 mm, half and a quarter
     cfrp = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "efit")]
