@@ -244,7 +244,7 @@ template <int NX, int NZ, int ND>
 // and picked at run time by the CPU (GCC function multi-versioning): the build stays portable
 // (x86-64 baseline, SSE2) and an AVX2/FMA or AVX-512 machine runs its wider vectors. FMA
 // contraction makes the last bits differ between CPUs (the regression tier's 1e-3 is far above).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(WAVE_NATIVE_BUILD)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define WAVE_MPS_CLONES __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
 #else
 #define WAVE_MPS_CLONES

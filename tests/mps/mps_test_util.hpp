@@ -7,9 +7,14 @@
 #include <span>
 #include <vector>
 
+#include <cstdio>
+#include <string>
+
+#include <gtest/gtest.h>
 #include <omp.h>
 
 #include "mps/model.hpp"
+#include "mps/solver.hpp"
 
 namespace wave::mps::testing {
 
@@ -72,6 +77,24 @@ inline ObservedBlowUp observed_blow_up(Operator& op, double predicted) {
     }
     out.dt = 0.5 * (lo + hi);
     return out;
+}
+
+// The stable-dt power iteration against the observed blow-up on the lattice of `s`: the bracket
+// holds and the observed limit is within 2 % of the predicted one (the seed's and the variants'
+// PowerIterationMatchesObservedBlowUp).
+inline void expect_predicted_limit_observed(const ModelSettings& s, const std::string& label) {
+    const StableDtResult pred = stable_dt(s, 0);
+    Operator op(s);
+    const ObservedBlowUp blow = observed_blow_up(op, pred.dt.dt_limit);
+    ASSERT_TRUE(blow.bracketed) << "no blow-up between 0.9 and 1.1 x the predicted limit";
+    const double observed = blow.dt;
+    const double cP = std::sqrt(s.material.C11 / s.material.rho);
+    std::printf("[ info ] %s, %lldx%lld steel lattice: predicted dt_limit %.5f l0/c_P (%d iterations), "
+                "observed blow-up at %.5f l0/c_P: ratio %.4f\n",
+                label.c_str(), static_cast<long long>(s.n1), static_cast<long long>(s.n3),
+                pred.dt.dt_limit * cP / s.l0, pred.dt.iterations, observed * cP / s.l0,
+                observed / pred.dt.dt_limit);
+    EXPECT_NEAR(observed / pred.dt.dt_limit, 1.0, 0.02);
 }
 
 }  // namespace wave::mps::testing

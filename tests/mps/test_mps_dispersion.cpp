@@ -162,18 +162,6 @@ TEST(MpsDispersion, LinearisedSpectrum) {
 // LinearisedSpectrum grows by less than e^1 in 400 steps) lies within 2 % of 2 / omega_max.
 TEST(MpsDispersion, PowerIterationMatchesObservedBlowUp) {
     one_thread();
-    for (Rotation rot : {Rotation::polar, Rotation::bond}) {
-        ModelSettings s = lattice(30, 18, NeighbourPath::stencil, rot);
-        const StableDtResult pred = stable_dt(s, 0);
-        Operator op(s);
-        const ObservedBlowUp blow = observed_blow_up(op, pred.dt.dt_limit);
-        ASSERT_TRUE(blow.bracketed) << "no blow-up between 0.9 and 1.1 x the predicted limit";
-        const double observed = blow.dt;
-        const double cP = std::sqrt(s.material.C11 / s.material.rho);
-        std::printf("[ info ] %s, 30x18 steel lattice: predicted dt_limit %.5f l0/c_P (%d iterations), "
-                    "observed blow-up at %.5f l0/c_P: ratio %.4f\n",
-                    to_string(rot), pred.dt.dt_limit * cP / s.l0, pred.dt.iterations, observed * cP / s.l0,
-                    observed / pred.dt.dt_limit);
-        EXPECT_NEAR(observed / pred.dt.dt_limit, 1.0, 0.02);
-    }
+    for (Rotation rot : {Rotation::polar, Rotation::bond})
+        expect_predicted_limit_observed(lattice(30, 18, NeighbourPath::stencil, rot), to_string(rot));
 }

@@ -269,18 +269,7 @@ TEST(MpsVariants, LinearisedOperatorSymmetricPositive) {
 // (as test_mps_dispersion's PowerIterationMatchesObservedBlowUp for the seed).
 TEST(MpsVariants, PowerIterationMatchesObservedBlowUp) {
     one_thread();
-    for (Variant v : kVariants) {
-        ModelSettings s = variant_lattice(v, 30, 18);
-        const StableDtResult pred = stable_dt(s, 0);
-        Operator op(s);
-        const ObservedBlowUp blow = observed_blow_up(op, pred.dt.dt_limit);
-        ASSERT_TRUE(blow.bracketed) << "no blow-up between 0.9 and 1.1 x the predicted limit";
-        const double observed = blow.dt;
-        const double cP = std::sqrt(s.material.C11 / s.material.rho);
-        std::printf("[ info ] %s, 30x18 steel lattice: predicted dt_limit %.5f l0/c_P, observed %.5f: ratio %.4f\n",
-                    to_string(v), pred.dt.dt_limit * cP / s.l0, observed * cP / s.l0, observed / pred.dt.dt_limit);
-        EXPECT_NEAR(observed / pred.dt.dt_limit, 1.0, 0.02);
-    }
+    for (Variant v : kVariants) expect_predicted_limit_observed(variant_lattice(v, 30, 18), to_string(v));
 }
 
 // The seed stays the default and its kernels untouched: a variant-free settings object is the
