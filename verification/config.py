@@ -4,8 +4,9 @@ The reference for a scene is built from the finest FEM runs (formulation.md §5,
 at the scene's degree at three cell sizes -- a coarser one, the scene's, and half the scene's --
 combined by Richardson extrapolation of the two finest with the order observed over the three
 (verification/reference.py). The independent cross-check is EFIT treated the same way: twice the
-scene's spacing, the scene's, and half of it. Their difference is the reference's own uncertainty,
-reported beside every error, together with the finest runs' differences from the extrapolations.
+scene's spacing, the scene's, and half of it, at the stability limit (CROSSCHECK_COURANT). Their
+difference is the reference's own uncertainty, reported beside every error, together with the
+finest runs' differences from the extrapolations.
 Scenes in RAISED_LEVELS use finer levels instead (steel: the scene's spacing, half and a quarter).
 
 FEM runs use 2 MPI ranks (the solver scales with ranks, not threads; one rank and two give the same
@@ -49,6 +50,16 @@ FEM_RANKS = 2
 # 0.80 % (both raised).
 RAISED_LEVELS = {("steel_plate", "efit"): (5e-5, 2.5e-5, 1.25e-5),
                  ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4)}
+# The EFIT cross-check runs at the stability limit (time.courant = 1, i.e. dt = 0.99 of the limit
+# the power iteration finds), whatever the scene says: the staggered grid's temporal dispersion
+# (phase too fast) offsets its spatial dispersion (too slow), most at the largest stable step,
+# and the step count halves. Measured on steel_plate at 0.025 mm: rel-L2 at A against the FEM
+# reference 1.88 % at courant 0.5, 1.34 % at 1.0. Report scenes only: on the coarse CI scenes
+# (0.5 mm) a step at the limit is 1/9 of the source pulse, and the shared blow-up monitor, which
+# samples the energy every 10 steps (output.energy_interval), then sees the pulse's energy only
+# at t ~ 0 and stops the run as blown up at step 10 (a false alarm: with energy_interval = 1
+# it runs to the end).
+CROSSCHECK_COURANT = {"steel_plate": 1.0, "cfrp_plate": 1.0}
 
 
 def scene_table(scene_file: str) -> dict:
@@ -84,8 +95,9 @@ def level_specs(scene_file: str, method: str) -> list[RunSpec]:
     levels = (coarse, h, fine) if coarse is not None else (h, fine, fine / 2)
     levels = RAISED_LEVELS.get((table.get("name"), method), levels)
     ranks = FEM_RANKS if method == "fem" else 1
+    courant = CROSSCHECK_COURANT.get(table.get("name")) if method == "efit" else None
     spacing = lambda x: None if x == h else x  # noqa: E731 (the scene's own: one cache entry)
-    return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks) for x in levels]
+    return [RunSpec(method, scene_file, spacing=spacing(x), courant=courant, ranks=ranks) for x in levels]
 
 
 def reference_spec(scene_file: str) -> RunSpec:

@@ -156,3 +156,43 @@ def convergence_figure(rows: list[dict], order: float | None, path: Path, title:
     ax.legend(fontsize=8)
     ax.set_title(title)
     return _save(fig, path)
+
+
+def reference_diagnostics_figure(diag: dict, path: Path, title: str) -> Path:
+    """Left: the signal's and the cross-check-minus-reference share of ||u|| per frequency band.
+    Right: each level's norm relative to the mean of the two methods' extrapolated limits."""
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 3.8))
+    bands = diag["bands"]
+    labels = [f"{b['f_lo_hz'] / 1e6:g}–{b['f_hi_hz'] / 1e6:g}" if b["f_hi_hz"] else f"> {b['f_lo_hz'] / 1e6:g}"
+              for b in bands]
+    x = np.arange(len(bands))
+    ax1.bar(x - 0.2, [b["signal"] for b in bands], 0.4, label="reference (share of its norm)", color="0.6")
+    ax1.bar(x + 0.2, [b["difference"] for b in bands], 0.4, label="cross-check − reference",
+            color=COLOURS["crosscheck"])
+    ax1.set_yscale("log")
+    ax1.set_xticks(x, labels)
+    ax1.set_xlabel("frequency band (MHz)")
+    ax1.set_ylabel("share of ||u|| (Parseval)")
+    ax1.set_title(f"at {diag['receiver']}, by frequency")
+    ax1.grid(alpha=0.3, axis="y")
+    ax1.legend(fontsize=8)
+    limits = [m["limits"]["norm"]["limit"] for m in diag["methods"].values() if m["limits"]["norm"]["limit"]]
+    if limits:
+        centre = float(np.mean(limits))
+        for method, m in diag["methods"].items():
+            h = [r["spacing"] * 1e3 for r in m["levels"]]
+            ax2.plot(h, [r["norm"] / centre - 1 for r in m["levels"]], "o-", color=COLOURS.get(method),
+                     label=f"{method} (order {m['limits']['norm']['order']:.2f})"
+                     if m["limits"]["norm"]["order"] else method)
+            lim = m["limits"]["norm"]["limit"]
+            if lim:
+                ax2.axhline(lim / centre - 1, color=COLOURS.get(method), ls=":", lw=1)
+        ax2.axhline(0, color="black", lw=0.6)
+        ax2.set_xscale("log")
+        ax2.set_xlabel("spacing (mm)")
+        ax2.set_ylabel("||u|| / limit − 1")
+        ax2.set_title(f"norm of the history at {diag['receiver']} (dotted: each method's limit)")
+        ax2.grid(alpha=0.3)
+        ax2.legend(fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, path)

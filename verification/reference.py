@@ -110,3 +110,126 @@ def scene_reference(scene_file: str, end: float, run_spec, method: str = "fem"):
     through `run_spec` (a callable RunSpec -> RunResults, e.g. the cached runner) extrapolated."""
     from verification import config
     return richardson([run_spec(s) for s in config.level_specs(scene_file, method)], end)
+
+
+# --- Where the reference's uncertainty lies (report diagnostics) --------------------------------
+#
+# The per-sample Richardson above assumes one power law for the whole history. On the seed's
+# steel plate the successive level differences of either method are far from parallel (the
+# cosine between them is ~0.5), so its extrapolation is no sharper than the finest run. Two views
+# that do not need that assumption:
+#
+# * band_split: the difference of two histories split over frequency bands (Parseval, so the
+#   squares of the bands add up to rel_l2²), beside the signal's own share of each band;
+# * level_scalars / scalar_limit: scalar measures of each level (the history's norm over the whole
+#   window and over the direct arrival, the direct arrival's energy centroid in time), each
+#   extrapolated with its own observed order. If the two methods' limits of these agree, the
+#   methods converge to the same amplitude and timing even where their waveforms still differ.
+
+BAND_EDGES_HZ = (0.0, 2e6, 4e6, 6e6, 10e6, math.inf)
+
+
+def _rfft_power(x: np.ndarray) -> np.ndarray:
+    """|X_k|² with the one-sided weights that make sum(power) = sum(x²) (Parseval)."""
+    n = x.shape[-1]
+    p = np.abs(np.fft.rfft(x)) ** 2
+    w = np.full(p.shape[-1], 2.0)
+    w[0] = 1.0
+    if n % 2 == 0:
+        w[-1] = 1.0
+    return p * w / n
+
+
+def band_split(a: Trace, b: Trace, end: float, edges=BAND_EDGES_HZ) -> list[dict]:
+    """||a - b|| per frequency band as a share of ||b|| (on (u1, u3), metrics.compare's time axis
+    and resampling), and the share of ||b|| itself in each band."""
+    from verification.metrics import common_axis, resample
+
+    t = common_axis(a, b, end)
+    (a1, a3), (b1, b3) = resample(a, t), resample(b, t)
+    f = np.fft.rfftfreq(len(t), t[1] - t[0])
+    pd = _rfft_power(a1 - b1) + _rfft_power(a3 - b3)
+    pb = _rfft_power(b1) + _rfft_power(b3)
+    total = pb.sum()
+    if total == 0:
+        raise ValueError("reference trace is identically zero")
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        w = (f >= lo) & (f < hi)
+        out.append({"f_lo_hz": lo, "f_hi_hz": hi if math.isfinite(hi) else None,
+                    "signal": float(np.sqrt(pb[w].sum() / total)),
+                    "difference": float(np.sqrt(pd[w].sum() / total))})
+    return out
+
+
+def direct_window_end(material, source_xy: tuple[float, float], receiver_xy: tuple[float, float]) -> float:
+    """Halfway between the qP and the qS arrival from the source centre to a receiver (group
+    velocities along the ray, from the Christoffel wave surfaces): the end of the direct-P window."""
+    from verification.christoffel import wave_surface
+
+    dx, dz = receiver_xy[0] - source_xy[0], receiver_xy[1] - source_xy[1]
+    dist, ang = math.hypot(dx, dz), math.atan2(dz, dx)
+    times = []
+    for mode in ("qP", "qS"):
+        v1, v3 = wave_surface(material, mode, 32768)
+        off = np.abs(np.angle(np.exp(1j * (np.arctan2(v3, v1) - ang))))
+        near = off <= off.min() + 2e-3  # the fastest branch near the ray (qS may fold)
+        times.append(dist / float(np.max(np.hypot(v1, v3)[near])))
+    return 0.5 * (times[0] + times[1])
+
+
+def level_scalars(run_: RunResults, receiver: str, end: float, t_direct: float) -> dict:
+    """Scalar measures of one run's history at one receiver, on a uniform axis at its own
+    smallest step (cubic spline; rectangle sums)."""
+    tr = run_.receivers[receiver]
+    dt = np.diff(tr.t)
+    if np.any(dt <= 0):
+        raise ValueError(f"{run_.path.name}: the time axis of receiver {receiver} is not increasing")
+    t = np.linspace(0.0, end, int(np.ceil(end / dt.min())) + 1)
+    u1, u3 = CubicSpline(tr.t, tr.u1)(t), CubicSpline(tr.t, tr.u3)(t)
+    e = u1 ** 2 + u3 ** 2
+    step = t[1] - t[0]
+    d = t < t_direct
+    return {"spacing": float(run_.attrs["spacing"]),
+            "norm": float(np.sqrt(e.sum() * step)),
+            "norm_direct": float(np.sqrt(e[d].sum() * step)),
+            "centroid_direct_s": float((t[d] * e[d]).sum() / e[d].sum())}
+
+
+def scalar_limit(h: tuple[float, float, float], q: tuple[float, float, float]) -> dict:
+    """A scalar's observed order and Richardson limit from three levels (None when its differences
+    change sign or do not shrink: not in the asymptotic range)."""
+    d12, d23 = q[0] - q[1], q[1] - q[2]
+    order = solve_order(h, abs(d12), abs(d23)) if d12 * d23 > 0 else None
+    limit = None if order is None else q[2] + (q[2] - q[1]) / ((h[1] / h[2]) ** order - 1.0)
+    return {"order": order, "limit": limit, "finest": q[2]}
+
+
+SCALARS = ("norm", "norm_direct", "centroid_direct_s")
+
+
+def reference_diagnostics(levels: dict[str, list[RunResults]], ref: RunResults, cross: RunResults,
+                          receiver: str, end: float, t_direct: float) -> dict:
+    """The band split of cross-check against reference at one receiver, and for each method
+    ("fem", "efit": three level runs each) the scalar measures per level with their limits; the
+    relative gap of the two methods' limits (centroid: in seconds)."""
+    out = {"receiver": receiver, "direct_window_end_s": t_direct,
+           "bands": band_split(cross.receivers[receiver], ref.receivers[receiver], end), "methods": {}}
+    for method, runs in levels.items():
+        runs = sorted(runs, key=lambda r: -float(r.attrs["spacing"]))
+        rows = [level_scalars(r, receiver, end, t_direct) for r in runs]
+        h = tuple(r["spacing"] for r in rows[-3:])
+        out["methods"][method] = {"levels": rows,
+                                  "limits": {k: scalar_limit(h, tuple(r[k] for r in rows[-3:])) for k in SCALARS}}
+    if {"fem", "efit"} <= set(out["methods"]):
+        gap = {}
+        for k in SCALARS:
+            a, b = (out["methods"][m]["limits"][k] for m in ("efit", "fem"))
+            fa, fb = a["finest"], b["finest"]
+            la, lb = a["limit"], b["limit"]
+            if k.startswith("centroid"):
+                gap[k] = {"finest_s": fa - fb, "limits_s": None if la is None or lb is None else la - lb}
+            else:
+                gap[k] = {"finest_rel": (fa - fb) / fb, "limits_rel": None if la is None or lb is None else (la - lb) / lb}
+        out["efit_minus_fem"] = gap
+    return out

@@ -16,7 +16,7 @@ import numpy as np
 from verification import config, figures
 from verification.christoffel import Material, group_velocity
 from verification.metrics import ComparisonError, compare
-from verification.reference import Extrapolation, richardson
+from verification.reference import Extrapolation, direct_window_end, reference_diagnostics, richardson
 from verification.results import RunResults
 from verification.runner import ROOT, RunSpec, SolverFailed, cache_path, cached_runs, run
 
@@ -207,6 +207,54 @@ def _tte_cell(c: dict) -> str:
     return w if c["how"] == "interpolated" else f"{w} ({c['how']})"
 
 
+def scene_reference_diagnostics(table: dict, level_runs: dict, ref: RunResults, cross: RunResults,
+                                end: float) -> dict:
+    """reference.reference_diagnostics at receiver A (the first receiver if there is no A), its
+    direct-P window ending halfway between the qP and qS arrivals from the patch centre."""
+    recs = {r["name"]: r for r in table["receivers"]}
+    rec = recs.get("A") or next(iter(recs.values()))
+    t_direct = direct_window_end(Material.from_scene(table), (table["source"]["center"], 0.0),
+                                 (rec["x1"], rec["x3"]))
+    return reference_diagnostics(level_runs, ref, cross, rec["name"], end, t_direct)
+
+
+def diagnostics_section(diag: dict) -> list[str]:
+    """The band split and the scalar limits as two tables, with one sentence on each."""
+    rec = diag["receiver"]
+    rows = [[f"{b['f_lo_hz'] / 1e6:g}–{b['f_hi_hz'] / 1e6:g}" if b["f_hi_hz"] else f"> {b['f_lo_hz'] / 1e6:g}",
+             f"{b['signal']:.3%}", f"{b['difference']:.3%}"] for b in diag["bands"]]
+    out = [f"<h3>Where the reference uncertainty lies (at {rec})</h3>",
+           "<p>The cross-check minus the reference, split over frequency bands (Parseval: the squares "
+           "of the column add up to the squared rel-L2), beside the reference's own share of its norm "
+           "in each band:</p>",
+           _table(["band (MHz)", "reference", "cross-check − reference"], rows)]
+    head = ["method", "spacings (mm)", "||u||: order", "||u||: finest / limit − 1",
+            "direct ||u||: order", "direct arrival centroid: order", "centroid: finest − limit (ns)"]
+    rows = []
+    for method, m in diag["methods"].items():
+        lim = m["limits"]
+        rel = lambda k: (lim[k]["finest"] / lim[k]["limit"] - 1) if lim[k]["limit"] else None  # noqa: E731
+        cen = lim["centroid_direct_s"]
+        rows.append([method, "/".join(f"{r['spacing'] * 1e3:g}" for r in m["levels"]), lim["norm"]["order"],
+                     rel("norm"), lim["norm_direct"]["order"], cen["order"],
+                     (cen["finest"] - cen["limit"]) * 1e9 if cen["limit"] else None])
+    out += [f"<p>Scalar measures of each level, each extrapolated with its own observed order (the direct "
+            f"window ends at {diag['direct_window_end_s'] * 1e6:.2f} µs, halfway between the qP and qS "
+            "arrivals):</p>", _table(head, rows)]
+    gap = diag.get("efit_minus_fem")
+    if gap:
+        def fmt(g, k, unit):
+            v = g[k]
+            return "not extrapolated" if v is None else (f"{v * 1e12:.1f} ps" if unit == "s" else f"{v:.2e}")
+        out.append("<p>EFIT minus FEM: ||u|| finest runs " + fmt(gap["norm"], "finest_rel", "")
+                   + ", limits " + fmt(gap["norm"], "limits_rel", "")
+                   + "; direct ||u|| finest " + fmt(gap["norm_direct"], "finest_rel", "")
+                   + ", limits " + fmt(gap["norm_direct"], "limits_rel", "")
+                   + "; direct-arrival centroid finest " + fmt(gap["centroid_direct_s"], "finest_s", "s")
+                   + ", limits " + fmt(gap["centroid_direct_s"], "limits_s", "s") + ".</p>")
+    return out
+
+
 def run_settings(r: RunResults) -> dict:
     return {k: r.attrs[k] for k in SETTINGS_KEYS if k in r.attrs}
 
@@ -303,7 +351,9 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
             lv = levels[kind]
             sp = ", ".join(f"{config.scene_spacing(scene_file, lv[0].method) * 1e3 if s.spacing is None else s.spacing * 1e3:.4g}"
                            for s in lv)
-            lines.append(f"{label} ({sp} mm{', degree ' + str(ref.attrs.get('degree')) if kind == 'reference' else ''}): "
+            how = (f", degree {ref.attrs.get('degree')}" if kind == "reference"
+                   else f", courant {lv[0].courant:g}" if lv[0].courant is not None else "")
+            lines.append(f"{label} ({sp} mm{how}): "
                          + html.escape(ex.note if ex else "the finest run"))
         a = unc["A"]["rel_l2"]
         lines.append(f"Reference uncertainty (cross-check against reference) at A: rel-L2 = <b>{a:.3%}</b>"
@@ -313,6 +363,14 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
                      + (f"; FEM at the scene's cell size: {summary['reference_self_convergence']['A']['rel_l2']:.3%}"
                         if "reference_self_convergence" in summary else "") + ".")
         section.append("<p>" + "<br>".join(lines) + "</p>")
+        level_runs = {m: [runs[f"{kind}_{i}"] for i in range(len(levels[kind])) if f"{kind}_{i}" in runs]
+                      for kind, m in (("reference", "fem"), ("crosscheck", "efit"))}
+        if all(len(v) == 3 for v in level_runs.values()):
+            summary["reference_diagnostics"] = diag = scene_reference_diagnostics(
+                table, level_runs, ref, cross, end)
+            p = figures.reference_diagnostics_figure(diag, out_dir / f"{name}_reference_diagnostics.png",
+                                                     f"{name}: where the reference uncertainty lies")
+            section += diagnostics_section(diag) + [_img(p)]
     receivers = list(ref.receivers) if ref is not None else []
     if receivers:
         p = figures.traces_figure({k: v for k, v in results.items()}, receivers,

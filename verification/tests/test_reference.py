@@ -52,3 +52,76 @@ def test_level_specs_default_and_raised():
     assert efit == [None, 2.5e-5, 1.25e-5]  # raised: the scene's 0.05 mm, half and a quarter
     cfrp = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "efit")]
     assert cfrp[0] == pytest.approx(1e-4) and cfrp[1] is None and cfrp[2] == pytest.approx(2.5e-5)
+    # the cross-check at the stability limit, the reference at the scene's Courant number
+    assert {s.courant for s in config.level_specs("scenes/cfrp_plate.toml", "efit")} == {1.0}
+    assert {s.courant for s in config.level_specs("scenes/steel_plate.toml", "fem")} == {None}
+    assert {s.courant for s in config.level_specs("scenes/cfrp_plate_ci.toml", "efit")} == {None}
+
+
+# --- the diagnostics of where the uncertainty lies (reference.band_split, scalar_limit, ...) ---
+from verification.christoffel import Material  # noqa: E402
+from verification.metrics import compare  # noqa: E402
+from verification.reference import (band_split, direct_window_end, reference_diagnostics,  # noqa: E402
+                                    scalar_limit)
+
+
+def _trace(t, u1, u3):
+    return Trace(t=t, u1=u1, u3=u3)
+
+
+def test_band_split_is_parseval_of_rel_l2_and_puts_a_tone_in_its_band():
+    """Kernel tier: the band shares' squares add up to compare's rel_l2² (1e-12), and a difference
+    that is a 5 MHz tone lies in the 4-6 MHz band only."""
+    t = np.arange(0.0, 10e-6 + 0.5e-9, 1e-9)
+    pulse = np.exp(-((t - 4e-6) / 0.4e-6) ** 2)
+    tone = 1e-3 * np.sin(2 * np.pi * 5e6 * t)
+    a, b = _trace(t, pulse + tone, -pulse), _trace(t, pulse, -pulse)
+    bands = band_split(a, b, 10e-6)
+    total = np.sqrt(sum(x["difference"] ** 2 for x in bands))
+    assert total == pytest.approx(compare(a, b, 10e-6).rel_l2, rel=1e-12)
+    assert np.sqrt(sum(x["signal"] ** 2 for x in bands)) == pytest.approx(1.0, rel=1e-12)
+    inside = [x for x in bands if x["f_lo_hz"] == 4e6][0]["difference"]
+    assert inside / total > 0.999
+    wobbly = _trace(t, pulse * (1 + 1e-3 * np.cos(2 * np.pi * 30e6 * t)), -pulse)
+    shares = band_split(wobbly, b, 10e-6)
+    assert shares[-1]["difference"] / np.sqrt(sum(x["difference"] ** 2 for x in shares)) > 0.999
+
+
+def test_scalar_limit_recovers_order_and_limit_and_refuses_a_sign_change():
+    h = (4e-4, 2e-4, 1e-4)
+    for p, c in ((1.0, 3.0), (2.0, -5e3)):
+        q = tuple(7.0 + c * x ** p for x in h)
+        r = scalar_limit(h, q)
+        assert r["order"] == pytest.approx(p, rel=1e-9) and r["limit"] == pytest.approx(7.0, rel=1e-12)
+    r = scalar_limit(h, (7.1, 6.9, 7.05))
+    assert r["order"] is None and r["limit"] is None
+
+
+def test_direct_window_end_is_halfway_between_p_and_s_in_steel():
+    steel = Material(7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9)
+    cp, cs = np.sqrt(282.7e9 / 7850.0), np.sqrt(80.8e9 / 7850.0)
+    for rec in ((0.05, 0.025), (0.075, 0.025)):
+        d = np.hypot(rec[0] - 0.05, rec[1])
+        assert direct_window_end(steel, (0.05, 0.0), rec) == pytest.approx(0.5 * (d / cp + d / cs), rel=1e-4)
+
+
+def _scaled(h: float, amp: float, delay: float, method: str) -> RunResults:
+    t = np.arange(0.0, 10e-6 + 0.5e-9, 1e-9)
+    pulse = lambda s: np.exp(-((s - 3e-6) / 0.5e-6) ** 2) + 0.5 * np.exp(-((s - 7e-6) / 0.5e-6) ** 2)  # noqa: E731
+    tr = Trace(t=t, u1=0.3 * amp * pulse(t - delay), u3=amp * pulse(t - delay))
+    return RunResults(path=Path(f"/x/{method}{h}.h5"), attrs={"spacing": h, "wall_time_s": 1.0, "method": method},
+                      receivers={"A": tr}, snapshot_x1=None, snapshot_x3=None, snapshots=[], energy=None)
+
+
+def test_reference_diagnostics_finds_common_limits_of_opposite_first_order_amplitudes():
+    """Two methods whose amplitudes converge at first order from opposite sides and whose arrivals
+    converge at second order to one limit: the limits agree (1e-6, the spline resampling), the
+    finest runs do not."""
+    fem = [_scaled(h, 1 + 20 * h, -2e-9 * (h / 1.25e-4) ** 2, "fem") for h in (5e-4, 2.5e-4, 1.25e-4)]
+    efit = [_scaled(h, 1 - 100 * h, 4e-9 * (h / 1.25e-5) ** 2, "efit") for h in (5e-5, 2.5e-5, 1.25e-5)]
+    d = reference_diagnostics({"fem": fem, "efit": efit}, fem[-1], efit[-1], "A", 10e-6, 5e-6)
+    assert d["methods"]["fem"]["limits"]["norm"]["order"] == pytest.approx(1.0, abs=1e-6)
+    assert d["methods"]["efit"]["limits"]["centroid_direct_s"]["order"] == pytest.approx(2.0, abs=1e-3)
+    gap = d["efit_minus_fem"]
+    assert abs(gap["norm"]["finest_rel"]) > 3e-3 and abs(gap["norm"]["limits_rel"]) < 1e-6
+    assert abs(gap["centroid_direct_s"]["limits_s"]) < 1e-13 < abs(gap["centroid_direct_s"]["finest_s"])

@@ -35,6 +35,11 @@ def test_summary_has_the_contract_keys(ci_report):
         assert len(entry["reference"]["extrapolation"]["spacings"]) == 3
         assert "rel_l2" in entry["reference_uncertainty"]["A"]
         assert "rel_l2" in entry["reference_uncertainty"]["finest_efit_run"]["A"]
+        # where the uncertainty lies: its frequency bands add up to it (Parseval)
+        diag = entry["reference_diagnostics"]
+        total = sum(b["difference"] ** 2 for b in diag["bands"]) ** 0.5
+        assert total == pytest.approx(entry["reference_uncertainty"]["A"]["rel_l2"], rel=1e-9)
+        assert set(diag["methods"]) == {"fem", "efit"}
         assert set(entry["time_to_error"]) >= {"mps", "efit", "fem"}
         for m in ("mps", "efit", "fem"):
             run = entry["runs"][m]
