@@ -4,10 +4,11 @@ The reference for a scene is built from the finest FEM runs (formulation.md §5,
 at the scene's degree at three cell sizes -- a coarser one, the scene's, and half the scene's --
 combined by Richardson extrapolation of the two finest with the order observed over the three
 (verification/reference.py). The independent cross-check is EFIT treated the same way: twice the
-scene's spacing, the scene's, and half of it, at the stability limit (CROSSCHECK_COURANT). Their
+scene's spacing, the scene's, and half of it (run as CROSSCHECK_SETTINGS says). Their
 difference is the reference's own uncertainty, reported beside every error, together with the
 finest runs' differences from the extrapolations.
-Scenes in RAISED_LEVELS use finer levels instead (steel: the scene's spacing, half and a quarter).
+Scenes in RAISED_LEVELS use finer levels instead (steel: FEM at the scene's cell size, half and a
+quarter; EFIT at half, a quarter and an eighth of the scene's spacing).
 
 FEM runs use 2 MPI ranks (the solver scales with ranks, not threads; one rank and two give the same
 histories to 1e-14), so every method uses the machine's two cores.
@@ -44,22 +45,29 @@ CROSSCHECK_REFINEMENT = 2  # finest cross-check level = scene EFIT spacing / thi
 COARSE_FACTORS = (2.0, 5.0 / 3.0, 1.5, 4.0 / 3.0)
 FEM_RANKS = 2
 # Levels raised past the default three (issue 6: the uncertainty at A exceeded 0.5 %), by scene
-# name and method, coarsest first (m): on steel, each method at its scene spacing, half and a
-# quarter of it. On the seed's patch both converge at first order from opposite sides, and the
-# default levels are pre-asymptotic; the uncertainty at A fell 2.19 -> 1.16 % (EFIT raised) ->
-# 0.80 % (both raised).
-RAISED_LEVELS = {("steel_plate", "efit"): (5e-5, 2.5e-5, 1.25e-5),
+# name and method, coarsest first (m): on steel, FEM at its scene cell size, half and a quarter,
+# EFIT at half, a quarter and an eighth of its scene spacing. On the seed's patch both converge
+# at first order in amplitude from opposite sides (reference_diagnostics), and the default levels
+# are pre-asymptotic; the uncertainty at A fell 2.19 (defaults) -> 1.16 (EFIT 0.05-0.0125 mm) ->
+# 0.80 (FEM 0.5-0.125 mm) -> 0.62 % (EFIT at courant 1).
+RAISED_LEVELS = {("steel_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
                  ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4)}
-# The EFIT cross-check runs at the stability limit (time.courant = 1, i.e. dt = 0.99 of the limit
-# the power iteration finds), whatever the scene says: the staggered grid's temporal dispersion
-# (phase too fast) offsets its spatial dispersion (too slow), most at the largest stable step,
-# and the step count halves. Measured on steel_plate at 0.025 mm: rel-L2 at A against the FEM
-# reference 1.88 % at courant 0.5, 1.34 % at 1.0. Report scenes only: on the coarse CI scenes
-# (0.5 mm) a step at the limit is 1/9 of the source pulse, and the shared blow-up monitor, which
-# samples the energy every 10 steps (output.energy_interval), then sees the pulse's energy only
-# at t ~ 0 and stops the run as blown up at step 10 (a false alarm: with energy_interval = 1
-# it runs to the end).
-CROSSCHECK_COURANT = {"steel_plate": 1.0, "cfrp_plate": 1.0}
+# How the report scenes' EFIT cross-check runs (RunSpec fields), whatever the scene says:
+# * at the stability limit (courant 1: dt = 0.99 of the limit the power iteration finds). The
+#   staggered grid's temporal dispersion (phase too fast) offsets its spatial dispersion (too
+#   slow), most at the largest stable step, and the step count halves. Measured on steel_plate at
+#   0.025 mm: rel-L2 at A against the FEM reference 1.88 % at courant 0.5, 1.34 % at 1.0.
+# * on the half x1 >= W/2 with a mirror plane (efit_solver --mirror-x1): the seed's plates are
+#   symmetric about the patch centre; the histories equal the whole plate's to 1e-14
+#   (EfitProperties.MirrorHalfEqualsWholePlate) at half the cells.
+# The coarse CI scenes keep their Courant number (mirror only): at 0.5 mm a step at the limit is
+# 1/9 of the source pulse, and the shared blow-up monitor, which samples the energy every 10 steps
+# (output.energy_interval), then sees the pulse's energy only at t ~ 0 and stops the run as blown
+# up at step 10 (a false alarm: with energy_interval = 1 it runs to the end).
+CROSSCHECK_SETTINGS = {"steel_plate": {"courant": 1.0, "extra": ("--mirror-x1",)},
+                       "cfrp_plate": {"courant": 1.0, "extra": ("--mirror-x1",)},
+                       "steel_plate_ci": {"extra": ("--mirror-x1",)},
+                       "cfrp_plate_ci": {"extra": ("--mirror-x1",)}}
 
 
 def scene_table(scene_file: str) -> dict:
@@ -95,9 +103,9 @@ def level_specs(scene_file: str, method: str) -> list[RunSpec]:
     levels = (coarse, h, fine) if coarse is not None else (h, fine, fine / 2)
     levels = RAISED_LEVELS.get((table.get("name"), method), levels)
     ranks = FEM_RANKS if method == "fem" else 1
-    courant = CROSSCHECK_COURANT.get(table.get("name")) if method == "efit" else None
+    how = CROSSCHECK_SETTINGS.get(table.get("name"), {}) if method == "efit" else {}
     spacing = lambda x: None if x == h else x  # noqa: E731 (the scene's own: one cache entry)
-    return [RunSpec(method, scene_file, spacing=spacing(x), courant=courant, ranks=ranks) for x in levels]
+    return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks, **how) for x in levels]
 
 
 def reference_spec(scene_file: str) -> RunSpec:

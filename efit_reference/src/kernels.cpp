@@ -139,7 +139,7 @@ void velocity_row(const Layout& g, double b, std::int64_t k, const double* t11, 
             }
         }
         const double o0 = v[0], on = v[n1];
-        v[0] = o0 + 2.0 * b * a11[0];
+        v[0] = g.mirror_x0 ? 0.0 : o0 + 2.0 * b * a11[0];
         v[n1] = on - 2.0 * b * a11[n1 - 1];
         if constexpr (Sums) {
             dd += 0.5 * (o0 * v[0] + on * v[n1]);

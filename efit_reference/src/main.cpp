@@ -1,12 +1,23 @@
 // efit_solver: the EFIT reference (formulation.md §3) behind the shared front end.
+#include <CLI/CLI.hpp>
+
 #include "efit/solver.hpp"
 #include "wave/cli.hpp"
+
+namespace {
+efit::EfitOptions opt;
+}  // namespace
 
 int main(int argc, char** argv) {
     wave::SolverDescription d;
     d.method = "efit";
     d.summary = "EFIT reference: staggered-grid velocity-stress finite integration (2-D orthotropic)";
-    d.estimate_memory_bytes = [](const wave::Scene& s) { return efit::estimate_memory_bytes(s); };
-    d.run = [](const wave::Scene& s, const wave::RunContext& ctx) { return efit::run_efit(s, ctx); };
+    d.add_options = [](CLI::App& app) {
+        app.add_flag("--mirror-x1", opt.mirror_x1,
+                     "Compute the half x1 >= W/2 with a mirror plane at W/2 (source centred): "
+                     "half the cells, the same histories");
+    };
+    d.estimate_memory_bytes = [](const wave::Scene& s) { return efit::estimate_memory_bytes(s, opt.mirror_x1); };
+    d.run = [](const wave::Scene& s, const wave::RunContext& ctx) { return efit::run_efit(s, ctx, opt); };
     return wave::solver_main(argc, argv, d);
 }

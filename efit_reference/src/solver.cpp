@@ -32,11 +32,11 @@ std::string fmt(double x) {
 }
 
 // Node grids of the two velocity components (and of the displacements integrated from them).
-wave::RegularGrid v1_grid(const Layout& g, double h) {
-    return {0.0, 0.5 * h, h, h, g.n1 + 1, g.n3};
+wave::RegularGrid v1_grid(const Layout& g, double h, double x0) {
+    return {x0, 0.5 * h, h, h, g.n1 + 1, g.n3};
 }
-wave::RegularGrid v3_grid(const Layout& g, double h) {
-    return {0.5 * h, 0.0, h, h, g.n1, g.n3 + 1};
+wave::RegularGrid v3_grid(const Layout& g, double h, double x0) {
+    return {x0 + 0.5 * h, 0.0, h, h, g.n1, g.n3 + 1};
 }
 
 // Quadrature weight of each velocity node: 1, or 1/2 on a face (half a control volume).
@@ -158,9 +158,9 @@ wave::StableDt estimate_efit_stable_dt(const Layout& g, const Stiffness& c, doub
     return wave::estimate_stable_dt(n, apply, o);
 }
 
-double estimate_memory_bytes(const wave::Scene& s) {
+double estimate_memory_bytes(const wave::Scene& s, bool mirror_x1) {
     const double h = s.efit.spacing;
-    const double n1 = std::ceil(s.width / h), n3 = std::ceil(s.height / h);
+    const double n1 = std::ceil((mirror_x1 ? 0.5 : 1.0) * s.width / h), n3 = std::ceil(s.height / h);
     const double fields = 2 * n1 * n3 + (n1 + 1) * (n3 + 1) + (n1 + 1) * n3 + n1 * (n3 + 1);
     const double velocities = (n1 + 1) * n3 + n1 * (n3 + 1);
     double bytes = 8.0 * fields;
@@ -178,12 +178,44 @@ double estimate_memory_bytes(const wave::Scene& s) {
     return bytes;
 }
 
-EfitSolver::EfitSolver(const wave::Scene& scene, const wave::RunContext& ctx)
-    : scene_(scene), ctx_(ctx) {}
+EfitSolver::EfitSolver(const wave::Scene& scene, const wave::RunContext& ctx, EfitOptions options)
+    : scene_(scene), ctx_(ctx), opt_(options) {}
+
+wave::BilinearStencil EfitSolver::sampler(const wave::RegularGrid& grid, double x1, double x3, bool odd,
+                                          double& sign) const {
+    sign = 1.0;
+    if (!g_.mirror_x0) return face_stencil(grid, x1, x3);
+    if (x1 < x0_) {
+        x1 = 2.0 * x0_ - x1;
+        if (odd) sign = -1.0;
+    }
+    wave::BilinearStencil s = face_stencil(grid, x1, x3);
+    if (x1 < grid.origin1) {
+        // Between the plane and the first v3 column: the even image of that column is half a cell
+        // beyond the plane, so the bilinear value is the column's (weight f1 = 0, not extrapolated).
+        s.weight = {s.weight[0] + s.weight[1], 0.0, s.weight[2] + s.weight[3], 0.0};
+    }
+    return s;
+}
 
 void EfitSolver::setup() {
     h_ = scene_.efit.spacing;
-    g_.n1 = cells_along(scene_.width, h_, "domain.width");
+    x0_ = 0.0;
+    mass_ = 1.0;
+    g_.mirror_x0 = false;
+    if (opt_.mirror_x1) {
+        const double half = 0.5 * scene_.width;
+        if (std::abs(scene_.source.center - half) > 1e-9 * scene_.width)
+            throw wave::BadInput("--mirror-x1: source.center = " + fmt(scene_.source.center) +
+                                 " m is not the middle of the plate (" + fmt(half) +
+                                 " m), so the scene is not symmetric about x1 = W/2");
+        g_.n1 = cells_along(half, h_, "domain.width / 2 (--mirror-x1)");
+        g_.mirror_x0 = true;
+        x0_ = half;
+        mass_ = 2.0;
+    } else {
+        g_.n1 = cells_along(scene_.width, h_, "domain.width");
+    }
     g_.n3 = cells_along(scene_.height, h_, "domain.height");
     const wave::Material& m = scene_.material;
     c_ = {m.C11, m.C13, m.C33, m.C55};
@@ -209,7 +241,7 @@ void EfitSolver::setup() {
     profile_.clear();
     patch_begin_ = -1;
     for (std::int64_t i = 0; i < g_.n1; ++i) {
-        const double x1 = (static_cast<double>(i) + 0.5) * h_;
+        const double x1 = x0_ + (static_cast<double>(i) + 0.5) * h_;
         if (!scene_.source.on_patch(x1)) continue;
         if (patch_begin_ < 0) patch_begin_ = i;
         profile_.push_back(scene_.source.profile_at(x1));
@@ -219,12 +251,15 @@ void EfitSolver::setup() {
                              fmt(h_) + " m");
     source_values_.assign(profile_.size(), 0.0);
 
-    const wave::RegularGrid g1 = v1_grid(g_, h_), g3 = v3_grid(g_, h_);
+    const wave::RegularGrid g1 = v1_grid(g_, h_, x0_), g3 = v3_grid(g_, h_, x0_);
     rec1_.clear();
     rec3_.clear();
+    rec_sign1_.clear();
+    double sign = 1.0, even = 1.0;
     for (const auto& r : scene_.receivers) {
-        rec1_.push_back(face_stencil(g1, r.x1, r.x3));
-        rec3_.push_back(face_stencil(g3, r.x1, r.x3));
+        rec1_.push_back(sampler(g1, r.x1, r.x3, true, sign));
+        rec3_.push_back(sampler(g3, r.x1, r.x3, false, even));
+        rec_sign1_.push_back(sign);
     }
     rec_u1_.assign(scene_.receivers.size(), 0.0);
     rec_u3_.assign(scene_.receivers.size(), 0.0);
@@ -253,10 +288,12 @@ void EfitSolver::setup() {
         results_.snapshot_x3 = sg.x3;
         snap1_.clear();
         snap3_.clear();
+        snap_sign1_.clear();
         for (double x3 : sg.x3)
             for (double x1 : sg.x1) {
-                snap1_.push_back(face_stencil(g1, x1, x3));
-                snap3_.push_back(face_stencil(g3, x1, x3));
+                snap1_.push_back(sampler(g1, x1, x3, true, sign));
+                snap3_.push_back(sampler(g3, x1, x3, false, even));
+                snap_sign1_.push_back(sign);
             }
         for (std::size_t k = 0; k < plan_.snapshot_steps.size(); ++k)
             results_.snapshots.push_back(wave::Snapshot{
@@ -299,7 +336,7 @@ void EfitSolver::advance(double dt) {
     last_sums_ = sums.velocity;
     if (energy_now) {
         // Energy at t_n: the leap-frog invariant (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n.
-        const double area = h_ * h_;
+        const double area = mass_ * h_ * h_;  // the whole body's: twice the half's with mirror_x1
         last_energy_ = {t_n, 0.5 * rho_ * area * last_sums_.old_dot_new, 0.5 * area * strain_sum_,
                         0.5 * rho_ * area * last_sums_.new_sq + 0.5 * area * strain_sum_};
     }
@@ -308,7 +345,7 @@ void EfitSolver::advance(double dt) {
 
     // Displacement u^{n+1} = u^n + dt v^{n+1/2}: at the integer steps, like the stresses.
     for (std::size_t r = 0; r < rec1_.size(); ++r) {
-        rec_u1_[r] += dt * rec1_[r].apply(v1_);
+        rec_u1_[r] += dt * (rec_sign1_[r] * rec1_[r].apply(v1_));
         rec_u3_[r] += dt * rec3_[r].apply(v3_);
     }
     if (track_fields_) {
@@ -334,7 +371,7 @@ void EfitSolver::take_snapshot(std::size_t index) {
 #pragma omp parallel for schedule(static)
     for (std::int64_t p = 0; p < np; ++p) {
         const auto q = static_cast<std::size_t>(p);
-        s.u1[q] = snap1_[q].apply(u1_);
+        s.u1[q] = snap_sign1_[q] * snap1_[q].apply(u1_);
         s.u3[q] = snap3_[q].apply(u3_);
     }
 }
@@ -402,11 +439,13 @@ wave::Results EfitSolver::run() {
     r.set("energy_kinetic_form", std::string("(1/2) v^{n-1/2} . M v^{n+1/2} (leap-frog invariant)"));
     r.set("receiver_interpolation",
           std::string("bilinear on each staggered grid, linear extrapolation to faces"));
+    r.set("symmetry", std::string(g_.mirror_x0 ? "mirror_x1: the half x1 >= W/2 computed, mirror plane at W/2"
+                                               : "none: the whole plate computed"));
     return r;
 }
 
-wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx) {
-    EfitSolver solver(scene, ctx);
+wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx, EfitOptions options) {
+    EfitSolver solver(scene, ctx, options);
     return solver.run();
 }
 

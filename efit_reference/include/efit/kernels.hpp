@@ -22,6 +22,11 @@ namespace efit {
 struct Layout {
     std::int64_t n1 = 0;  // cells along x1
     std::int64_t n3 = 0;  // cells along x3
+    // The grid's x1 = 0 face is a mirror plane instead of a free face: the grid is the half
+    // x1 >= W/2 of a body symmetric about x1 = W/2, where u1 is odd and u3 even. On the plane
+    // v1 = 0 and T13 = 0 (the v1 nodes there are never updated), so each node of the half is
+    // updated exactly as in the whole body.
+    bool mirror_x0 = false;
     [[nodiscard]] std::int64_t normal_size() const { return n1 * n3; }
     [[nodiscard]] std::int64_t shear_size() const { return (n1 + 1) * (n3 + 1); }
     [[nodiscard]] std::int64_t v1_size() const { return (n1 + 1) * n3; }
@@ -63,8 +68,8 @@ double update_stress(const Layout& g, const Stiffness& c, double dt_over_h,
 //   v1 += dt/(rho h) [(T11(i,k) - T11(i-1,k)) + (T13(i,k+1) - T13(i,k))]
 //   v3 += dt/(rho h) [(T13(i+1,k) - T13(i,k)) + (T33(i,k) - T33(i,k-1))]
 // On a face the node's control volume is half a cell: the missing normal stress outside is zero
-// (or the applied sigma33 on the patch) and the increment is doubled. Hard-source nodes are then
-// overwritten. With want_sums, returns the VelocitySums of the update; otherwise zeros.
+// (or the applied sigma33 on the patch) and the increment is doubled; on a mirror plane
+// (Layout::mirror_x0) v1 stays zero. Hard-source nodes are then overwritten. With want_sums, returns the VelocitySums of the update; otherwise zeros.
 VelocitySums update_velocity(const Layout& g, double dt_over_rho_h, std::span<const double> t11,
                              std::span<const double> t33, std::span<const double> t13,
                              const TopBoundary& top, std::span<double> v1, std::span<double> v3,

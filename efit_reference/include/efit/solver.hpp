@@ -25,17 +25,26 @@ namespace efit {
                                                     double h);
 
 // Bytes a run of `scene` needs: the five fields, the displacement fields while snapshots are
-// pending, and the snapshot storage.
-[[nodiscard]] double estimate_memory_bytes(const wave::Scene& scene);
+// pending, and the snapshot storage (on half the plate's width with --mirror-x1).
+[[nodiscard]] double estimate_memory_bytes(const wave::Scene& scene, bool mirror_x1 = false);
 
 // A bilinear stencil on a node grid that extrapolates linearly (instead of clamping) over the
 // up-to-half-cell strip between the outermost nodes and a face, so that values on the faces stay
 // second-order accurate.
 [[nodiscard]] wave::BilinearStencil face_stencil(const wave::RegularGrid& grid, double x1, double x3);
 
+// Solver options beyond the scene (efit_solver's own flags).
+struct EfitOptions {
+    // --mirror-x1: compute only the half x1 >= W/2 of a scene symmetric about x1 = W/2 (source
+    // centred; the material is orthotropic in the axes, so u1 is odd and u3 even), with a mirror
+    // plane there (Layout::mirror_x0). Receivers and snapshot points at x1 < W/2 read the mirror
+    // image (u1 negated); energies are doubled. Half the cells and the same histories.
+    bool mirror_x1 = false;
+};
+
 class EfitSolver {
 public:
-    EfitSolver(const wave::Scene& scene, const wave::RunContext& ctx);
+    EfitSolver(const wave::Scene& scene, const wave::RunContext& ctx, EfitOptions options = {});
 
     void setup();
     // One leap-frog step from t_n to t_{n+1} = t_n + dt (n = step()).
@@ -52,9 +61,16 @@ public:
 private:
     void update_source(double t_n, double dt);
     void take_snapshot(std::size_t index);
+    // The stencil that samples a node grid at (x1, x3), through the mirror plane if x1 < x0_;
+    // sign = -1 for the odd component (u1) seen through the mirror.
+    [[nodiscard]] wave::BilinearStencil sampler(const wave::RegularGrid& grid, double x1, double x3,
+                                                bool odd, double& sign) const;
 
     const wave::Scene& scene_;
     wave::RunContext ctx_;
+    EfitOptions opt_;
+    double x0_ = 0.0;       // x1 of the grid's first face: W/2 with mirror_x1, else 0
+    double mass_ = 1.0;     // 2 with mirror_x1: the energy of the whole body
     double h_ = 0.0;
     Layout g_;
     Stiffness c_;
@@ -74,9 +90,11 @@ private:
 
     // Receivers: stencils on the v1 and v3 grids and the running displacement integrals.
     std::vector<wave::BilinearStencil> rec1_, rec3_;
+    std::vector<double> rec_sign1_;  // -1 where a receiver reads u1 through the mirror
     std::vector<double> rec_u1_, rec_u3_;
     // Snapshot sampling stencils on the common grid.
     std::vector<wave::BilinearStencil> snap1_, snap3_;
+    std::vector<double> snap_sign1_;
 
     std::int64_t step_ = 0;
     double strain_sum_ = 0.0;       // sum T : C^-1 : T of T^{step}
@@ -92,6 +110,7 @@ private:
     std::int64_t receivers_recorded_ = 0;
 };
 
-[[nodiscard]] wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx);
+[[nodiscard]] wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx,
+                                    EfitOptions options = {});
 
 }  // namespace efit
