@@ -17,6 +17,23 @@ namespace wave {
 
 namespace {
 
+// Control characters (a newline from an escaped "\n" in a TOML string, or one toml++ quotes in
+// its own message) as \xNN, so that every SceneError is one line.
+std::string one_line(const std::string& text) {
+    std::string out;
+    out.reserve(text.size());
+    for (char c : text) {
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+            char esc[8];
+            std::snprintf(esc, sizeof esc, "\\x%02x", static_cast<unsigned char>(c));
+            out += esc;
+        } else {
+            out += c;
+        }
+    }
+    return out;
+}
+
 std::string fmt_number(double x) {
     std::ostringstream s;
     s.precision(6);
@@ -42,7 +59,9 @@ public:
     explicit Reader(std::string label) : label_(std::move(label)) {}
 
     [[noreturn]] void fail(std::string_view key, const std::string& what) const {
-        throw SceneError(label_ + ": " + std::string(key) + ": " + what);
+        // `what` may quote a value from the file, which may hold escaped newlines or other
+        // control characters ("a\nb" in TOML): the message stays one line.
+        throw SceneError(label_ + ": " + std::string(key) + ": " + one_line(what));
     }
 
     static std::string join(std::string_view section, std::string_view key) {
@@ -152,7 +171,7 @@ private:
 };
 
 void require(bool ok, const std::string& label, std::string_view key, const std::string& what) {
-    if (!ok) throw SceneError(label + ": " + std::string(key) + ": " + what);
+    if (!ok) throw SceneError(label + ": " + std::string(key) + ": " + one_line(what));
 }
 
 // True when `length` is an integer multiple of `h` (to 1e-6 relative).
@@ -194,15 +213,7 @@ Scene parse_scene_string(const std::string& text, const std::string& label) {
         s << label << ": line " << e.source().begin.line << ": malformed TOML: ";
         // toml++ quotes the offending character, which may be a newline or another control
         // character: escape them so the message stays one line.
-        for (char c : e.description()) {
-            if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
-                char esc[8];
-                std::snprintf(esc, sizeof esc, "\\x%02x", static_cast<unsigned char>(c));
-                s << esc;
-            } else {
-                s << c;
-            }
-        }
+        s << one_line(std::string(e.description()));
         throw SceneError(s.str());
     }
     Reader r(label);
