@@ -49,7 +49,8 @@ FEM_RANKS = 2
 # EFIT at half, a quarter and an eighth of its scene spacing. On the seed's patch both converge
 # at first order in amplitude from opposite sides (reference_diagnostics), and the default levels
 # are pre-asymptotic; the uncertainty at A fell 2.19 (defaults) -> 1.16 (EFIT 0.05-0.0125 mm) ->
-# 0.80 (FEM 0.5-0.125 mm) -> 0.62 % (EFIT at courant 1).
+# 0.80 (FEM 0.5-0.125 mm) -> 0.62 (EFIT at courant 1) -> 0.39 % (EFIT 0.025-0.00625 mm, courant 1,
+# mirror half).
 RAISED_LEVELS = {("steel_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
                  ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4)}
 # How the report scenes' EFIT cross-check runs (RunSpec fields), whatever the scene says:
