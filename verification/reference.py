@@ -186,8 +186,8 @@ def level_scalars(run_: RunResults, receiver: str, end: float, t_direct: float) 
     if np.any(dt <= 0):
         raise ValueError(f"{run_.path.name}: the time axis of receiver {receiver} is not increasing")
     t = np.linspace(0.0, end, int(np.ceil(end / dt.min())) + 1)
-    u1, u3 = CubicSpline(tr.t, tr.u1)(t), CubicSpline(tr.t, tr.u3)(t)
-    e = u1 ** 2 + u3 ** 2
+    u = _on_axis(tr, t)
+    e = u[:len(t)] ** 2 + u[len(t):] ** 2
     step = t[1] - t[0]
     d = t < t_direct
     return {"spacing": float(run_.attrs["spacing"]),
