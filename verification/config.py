@@ -51,9 +51,12 @@ FEM_RANKS = 2
 # are pre-asymptotic; the uncertainty at A fell 2.19 (defaults) -> 1.16 (EFIT 0.05-0.0125 mm) ->
 # 0.80 (FEM 0.5-0.125 mm) -> 0.62 (EFIT at courant 1) -> 0.39 % (EFIT 0.025-0.00625 mm, courant 1,
 # mirror half).
+# CFRP: EFIT the same (0.1-0.025 mm gave 6.4 %, the gap at 4-10 MHz, where EFIT's slow qS has the
+# fewest cells per wavelength).
 RAISED_LEVELS = {("steel_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
-                 ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4)}
-# How the report scenes' EFIT cross-check runs (RunSpec fields), whatever the scene says:
+                 ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4),
+                 ("cfrp_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6)}
+# How the EFIT cross-check runs (RunSpec fields), whatever the scene says:
 # * at the stability limit (courant 1: dt = 0.99 of the limit the power iteration finds). The
 #   staggered grid's temporal dispersion (phase too fast) offsets its spatial dispersion (too
 #   slow), most at the largest stable step, and the step count halves. Measured on steel_plate at
@@ -61,14 +64,11 @@ RAISED_LEVELS = {("steel_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
 # * on the half x1 >= W/2 with a mirror plane (efit_solver --mirror-x1): the seed's plates are
 #   symmetric about the patch centre; the histories equal the whole plate's to 1e-14
 #   (EfitProperties.MirrorHalfEqualsWholePlate) at half the cells.
-# The coarse CI scenes keep their Courant number (mirror only): at 0.5 mm a step at the limit is
-# 1/9 of the source pulse, and the shared blow-up monitor, which samples the energy every 10 steps
-# (output.energy_interval), then sees the pulse's energy only at t ~ 0 and stops the run as blown
-# up at step 10 (a false alarm: with energy_interval = 1 it runs to the end).
-CROSSCHECK_SETTINGS = {"steel_plate": {"courant": 1.0, "extra": ("--mirror-x1",)},
-                       "cfrp_plate": {"courant": 1.0, "extra": ("--mirror-x1",)},
-                       "steel_plate_ci": {"extra": ("--mirror-x1",)},
-                       "cfrp_plate_ci": {"extra": ("--mirror-x1",)}}
+# The coarse CI scenes run the same way (until the blow-up monitor's reference took the first
+# sample after the source, courant 1 at 0.5 mm, a step of 1/9 of the pulse, stopped as a false
+# blow-up at step 10; tests/test_monitor.cpp).
+_CROSSCHECK = {"courant": 1.0, "extra": ("--mirror-x1",)}
+CROSSCHECK_SETTINGS = {name: _CROSSCHECK for name in (*REPORT_SCENES, *CI_REPORT_SCENES)}
 
 
 def scene_table(scene_file: str) -> dict:

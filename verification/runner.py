@@ -97,9 +97,10 @@ _source_hashes: dict[str, str] = {}
 
 
 def solver_version(method: str) -> str:
-    """Content hash of the sources that make the solver (its folder, common/, the build files).
-    Content, not commit: a commit elsewhere (a README, the harness) keeps the cache valid, any
-    change to the solver's code invalidates it. ./suite builds before the harness runs."""
+    """Content hash of the sources that make the solver (its folder, common/, the build files;
+    not the Markdown files in them). Content, not commit: a commit elsewhere (a README, the
+    harness) keeps the cache valid, any change to the solver's code invalidates it. ./suite
+    builds before the harness runs."""
     exe = build_dir() / "bin" / f"{method}_solver"
     if not exe.exists():
         raise FileNotFoundError(f"{exe} is not built (./suite build)")
@@ -107,7 +108,8 @@ def solver_version(method: str) -> str:
         h = hashlib.sha256()
         for top in (SOLVER_SOURCES[method], *SHARED_SOURCES):
             p = ROOT / top
-            files = sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
+            files = (sorted(f for f in p.rglob("*") if f.is_file() and f.suffix != ".md")
+                     if p.is_dir() else [p])
             for f in files:
                 h.update(str(f.relative_to(ROOT)).encode())
                 h.update(f.read_bytes())

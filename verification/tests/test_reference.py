@@ -51,13 +51,13 @@ def test_level_specs_default_and_raised():
     efit = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "efit")]
     assert efit == [2.5e-5, 1.25e-5, 6.25e-6]  # raised: half, a quarter and an eighth of the scene's
     cfrp = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "efit")]
-    assert cfrp[0] == pytest.approx(1e-4) and cfrp[1] is None and cfrp[2] == pytest.approx(2.5e-5)
+    assert cfrp == [2.5e-5, 1.25e-5, 6.25e-6]  # raised likewise
     # the report scenes' cross-check at the stability limit on the mirror half; the reference as
-    # its scene says; the CI scenes' cross-check on the mirror half at the scene's Courant number
+    # its scene says; the CI scenes' cross-check the same way
     for scene in ("scenes/cfrp_plate.toml", "scenes/steel_plate.toml"):
         assert {(s.courant, s.extra) for s in config.level_specs(scene, "efit")} == {(1.0, ("--mirror-x1",))}
     assert {(s.courant, s.extra) for s in config.level_specs("scenes/steel_plate.toml", "fem")} == {(None, ())}
-    assert {(s.courant, s.extra) for s in config.level_specs("scenes/cfrp_plate_ci.toml", "efit")} == {(None, ("--mirror-x1",))}
+    assert {(s.courant, s.extra) for s in config.level_specs("scenes/cfrp_plate_ci.toml", "efit")} == {(1.0, ("--mirror-x1",))}
 
 
 # --- the diagnostics of where the uncertainty lies (reference.band_split, scalar_limit, ...) ---

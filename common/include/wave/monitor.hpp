@@ -16,8 +16,8 @@ public:
 
 class BlowUpMonitor {
 public:
-    // Energy seen up to source_end is the reference; after it, energy above factor x that
-    // reference (or above factor x the running peak, whichever is larger, during it) is a blow-up.
+    // The reference is the largest energy sampled up to source_end and at the first non-zero
+    // sample after it; after that sample, energy above factor x the reference is a blow-up.
     explicit BlowUpMonitor(double source_end, double factor = 10.0)
         : source_end_(source_end), factor_(factor) {}
     // Throws BlowUp. `energy` may be any positive norm-like measure of the state.
@@ -27,6 +27,7 @@ private:
     double source_end_;
     double factor_;
     double peak_ = 0.0;
+    bool reference_complete_ = false;
 };
 
 }  // namespace wave
