@@ -7,8 +7,8 @@ combined by Richardson extrapolation of the two finest with the order observed o
 scene's spacing, the scene's, and half of it (run as CROSSCHECK_SETTINGS says). Their
 difference is the reference's own uncertainty, reported beside every error, together with the
 finest runs' differences from the extrapolations.
-Scenes in RAISED_LEVELS use finer levels instead (steel: FEM at the scene's cell size, half and a
-quarter; EFIT at half, a quarter and an eighth of the scene's spacing).
+Scenes in RAISED_LEVELS use finer levels instead (both seed plates: FEM at the scene's cell size,
+half and a quarter; EFIT at half, a quarter and an eighth of the scene's spacing).
 
 FEM runs use 2 MPI ranks (the solver scales with ranks, not threads; one rank and two give the same
 histories to 1e-14), so every method uses the machine's two cores.
@@ -51,11 +51,12 @@ FEM_RANKS = 2
 # are pre-asymptotic; the uncertainty at A fell 2.19 (defaults) -> 1.16 (EFIT 0.05-0.0125 mm) ->
 # 0.80 (FEM 0.5-0.125 mm) -> 0.62 (EFIT at courant 1) -> 0.39 % (EFIT 0.025-0.00625 mm, courant 1,
 # mirror half).
-# CFRP: EFIT the same (0.1-0.025 mm gave 6.4 %, the gap at 4-10 MHz, where EFIT's slow qS has the
-# fewest cells per wavelength).
+# CFRP: both the same (EFIT 0.1-0.025 mm and FEM 0.833-0.25 mm gave 6.4 %, the gap at 4-10 MHz,
+# where EFIT's slow qS has the fewest cells per wavelength).
 RAISED_LEVELS = {("steel_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
                  ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4),
-                 ("cfrp_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6)}
+                 ("cfrp_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
+                 ("cfrp_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4)}
 # How the EFIT cross-check runs (RunSpec fields), whatever the scene says:
 # * at the stability limit (courant 1: dt = 0.99 of the limit the power iteration finds). The
 #   staggered grid's temporal dispersion (phase too fast) offsets its spatial dispersion (too

@@ -47,7 +47,11 @@ def test_level_specs_default_and_raised():
     fem = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "fem")]
     assert fem == [None, 2.5e-4, 1.25e-4]  # raised: the scene's 0.5 mm, half and a quarter
     cfem = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "fem")]
-    assert cfem[1] is None and cfem[0] == pytest.approx(5e-4 * 5 / 3) and cfem[2] == pytest.approx(2.5e-4)
+    assert cfem == [None, 2.5e-4, 1.25e-4]  # raised likewise
+    # the default levels of a scene not raised, where no coarser level tiles the patch (2.5 mm
+    # cells, patch edges at 47.5 / 52.5 mm): the scene's, half of it and a quarter
+    ci = [s.spacing for s in config.level_specs("scenes/cfrp_plate_ci.toml", "fem")]
+    assert ci[0] is None and ci[1:] == pytest.approx([1.25e-3, 6.25e-4])
     efit = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "efit")]
     assert efit == [2.5e-5, 1.25e-5, 6.25e-6]  # raised: half, a quarter and an eighth of the scene's
     cfrp = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "efit")]
@@ -127,3 +131,17 @@ def test_reference_diagnostics_finds_common_limits_of_opposite_first_order_ampli
     gap = d["efit_minus_fem"]
     assert abs(gap["norm"]["finest_rel"]) > 3e-3 and abs(gap["norm"]["limits_rel"]) < 1e-6
     assert abs(gap["centroid_direct_s"]["limits_s"]) < 1e-13 < abs(gap["centroid_direct_s"]["finest_s"])
+
+
+# Harness unit: the default levels of a scene that RAISED_LEVELS does not name (the seed's plate
+# under another name): 5/3 of the scene's cell size (2x does not put faces at the patch edges,
+# 47.5 / 52.5 mm), the scene's, half of it.
+def test_level_specs_default_coarse_factor(tmp_path):
+    from verification import config
+    text = (config.ROOT / "scenes/cfrp_plate.toml").read_text().replace('name = "cfrp_plate"', 'name = "unraised"')
+    scene = tmp_path / "unraised.toml"
+    scene.write_text(text)
+    fem = [s.spacing for s in config.level_specs(str(scene), "fem")]
+    assert fem[1] is None and fem[0] == pytest.approx(5e-4 * 5 / 3) and fem[2] == pytest.approx(2.5e-4)
+    efit = [s.spacing for s in config.level_specs(str(scene), "efit")]
+    assert efit[1] is None and efit[0] == pytest.approx(1e-4) and efit[2] == pytest.approx(2.5e-5)
