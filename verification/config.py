@@ -51,8 +51,10 @@ FEM_RANKS = 2
 # are pre-asymptotic; the uncertainty at A fell 2.19 (defaults) -> 1.16 (EFIT 0.05-0.0125 mm) ->
 # 0.80 (FEM 0.5-0.125 mm) -> 0.62 (EFIT at courant 1) -> 0.39 % (EFIT 0.025-0.00625 mm, courant 1,
 # mirror half).
-# CFRP: both the same (EFIT 0.1-0.025 mm and FEM 0.833-0.25 mm gave 6.4 %, the gap at 4-10 MHz,
-# where EFIT's slow qS has the fewest cells per wavelength).
+# CFRP: both the same; the uncertainty at A fell 6.42 (defaults: EFIT 0.1-0.025 mm, the gap at
+# 4-10 MHz where EFIT's slow qS has the fewest cells per wavelength) -> 1.59 (EFIT 0.025-0.00625
+# mm; the gap now above 10 MHz, where FEM 0.25 mm p4 has ~3 nodes per qS wavelength) -> 0.72 %
+# (FEM 0.5-0.125 mm), 0.67 of it above 10 MHz.
 RAISED_LEVELS = {("steel_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
                  ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4),
                  ("cfrp_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
