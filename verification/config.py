@@ -55,10 +55,8 @@ FEM_RANKS = 2
 # 4-10 MHz where EFIT's slow qS has the fewest cells per wavelength) -> 1.59 (EFIT 0.025-0.00625
 # mm; the gap now above 10 MHz, where FEM 0.25 mm p4 has ~3 nodes per qS wavelength) -> 0.72 %
 # (FEM 0.5-0.125 mm), 0.67 of it above 10 MHz.
-RAISED_LEVELS = {("steel_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
-                 ("steel_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4),
-                 ("cfrp_plate", "efit"): (2.5e-5, 1.25e-5, 6.25e-6),
-                 ("cfrp_plate", "fem"): (5e-4, 2.5e-4, 1.25e-4)}
+_RAISED = {"efit": (2.5e-5, 1.25e-5, 6.25e-6), "fem": (5e-4, 2.5e-4, 1.25e-4)}
+RAISED_LEVELS = {(name, method): levels for name in REPORT_SCENES for method, levels in _RAISED.items()}
 # How the EFIT cross-check runs (RunSpec fields), whatever the scene says:
 # * at the stability limit (courant 1: dt = 0.99 of the limit the power iteration finds). The
 #   staggered grid's temporal dispersion (phase too fast) offsets its spatial dispersion (too
