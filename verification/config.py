@@ -6,7 +6,8 @@ combined by Richardson extrapolation of the two finest with the order observed o
 (verification/reference.py). The independent cross-check is EFIT treated the same way: twice the
 scene's spacing, the scene's, and half of it (run as CROSSCHECK_SETTINGS says). Their
 difference is the reference's own uncertainty, reported beside every error, together with the
-finest runs' differences from the extrapolations.
+finest runs' differences from the extrapolations. Both run on the mirror half of the symmetric
+plates (CROSSCHECK_SETTINGS, REFERENCE_SETTINGS).
 Scenes in RAISED_LEVELS use finer levels instead (both seed plates: FEM at the scene's cell size,
 half and a quarter; EFIT at half, a quarter and an eighth of the scene's spacing).
 
@@ -70,6 +71,12 @@ RAISED_LEVELS = {(name, method): levels for name in REPORT_SCENES for method, le
 # blow-up at step 10; tests/test_monitor.cpp).
 _CROSSCHECK = {"courant": 1.0, "extra": ("--mirror-x1",)}
 CROSSCHECK_SETTINGS = {name: _CROSSCHECK for name in (*REPORT_SCENES, *CI_REPORT_SCENES)}
+# How the FEM reference levels run: on the mirror half too (fem_solver --mirror-x1: u1 = 0 on the
+# plane x1 = W/2; the histories, snapshots and energy equal the whole plate's to 2e-14,
+# FemKernel.MirrorHalfEqualsWholePlate, the stability limit to 1e-9) at half the DoFs and about
+# half the wall time. The scene's own FEM run stays the whole plate, as MPS and EFIT do.
+_REFERENCE = {"extra": ("--mirror-x1",)}
+REFERENCE_SETTINGS = {name: _REFERENCE for name in (*REPORT_SCENES, *CI_REPORT_SCENES)}
 
 
 def scene_table(scene_file: str) -> dict:
@@ -105,7 +112,7 @@ def level_specs(scene_file: str, method: str) -> list[RunSpec]:
     levels = (coarse, h, fine) if coarse is not None else (h, fine, fine / 2)
     levels = RAISED_LEVELS.get((table.get("name"), method), levels)
     ranks = FEM_RANKS if method == "fem" else 1
-    how = CROSSCHECK_SETTINGS.get(table.get("name"), {}) if method == "efit" else {}
+    how = (CROSSCHECK_SETTINGS if method == "efit" else REFERENCE_SETTINGS).get(table.get("name"), {})
     spacing = lambda x: None if x == h else x  # noqa: E731 (the scene's own: one cache entry)
     return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks, **how) for x in levels]
 

@@ -78,7 +78,7 @@ std::string fmt(double v) {
 
 }  // namespace
 
-MeshSize check_mesh(const Scene& s) {
+MeshSize check_mesh(const Scene& s, bool mirror_x1) {
     const double h = s.fem.cell_size;
     const std::string key = s.path + ": fem.cell_size: " + fmt(h) + " m ";
     long n1 = 0, n3 = 0, left = 0, right = 0;
@@ -94,20 +94,34 @@ MeshSize check_mesh(const Scene& s) {
     if (n1 > 200000 || n3 > 200000 || static_cast<double>(n1) * static_cast<double>(n3) > 4e8)
         throw BadInput(key + "gives too many cells (" + std::to_string(n1) + " x " +
                        std::to_string(n3) + ")");
-    return {static_cast<unsigned>(n1), static_cast<unsigned>(n3)};
+    MeshSize m{static_cast<unsigned>(n1), static_cast<unsigned>(n3), 0.0};
+    if (mirror_x1) {
+        const double half = 0.5 * s.width;
+        if (std::abs(s.source.center - half) > 1e-9 * s.width)
+            throw BadInput(s.path + ": --mirror-x1: source.center = " + fmt(s.source.center) +
+                           " m is not the middle of the plate (" + fmt(half) +
+                           " m), so the scene is not symmetric about x1 = W/2");
+        long nh = 0;
+        if (!whole_cells(half, h, nh) || nh < 1)
+            throw BadInput(key + "does not divide domain.width / 2 = " + fmt(half) +
+                           " m into whole cells (--mirror-x1)");
+        m.n1 = static_cast<unsigned>(nh);
+        m.x0 = half;
+    }
+    return m;
 }
 
-std::int64_t count_dofs(const Scene& s) {
-    const MeshSize m = check_mesh(s);
+std::int64_t count_dofs(const Scene& s, bool mirror_x1) {
+    const MeshSize m = check_mesh(s, mirror_x1);
     const std::int64_t p = s.fem.degree;
     return 2 * (static_cast<std::int64_t>(m.n1) * p + 1) * (static_cast<std::int64_t>(m.n3) * p + 1);
 }
 
-double estimate_memory_bytes(const Scene& s) {
+double estimate_memory_bytes(const Scene& s, bool mirror_x1) {
     // Six vectors (u, u_prev, K u, mass, 1/mass, load) with ghosts, MatrixFree's index and
     // metric data (~4 bytes per cell DoF), the DoFHandler (~16 bytes per DoF), and the
     // snapshot weights ((p+1)^2 doubles per sampling point).
-    const double dofs = static_cast<double>(count_dofs(s));
+    const double dofs = static_cast<double>(count_dofs(s, mirror_x1));
     const SnapshotGrid g = make_snapshot_grid(s);
     const double q = (s.fem.degree + 1.0) * (s.fem.degree + 1.0);
     const double points = s.snapshots.times.empty()
@@ -151,6 +165,7 @@ struct PointSampler {
     std::size_t n_shape = 0;
     std::vector<int> slot;        // per point: owned cell slot, -1 if another rank evaluates it
     std::vector<double> weights;  // per point: n_shape scalar shape values
+    std::vector<double> sign1;    // per point: -1 where u1 is read through the mirror plane
 
     // Adds u1, u3 at point k to (a1, a3); `dofs` is [slot][component][n_shape] local indices.
     void evaluate(std::size_t k, const Vector& u, const std::vector<unsigned>& dofs, double& a1,
@@ -165,19 +180,20 @@ struct PointSampler {
             s1 += w[j] * u.local_element(d1[j]);
             s3 += w[j] * u.local_element(d3[j]);
         }
-        a1 += s1;
+        a1 += sign1[k] * s1;
         a3 += s3;
     }
 };
 
 class ElasticWaveProblem {
 public:
-    ElasticWaveProblem(const Scene& scene, int threads)
+    ElasticWaveProblem(const Scene& scene, int threads, bool mirror_x1 = false)
         : scene_(scene),
           comm_(MPI_COMM_WORLD),
           threads_(std::max(1, threads)),
           degree_(scene.fem.degree),
-          mesh_(check_mesh(scene)),
+          mirror_(mirror_x1),
+          mesh_(check_mesh(scene, mirror_x1)),
           h_(scene.fem.cell_size),
           tria_(comm_),
           fe_(dl::FE_Q<2>(dl::QGaussLobatto<1>(scene.fem.degree + 1)), 2),
@@ -205,11 +221,13 @@ private:
     void sample_receivers(std::vector<double>& u1, std::vector<double>& u3, std::size_t column,
                           std::size_t n_columns) const;
     void impose_source(Vector& v, double value) const;
+    void impose_mirror(Vector& v) const;
 
     const Scene& scene_;
     MPI_Comm comm_;
     int threads_;
     int degree_;
+    bool mirror_;     // the half x1 >= W/2 with a mirror plane at x0 = W/2 (RunOptions::mirror_x1)
     MeshSize mesh_;
     double h_;
     dl::parallel::distributed::Triangulation<2> tria_;
@@ -223,6 +241,7 @@ private:
     bool traction_ = false;
     std::vector<unsigned> source_dofs_;  // local indices of the owned patch u3 DoFs
     std::vector<double> source_weight_;  // profile(x1) at each
+    std::vector<unsigned> mirror_dofs_;  // local indices of the owned u1 DoFs on the mirror plane
     // Owned cells by their (i1, i3) position on the Cartesian mesh, and their DoFs.
     std::vector<int> cell_slot_;         // n1 * n3, -1 if not owned here
     std::vector<unsigned> cell_dofs_;    // [slot][component][scalar shape], local vector indices
@@ -232,9 +251,9 @@ private:
 
 void ElasticWaveProblem::setup() {
     dl::MultithreadInfo::set_thread_limit(static_cast<unsigned>(threads_));
-    // Cells of size h on [0, W] x [0, H] (x = x1, y = x3 = depth); colorize gives the top face
-    // x3 = 0 the boundary id 2.
-    dl::GridGenerator::subdivided_hyper_rectangle(tria_, {mesh_.n1, mesh_.n3}, dl::Point<2>(0.0, 0.0),
+    // Cells of size h on [x0, W] x [0, H] (x = x1, y = x3 = depth; x0 = 0, or W/2 for the mirror
+    // half); colorize gives the top face x3 = 0 the boundary id 2.
+    dl::GridGenerator::subdivided_hyper_rectangle(tria_, {mesh_.n1, mesh_.n3}, dl::Point<2>(mesh_.x0, 0.0),
                                                   dl::Point<2>(scene_.width, scene_.height), true);
     dof_handler_.distribute_dofs(fe_);
 
@@ -261,6 +280,28 @@ void ElasticWaveProblem::setup() {
     }
     setup_cell_table();
     setup_source();
+    if (mirror_) {
+        // The u1 DoFs on the plane x1 = x0: a zero inverse mass keeps them at their initial zero
+        // through every update (u^{n+1} = 2 u^n - u^{n-1}), and restricts the stability estimate
+        // to the operator the loop advances.
+        const auto& unit = fe_.base_element(0).get_unit_support_points();
+        const dl::IndexSet& own = dof_handler_.locally_owned_dofs();
+        const auto& part = *u_.get_partitioner();
+        std::vector<dl::types::global_dof_index> dofs(fe_.dofs_per_cell);
+        for (const auto& cell : dof_handler_.active_cell_iterators()) {
+            if (!cell->is_locally_owned() || !cell->at_boundary()) continue;
+            cell->get_dof_indices(dofs);
+            const double o1 = cell->vertex(0)[0];
+            for (unsigned i = 0; i < fe_.dofs_per_cell; ++i) {
+                const auto [comp, j] = fe_.system_to_component_index(i);
+                if (comp == 0 && o1 + h_ * unit[j][0] <= mesh_.x0 + 1e-9 * h_ && own.is_element(dofs[i]))
+                    mirror_dofs_.push_back(part.global_to_local(dofs[i]));
+            }
+        }
+        std::sort(mirror_dofs_.begin(), mirror_dofs_.end());
+        mirror_dofs_.erase(std::unique(mirror_dofs_.begin(), mirror_dofs_.end()), mirror_dofs_.end());
+        for (const unsigned i : mirror_dofs_) inv_mass_.local_element(i) = 0.0;
+    }
     std::vector<double> rx1, rx3;
     for (const Receiver& r : scene_.receivers) rx1.push_back(r.x1), rx3.push_back(r.x3);
     receivers_ = make_sampler(rx1, rx3);
@@ -274,7 +315,7 @@ void ElasticWaveProblem::setup_cell_table() {
     for (const auto& cell : dof_handler_.active_cell_iterators()) {
         if (!cell->is_locally_owned()) continue;
         const dl::Point<2> c = cell->center();
-        const auto i1 = static_cast<std::size_t>(std::floor(c[0] / h_));
+        const auto i1 = static_cast<std::size_t>(std::floor((c[0] - mesh_.x0) / h_));
         const auto i3 = static_cast<std::size_t>(std::floor(c[1] / h_));
         const int slot = static_cast<int>(slot_origin_.size());
         cell_slot_[i3 * mesh_.n1 + i1] = slot;
@@ -296,15 +337,20 @@ PointSampler ElasticWaveProblem::make_sampler(const std::vector<double>& x1,
     s.n_shape = fe_q.dofs_per_cell;
     s.slot.assign(x1.size(), -1);
     s.weights.assign(x1.size() * s.n_shape, 0.0);
+    s.sign1.assign(x1.size(), 1.0);
     for (std::size_t k = 0; k < x1.size(); ++k) {
+        // A point left of the mirror plane reads its image (u1 odd, u3 even about it).
+        const bool image = mirror_ && x1[k] < mesh_.x0;
+        const double px1 = image ? 2.0 * mesh_.x0 - x1[k] : x1[k];
+        s.sign1[k] = image ? -1.0 : 1.0;
         // The Cartesian mesh locates the cell directly; a point on a face belongs to the cell
         // after it (the last cell at the far faces).
-        const auto i1 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor(x1[k] / h_)), 0, mesh_.n1 - 1));
+        const auto i1 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor((px1 - mesh_.x0) / h_)), 0, mesh_.n1 - 1));
         const auto i3 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor(x3[k] / h_)), 0, mesh_.n3 - 1));
         const int slot = cell_slot_[i3 * mesh_.n1 + i1];
         if (slot < 0) continue;
         const dl::Point<2>& o = slot_origin_[static_cast<std::size_t>(slot)];
-        const dl::Point<2> ref(std::clamp((x1[k] - o[0]) / h_, 0.0, 1.0),
+        const dl::Point<2> ref(std::clamp((px1 - o[0]) / h_, 0.0, 1.0),
                                std::clamp((x3[k] - o[1]) / h_, 0.0, 1.0));
         s.slot[k] = slot;
         for (std::size_t j = 0; j < s.n_shape; ++j)
@@ -397,6 +443,10 @@ void ElasticWaveProblem::impose_source(Vector& v, double value) const {
         v.local_element(source_dofs_[k]) = value * source_weight_[k];
 }
 
+void ElasticWaveProblem::impose_mirror(Vector& v) const {
+    for (const unsigned i : mirror_dofs_) v.local_element(i) = 0.0;
+}
+
 // Largest eigenvalue of the symmetric tridiagonal matrix (alpha on the diagonal, beta beside
 // it) by Sturm-sequence bisection: the count of eigenvalues below x is the number of negative
 // pivots of T - x I.
@@ -441,6 +491,7 @@ StableDt ElasticWaveProblem::estimate_stable_dt() const {
     matrix_free_.initialize_dof_vector(w);
     fill_hashed(q);
     impose_source(q, 0.0);
+    impose_mirror(q);
     const auto mdot = [&](const Vector& a, const Vector& b) {
         const auto m = owned(mass_);
         const auto pa = owned(a), pb = owned(b);
@@ -604,8 +655,10 @@ Results ElasticWaveProblem::run(const RunContext& ctx, const RunOptions& options
         }
         const StepSums local = advance(t, dt);
         // One reduction per step: the energy for the monitor and the interrupt flag, so that
-        // every rank stops at the same step with the same exit code.
-        double sums[3] = {local.strain, local.kinetic, interrupt_requested() ? 1.0 : 0.0};
+        // every rank stops at the same step with the same exit code. The mirror half's energy is
+        // half the whole body's.
+        const double body = mirror_ ? 2.0 : 1.0;
+        double sums[3] = {body * local.strain, body * local.kinetic, interrupt_requested() ? 1.0 : 0.0};
         MPI_Allreduce(MPI_IN_PLACE, sums, 3, MPI_DOUBLE, MPI_SUM, comm_);
         if (sums[2] > 0.0) throw Interrupted();
         if (scene_.output.energy && n % eint == 0) {
@@ -655,6 +708,8 @@ Results ElasticWaveProblem::run(const RunContext& ctx, const RunOptions& options
     res.set("stable_dt_method", std::string("lanczos"));
     res.set("lanczos_iterations", static_cast<std::int64_t>(sdt.iterations));
     res.set("quadrature", std::string("gauss_lobatto"));
+    res.set("symmetry", std::string(mirror_ ? "mirror_x1: the half x1 >= W/2 computed, mirror plane at W/2 (u1 = 0)"
+                                            : "none: the whole plate computed"));
     res.set("dof_updates_per_s", loop_s > 0.0 ? static_cast<double>(dof_handler_.n_dofs()) *
                                                     static_cast<double>(n_steps) / loop_s
                                               : 0.0);
@@ -700,7 +755,7 @@ void ElasticWaveProblem::assemble_sparse(dl::SparsityPattern& pattern,
 // Entry points
 
 Results run(const Scene& scene, const RunContext& ctx, const RunOptions& options) {
-    ElasticWaveProblem problem(scene, ctx.threads);
+    ElasticWaveProblem problem(scene, ctx.threads, options.mirror_x1);
     return problem.run(ctx, options);
 }
 

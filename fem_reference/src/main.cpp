@@ -21,6 +21,7 @@
 namespace {
 
 int degree_option = 0;
+bool mirror_option = false;
 
 // Replaces the value of -o/--output in argv (all four CLI11 spellings) with `path`.
 std::vector<std::string> redirect_output(int argc, char** argv, const std::string& path) {
@@ -80,13 +81,20 @@ int main(int argc, char** argv) {
     d.summary = "Explicit FEM reference (deal.II, FE_Q(p) on Gauss-Lobatto points, matrix-free)";
     d.add_options = [](CLI::App& app) {
         app.add_option("--degree", degree_option, "Polynomial degree p (1..6; default fem.degree)");
+        app.add_flag("--mirror-x1", mirror_option,
+                     "Compute the half x1 >= W/2 with a mirror plane at W/2 (source centred): "
+                     "u1 = 0 there; the same histories at half the DoFs");
     };
     d.apply_options = [](wave::Scene& s) {
         if (degree_option != 0) s.fem.degree = degree_option;
-        if (s.fem.degree >= 1 && s.fem.degree <= 6) (void)wave::fem::check_mesh(s);
+        if (s.fem.degree >= 1 && s.fem.degree <= 6) (void)wave::fem::check_mesh(s, mirror_option);
     };
-    d.estimate_memory_bytes = [](const wave::Scene& s) { return wave::fem::estimate_memory_bytes(s); };
-    d.run = [](const wave::Scene& s, const wave::RunContext& ctx) { return wave::fem::run(s, ctx); };
+    d.estimate_memory_bytes = [](const wave::Scene& s) { return wave::fem::estimate_memory_bytes(s, mirror_option); };
+    d.run = [](const wave::Scene& s, const wave::RunContext& ctx) {
+        wave::fem::RunOptions o;
+        o.mirror_x1 = mirror_option;
+        return wave::fem::run(s, ctx, o);
+    };
     const int code = wave::solver_main(static_cast<int>(args.size()), cargs.data(), d);
     if (!scratch.empty()) {
         std::error_code ec;

@@ -56,12 +56,12 @@ def test_level_specs_default_and_raised():
     assert efit == [2.5e-5, 1.25e-5, 6.25e-6]  # raised: half, a quarter and an eighth of the scene's
     cfrp = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "efit")]
     assert cfrp == [2.5e-5, 1.25e-5, 6.25e-6]  # raised likewise
-    # the report scenes' cross-check at the stability limit on the mirror half; the reference as
-    # its scene says; the CI scenes' cross-check the same way
-    for scene in ("scenes/cfrp_plate.toml", "scenes/steel_plate.toml"):
+    # the report scenes' cross-check at the stability limit on the mirror half; the reference at
+    # its scene's courant on the mirror half; the CI scenes' the same way; an unnamed scene as it says
+    for scene in ("scenes/cfrp_plate.toml", "scenes/steel_plate.toml", "scenes/cfrp_plate_ci.toml"):
         assert {(s.courant, s.extra) for s in config.level_specs(scene, "efit")} == {(1.0, ("--mirror-x1",))}
-    assert {(s.courant, s.extra) for s in config.level_specs("scenes/steel_plate.toml", "fem")} == {(None, ())}
-    assert {(s.courant, s.extra) for s in config.level_specs("scenes/cfrp_plate_ci.toml", "efit")} == {(1.0, ("--mirror-x1",))}
+        assert {(s.courant, s.extra) for s in config.level_specs(scene, "fem")} == {(None, ("--mirror-x1",))}
+    assert {(s.courant, s.extra) for s in config.level_specs("scenes/block_ricker_ci.toml", "fem")} == {(None, ())}
 
 
 # --- the diagnostics of where the uncertainty lies (reference.band_split, scalar_limit, ...) ---

@@ -40,6 +40,13 @@ struct RunOptions {
     // step count is rounded up and dt shrunk to land on it). For convergence studies that keep
     // the time error equal across meshes.
     double dt_override = 0.0;
+    // --mirror-x1: compute only the half x1 >= W/2 of a scene symmetric about x1 = W/2 (source
+    // centred; the material is orthotropic in the axes, so u1 is odd and u3 even), with the
+    // symmetry condition u1 = 0 on the plane (the u1 DoFs there held at zero; the shear traction
+    // vanishes there naturally). Receivers and snapshot points at x1 < W/2 read the mirror image
+    // (u1 negated); the energies are the whole body's (twice the half's). A source off the
+    // middle is refused, naming source.center.
+    bool mirror_x1 = false;
 };
 
 // The mesh of the scene: cells of size fem.cell_size whose faces contain the patch edges.
@@ -47,11 +54,12 @@ struct RunOptions {
 struct MeshSize {
     unsigned n1 = 0;  // cells along x1
     unsigned n3 = 0;  // cells along x3
+    double x0 = 0.0;  // x1 of the mesh's first face: W/2 with mirror_x1, else 0
 };
-[[nodiscard]] MeshSize check_mesh(const Scene& scene);
+[[nodiscard]] MeshSize check_mesh(const Scene& scene, bool mirror_x1 = false);
 
-[[nodiscard]] std::int64_t count_dofs(const Scene& scene);
-[[nodiscard]] double estimate_memory_bytes(const Scene& scene);
+[[nodiscard]] std::int64_t count_dofs(const Scene& scene, bool mirror_x1 = false);
+[[nodiscard]] double estimate_memory_bytes(const Scene& scene, bool mirror_x1 = false);
 
 // Runs the scene (collectively on all MPI ranks); every rank returns the full Results (the
 // receiver and snapshot values are summed over the ranks).
