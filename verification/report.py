@@ -259,6 +259,15 @@ def run_settings(r: RunResults) -> dict:
     return {k: r.attrs[k] for k in SETTINGS_KEYS if k in r.attrs}
 
 
+def stored_provenance(r: RunResults) -> dict | None:
+    """Where a cached run came from, when the reference store supplied it (store.fetch)."""
+    meta = Path(str(r.path).split("#")[0]).with_suffix(".json")
+    try:
+        return json.loads(meta.read_text()).get("from_store")
+    except (OSError, ValueError):
+        return None
+
+
 def _img(path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode()
     return f'<img src="data:image/png;base64,{data}" alt="{html.escape(path.stem)}">'
@@ -427,8 +436,17 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
             summary["mps_variants"] = variants
             section += variants_section(name, variants, out_dir)
     section.append("<h3>Run settings</h3>")
-    rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]] for k, r in runs.items()]
-    section.append(_table(["run"] + list(SETTINGS_KEYS[1:]), rows))
+    stored = {k: p for k, r in runs.items() if (p := stored_provenance(r)) is not None}
+    if stored:
+        summary["stored_runs"] = stored
+        section.append(f"<p>{len(stored)} of these runs were taken from the reference store "
+                       "(verification/reference_runs: the same results file the solver writes from the same "
+                       "sources, scene and settings; <code>./suite report --no-store</code> recomputes them); "
+                       "the last column says where and when each was computed.</p>")
+    rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]]
+            + [f"store: {stored[k]['date']}, {stored[k]['host']}, {stored[k]['commit']}" if k in stored else "here"]
+            for k, r in runs.items()]
+    section.append(_table(["run"] + list(SETTINGS_KEYS[1:]) + ["computed"], rows))
     summary["run_files"] = {k: str(r.path.relative_to(ROOT)) if r.path.is_relative_to(ROOT)
                             else str(r.path) for k, r in runs.items()}
     return summary, section

@@ -147,9 +147,13 @@ def cache_path(spec: RunSpec) -> Path:
 
 def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True,
         label: str = "") -> RunResults:
-    """The results of `spec`, from the cache or by running the solver."""
+    """The results of `spec`: from the cache, else from the reference store (verification/store.py),
+    else by running the solver."""
     out = cache_path(spec)
     if out.exists():
+        return read_results(out)
+    from verification import store  # (store imports this module)
+    if store.fetch(spec, out) is not None:
         return read_results(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     prefix = f"{label} " if label else ""
