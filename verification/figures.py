@@ -166,9 +166,16 @@ def reference_diagnostics_figure(diag: dict, path: Path, title: str) -> Path:
     labels = [f"{b['f_lo_hz'] / 1e6:g}–{b['f_hi_hz'] / 1e6:g}" if b["f_hi_hz"] else f"> {b['f_lo_hz'] / 1e6:g}"
               for b in bands]
     x = np.arange(len(bands))
-    ax1.bar(x - 0.2, [b["signal"] for b in bands], 0.4, label="reference (share of its norm)", color="0.6")
-    ax1.bar(x + 0.2, [b["difference"] for b in bands], 0.4, label="cross-check − reference",
+    # Beside the signal and the gap: each method's last level difference (is it still moving there?)
+    last = [(m, d["level_bands"][-1]) for m, d in diag["methods"].items() if d.get("level_bands")]
+    width = 0.8 / (2 + len(last))
+    at = lambda k: x - 0.4 + (k + 0.5) * width  # noqa: E731
+    ax1.bar(at(0), [b["signal"] for b in bands], width, label="reference (share of its norm)", color="0.6")
+    ax1.bar(at(1), [b["difference"] for b in bands], width, label="cross-check − reference",
             color=COLOURS["crosscheck"])
+    for k, (m, pair) in enumerate(last):
+        ax1.bar(at(2 + k), [b["difference"] for b in pair["bands"]], width, color=COLOURS.get(m), alpha=0.55,
+                hatch="//", label=f"{m} {pair['spacings'][0] * 1e3:g} − {pair['spacings'][1] * 1e3:g} mm")
     ax1.set_yscale("log")
     ax1.set_xticks(x, labels)
     ax1.set_xlabel("frequency band (MHz)")

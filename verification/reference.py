@@ -140,16 +140,21 @@ def _rfft_power(x: np.ndarray) -> np.ndarray:
     return p * w / n
 
 
-def band_split(a: Trace, b: Trace, end: float, edges=BAND_EDGES_HZ) -> list[dict]:
-    """||a - b|| per frequency band as a share of ||b|| (on (u1, u3), metrics.compare's time axis
-    and resampling), and the share of ||b|| itself in each band."""
+def band_split(a: Trace, b: Trace, end: float, edges=BAND_EDGES_HZ, norm_of: Trace | None = None) -> list[dict]:
+    """||a - b|| per frequency band as a share of ||b|| (or of ||norm_of||: e.g. two levels of one
+    method measured against the reference's norm), on (u1, u3), metrics.compare's time axis and
+    resampling; and the share of that norm in each band."""
     from verification.metrics import common_axis, resample
 
     t = common_axis(a, b, end)
     (a1, a3), (b1, b3) = resample(a, t), resample(b, t)
+    if norm_of is not None:
+        b1n, b3n = resample(norm_of, t)
+    else:
+        b1n, b3n = b1, b3
     f = np.fft.rfftfreq(len(t), t[1] - t[0])
     pd = _rfft_power(a1 - b1) + _rfft_power(a3 - b3)
-    pb = _rfft_power(b1) + _rfft_power(b3)
+    pb = _rfft_power(b1n) + _rfft_power(b3n)
     total = pb.sum()
     if total == 0:
         raise ValueError("reference trace is identically zero")
@@ -219,7 +224,15 @@ def reference_diagnostics(levels: dict[str, list[RunResults]], ref: RunResults, 
         runs = sorted(runs, key=lambda r: -float(r.attrs["spacing"]))
         rows = [level_scalars(r, receiver, end, t_direct) for r in runs]
         h = tuple(r["spacing"] for r in rows[-3:])
-        out["methods"][method] = {"levels": rows,
+        # Which method is still moving in which band: each pair of successive levels' difference
+        # per band, as a share of the reference's norm (a band where a method's last difference
+        # is as large as the signal is not resolved by that method's levels).
+        pairs = [{"spacings": [float(c.attrs["spacing"]), float(f.attrs["spacing"])],
+                  "bands": [{k: x[k] for k in ("f_lo_hz", "f_hi_hz", "difference")}
+                            for x in band_split(c.receivers[receiver], f.receivers[receiver], end,
+                                                norm_of=ref.receivers[receiver])]}
+                 for c, f in zip(runs, runs[1:])]
+        out["methods"][method] = {"levels": rows, "level_bands": pairs,
                                   "limits": {k: scalar_limit(h, tuple(r[k] for r in rows[-3:])) for k in SCALARS}}
     if {"fem", "efit"} <= set(out["methods"]):
         gap = {}

@@ -221,13 +221,18 @@ def scene_reference_diagnostics(table: dict, level_runs: dict, ref: RunResults, 
 def diagnostics_section(diag: dict) -> list[str]:
     """The band split and the scalar limits as two tables, with one sentence on each."""
     rec = diag["receiver"]
+    pairs = [(method, pair) for method, m in diag["methods"].items() for pair in m.get("level_bands", [])]
     rows = [[f"{b['f_lo_hz'] / 1e6:g}–{b['f_hi_hz'] / 1e6:g}" if b["f_hi_hz"] else f"> {b['f_lo_hz'] / 1e6:g}",
-             f"{b['signal']:.3%}", f"{b['difference']:.3%}"] for b in diag["bands"]]
+             f"{b['signal']:.3%}", f"{b['difference']:.3%}"]
+            + [f"{pair['bands'][i]['difference']:.3%}" for _, pair in pairs] for i, b in enumerate(diag["bands"])]
     out = [f"<h3>Where the reference uncertainty lies (at {rec})</h3>",
            "<p>The cross-check minus the reference, split over frequency bands (Parseval: the squares "
            "of the column add up to the squared rel-L2), beside the reference's own share of its norm "
-           "in each band:</p>",
-           _table(["band (MHz)", "reference", "cross-check − reference"], rows)]
+           "in each band, and each method's successive levels' differences in each band (as shares of "
+           "the reference's norm): a band where a method's last difference is near the signal's share "
+           "is not resolved by that method's levels.</p>",
+           _table(["band (MHz)", "reference", "cross-check − reference"]
+                  + [f"{m} {p['spacings'][0] * 1e3:g} − {p['spacings'][1] * 1e3:g} mm" for m, p in pairs], rows)]
     head = ["method", "spacings (mm)", "||u||: order", "||u||: finest / limit − 1",
             "direct ||u||: order", "direct arrival centroid: order", "centroid: finest − limit (ns)"]
     rows = []

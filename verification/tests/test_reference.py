@@ -130,6 +130,19 @@ def test_reference_diagnostics_finds_common_limits_of_opposite_first_order_ampli
     assert d["methods"]["efit"]["limits"]["centroid_direct_s"]["order"] == pytest.approx(2.0, abs=1e-3)
     gap = d["efit_minus_fem"]
     assert abs(gap["norm"]["finest_rel"]) > 3e-3 and abs(gap["norm"]["limits_rel"]) < 1e-6
+    # each pair of successive levels split over the bands: Parseval of the pair's difference in
+    # the reference's norm, both on the comparison axis of the pair (metrics.common_axis)
+    from verification.metrics import common_axis, resample
+    for method, runs in (("fem", fem), ("efit", efit)):
+        pairs = d["methods"][method]["level_bands"]
+        assert [p["spacings"] for p in pairs] == [[runs[0].attrs["spacing"], runs[1].attrs["spacing"]],
+                                                  [runs[1].attrs["spacing"], runs[2].attrs["spacing"]]]
+        for p, c, f in zip(pairs, runs, runs[1:]):
+            total = np.sqrt(sum(b["difference"] ** 2 for b in p["bands"]))
+            t = common_axis(c.receivers["A"], f.receivers["A"], 10e-6)
+            vec = lambda r: np.concatenate(resample(r.receivers["A"], t))  # noqa: E731
+            expect = np.linalg.norm(vec(c) - vec(f)) / np.linalg.norm(vec(fem[-1]))
+            assert total == pytest.approx(expect, rel=1e-12), method
     assert abs(gap["centroid_direct_s"]["limits_s"]) < 1e-13 < abs(gap["centroid_direct_s"]["finest_s"])
 
 
