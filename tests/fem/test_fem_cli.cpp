@@ -196,4 +196,45 @@ TEST(FemCli, OneRankEqualsTwoRanks) {
     fs::remove(two);
 }
 
+// Tier: kernel identity (~1e-12). The report's reference levels run on the mirror half under
+// mpirun -np 2 (fem_solver --mirror-x1): the mirror plane's u1 DoFs are held on whichever rank
+// owns them, so two ranks on the half give the whole plate's histories (both sides of the plane,
+// and on it) and energy, as one rank does.
+TEST(FemCli, MirrorHalfOnTwoRanksEqualsWholePlate) {
+    const std::string whole = out_path("mirror_whole"), half = out_path("mirror_np2");
+    const auto r1 = fem("test/fem_symmetry.toml", whole);
+    ASSERT_EQ(r1.code, 0) << r1.output;
+    const auto r2 = run_command("mpirun --allow-run-as-root --oversubscribe -np 2 " + executable("fem_solver") + " " +
+                                scene_path("test/fem_symmetry.toml").string() + " --quiet --threads 1 --mirror-x1 -o " + half);
+    ASSERT_EQ(r2.code, 0) << r2.output;
+    ResultsFile a(whole), b(half);
+    EXPECT_EQ(b.attribute("mpi_ranks"), 2.0);
+    EXPECT_EQ(b.attribute("n_cells") * 2, a.attribute("n_cells"));
+    ASSERT_EQ(a.attribute("n_steps"), b.attribute("n_steps"));
+    for (const char* name : {"A", "C", "Cm", "D", "Dm"}) {
+        const std::string base = std::string("/receivers/") + name + "/";
+        const double peak = std::max(max_abs(a.dataset(base + "u1")), max_abs(a.dataset(base + "u3")));
+        ASSERT_GT(peak, 0.0) << name;
+        for (const char* c : {"u1", "u3"}) {
+            const auto x = a.dataset(base + c), y = b.dataset(base + c);
+            ASSERT_EQ(x.size(), y.size());
+            double diff = 0.0;
+            for (std::size_t i = 0; i < x.size(); ++i) diff = std::max(diff, std::abs(x[i] - y[i]));
+            EXPECT_LT(diff / peak, 1e-12) << name << " " << c;
+        }
+    }
+    const auto ka = a.dataset("/energy/kinetic"), sa = a.dataset("/energy/strain");
+    const auto kb = b.dataset("/energy/kinetic"), sb = b.dataset("/energy/strain");
+    ASSERT_EQ(ka.size(), kb.size());
+    double emax = 0.0, eerr = 0.0;
+    for (std::size_t i = 0; i < ka.size(); ++i) {
+        emax = std::max(emax, ka[i] + sa[i]);
+        eerr = std::max(eerr, std::abs(ka[i] + sa[i] - kb[i] - sb[i]));
+    }
+    ASSERT_GT(emax, 0.0);
+    EXPECT_LT(eerr / emax, 1e-12);
+    fs::remove(whole);
+    fs::remove(half);
+}
+
 }  // namespace
