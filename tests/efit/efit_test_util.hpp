@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "../results_support.hpp"
 #include "efit/solver.hpp"
 #include "wave/results.hpp"
 #include "wave/scene.hpp"
@@ -22,20 +23,8 @@ inline wave::Results run_scene(const wave::Scene& s) {
     return run_efit(s, ctx);
 }
 
-inline const wave::ReceiverTrace& trace(const wave::Results& r, const std::string& name) {
-    for (const auto& t : r.receivers)
-        if (t.name == name) return t;
-    throw std::runtime_error("no receiver " + name);
-}
-
-inline double attribute(const wave::Results& r, const std::string& key) {
-    for (const auto& [k, v] : r.attributes)
-        if (k == key) {
-            if (const double* d = std::get_if<double>(&v)) return *d;
-            if (const auto* i = std::get_if<std::int64_t>(&v)) return static_cast<double>(*i);
-        }
-    throw std::runtime_error("no attribute " + key);
-}
+using wave::testing_support::attribute;
+using wave::testing_support::trace;
 
 // First time at which |u| crosses `fraction` of its peak over the record.
 inline double onset(const wave::ReceiverTrace& t, double fraction) {

@@ -76,41 +76,9 @@ TEST(EfitProperties, MirrorHalfEqualsWholePlate) {
         const wave::Results half = efit::run_efit(s, ctx, efit::EfitOptions{true});
         EXPECT_EQ(attribute(half, "cells_x1") * 2, attribute(whole, "cells_x1"));
         ASSERT_EQ(attribute(half, "dt"), attribute(whole, "dt"));
-        double worst = 0.0;
-        for (const auto& w : whole.receivers) {
-            const auto& m = trace(half, w.name);
-            ASSERT_EQ(w.t.size(), m.t.size());
-            double scale = 0.0, err = 0.0;
-            for (std::size_t i = 0; i < w.t.size(); ++i) {
-                scale = std::max({scale, std::abs(w.u1[i]), std::abs(w.u3[i])});
-                err = std::max({err, std::abs(w.u1[i] - m.u1[i]), std::abs(w.u3[i] - m.u3[i])});
-            }
-            ASSERT_GT(scale, 0.0);
-            worst = std::max(worst, err / scale);
-            EXPECT_LT(err / scale, 1e-12) << kind << " " << w.name;
-        }
-        ASSERT_EQ(whole.snapshots.size(), half.snapshots.size());
-        for (std::size_t k = 0; k < whole.snapshots.size(); ++k) {
-            const auto &a = whole.snapshots[k], &b = half.snapshots[k];
-            double scale = 0.0, err = 0.0;
-            for (std::size_t p = 0; p < a.u1.size(); ++p) {
-                scale = std::max({scale, std::abs(a.u1[p]), std::abs(a.u3[p])});
-                err = std::max({err, std::abs(a.u1[p] - b.u1[p]), std::abs(a.u3[p] - b.u3[p])});
-            }
-            worst = std::max(worst, err / scale);
-            EXPECT_LT(err / scale, 1e-12) << kind << " snapshot " << k;
-        }
-        ASSERT_EQ(whole.energy.t.size(), half.energy.t.size());
-        double emax = 0.0, eerr = 0.0;
-        for (std::size_t i = 0; i < whole.energy.t.size(); ++i) {
-            const double ew = whole.energy.kinetic[i] + whole.energy.strain[i];
-            emax = std::max(emax, ew);
-            eerr = std::max(eerr, std::abs(ew - half.energy.kinetic[i] - half.energy.strain[i]));
-        }
-        ASSERT_GT(emax, 0.0);
-        EXPECT_LT(eerr / emax, 1e-12) << kind;
+        const auto d = wave::testing_support::expect_same_results(whole, half, 1e-12, kind);
         std::printf("%s source: mirror half against the whole plate, worst %.3g (relative to max |u|), "
-                    "energy %.3g\n", kind, worst, eerr / emax);
+                    "energy %.3g\n", kind, std::max(d.receivers, d.snapshots), d.energy);
     }
     wave::Scene off = wave::parse_scene_file(scene_file("test/efit_symmetry.toml"));
     off.source.center = 0.045;

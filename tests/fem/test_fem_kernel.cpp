@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
-#include <variant>
 
+#include "../results_support.hpp"
 #include "../test_support.hpp"
 #include "fem/fem_reference.hpp"
 #include "mpi_environment.hpp"
@@ -70,21 +70,7 @@ TEST(FemKernel, CellSizeMustAlignWithThePatch) {
     EXPECT_NO_THROW((void)wave::fem::check_mesh(s));
 }
 
-double attribute(const wave::Results& r, const std::string& key) {
-    for (const auto& [k, v] : r.attributes)
-        if (k == key) {
-            if (const double* d = std::get_if<double>(&v)) return *d;
-            if (const auto* i = std::get_if<std::int64_t>(&v)) return static_cast<double>(*i);
-        }
-    ADD_FAILURE() << "no attribute " << key;
-    return 0.0;
-}
-
-const wave::ReceiverTrace* find_trace(const wave::Results& r, const std::string& name) {
-    for (const auto& t : r.receivers)
-        if (t.name == name) return &t;
-    return nullptr;
-}
+using wave::testing_support::attribute;
 
 // Tier: kernel identity (~1e-12). RunOptions::mirror_x1 computes only x1 >= W/2 with u1 = 0 on the
 // plane x1 = W/2. The whole plate's solution is symmetric (u1 odd, u3 even), so its u1 DoFs on the
@@ -114,47 +100,11 @@ TEST(FemKernel, MirrorHalfEqualsWholePlate) {
         const wave::Results half = wave::fem::run(s, ctx, o);
         EXPECT_EQ(attribute(half, "n_cells") * 2, attribute(whole, "n_cells"));
         ASSERT_EQ(attribute(half, "n_steps"), attribute(whole, "n_steps"));
-        double worst = 0.0;
-        for (const auto& w : whole.receivers) {
-            const wave::ReceiverTrace* m = find_trace(half, w.name);
-            ASSERT_NE(m, nullptr) << w.name;
-            ASSERT_EQ(w.t.size(), m->t.size());
-            double scale = 0.0, err = 0.0;
-            for (std::size_t i = 0; i < w.t.size(); ++i) {
-                scale = std::max({scale, std::abs(w.u1[i]), std::abs(w.u3[i])});
-                err = std::max({err, std::abs(w.u1[i] - m->u1[i]), std::abs(w.u3[i] - m->u3[i])});
-            }
-            ASSERT_GT(scale, 0.0) << w.name;
-            worst = std::max(worst, err / scale);
-            EXPECT_LT(err / scale, 1e-12) << kind << " " << w.name;
-        }
-        ASSERT_EQ(whole.snapshots.size(), half.snapshots.size());
         ASSERT_EQ(whole.snapshot_x1, half.snapshot_x1);
-        for (std::size_t k = 0; k < whole.snapshots.size(); ++k) {
-            const auto &a = whole.snapshots[k], &b = half.snapshots[k];
-            ASSERT_EQ(a.u1.size(), b.u1.size());
-            double scale = 0.0, err = 0.0;
-            for (std::size_t q = 0; q < a.u1.size(); ++q) {
-                scale = std::max({scale, std::abs(a.u1[q]), std::abs(a.u3[q])});
-                err = std::max({err, std::abs(a.u1[q] - b.u1[q]), std::abs(a.u3[q] - b.u3[q])});
-            }
-            ASSERT_GT(scale, 0.0);
-            worst = std::max(worst, err / scale);
-            EXPECT_LT(err / scale, 1e-12) << kind << " snapshot " << k;
-        }
-        ASSERT_EQ(whole.energy.t.size(), half.energy.t.size());
-        ASSERT_FALSE(whole.energy.t.empty());
-        double emax = 0.0, eerr = 0.0;
-        for (std::size_t i = 0; i < whole.energy.t.size(); ++i) {
-            const double ew = whole.energy.kinetic[i] + whole.energy.strain[i];
-            emax = std::max(emax, ew);
-            eerr = std::max(eerr, std::abs(ew - half.energy.kinetic[i] - half.energy.strain[i]));
-        }
-        ASSERT_GT(emax, 0.0);
-        EXPECT_LT(eerr / emax, 1e-12) << kind;
+        const auto d = wave::testing_support::expect_same_results(whole, half, 1e-12, kind);
         std::printf("%s source: mirror half against the whole plate, worst %.3g (relative to max |u|), "
-                    "energy %.3g; stable dt half / whole = %.9f\n", kind, worst, eerr / emax,
-                    attribute(natural, "stable_dt") / attribute(whole, "stable_dt"));
+                    "energy %.3g; stable dt half / whole = %.9f\n", kind, std::max(d.receivers, d.snapshots),
+                    d.energy, attribute(natural, "stable_dt") / attribute(whole, "stable_dt"));
     }
     wave::Scene off = wave::parse_scene_file(scene_path("test/fem_symmetry.toml").string());
     off.source.center = 0.045;
