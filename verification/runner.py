@@ -181,6 +181,7 @@ def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
             continue
         d = json.loads(meta.read_text())
         d.pop("harness_wall_s", None)
+        d.pop("from_store", None)  # provenance of a run the reference store supplied
         d["extra"] = tuple(d.get("extra", ()))
         try:
             spec = RunSpec(**d)

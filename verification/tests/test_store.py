@@ -52,6 +52,8 @@ def test_put_and_fetch_give_the_solvers_file_under_its_key_only(dirs):
     _same(fetched, computed)
     assert json.loads(cached.with_suffix(".json").read_text())["from_store"]["wall_time_s"] == \
         computed.attrs["wall_time_s"]
+    # and the cache lists it among the scene's runs (the speed-against-error plot reads those)
+    assert [s for s, _ in runner.cached_runs(spec.scene_name())] == [spec]
 
     # Another setting, or another scene text, has another key: the store is passed over.
     assert store.fetch(RunSpec("efit", str(scene), end=1e-6), dirs / "x.h5") is None
