@@ -17,6 +17,7 @@ runs from the cache into the store; `--prune` removes entries that no current le
 """
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import json
 import os
@@ -115,9 +116,7 @@ def put(spec: RunSpec) -> Path | None:
         shutil.copyfile(src.with_suffix(".xdmf"), dst.with_suffix(".xdmf"))
     date = datetime.datetime.fromtimestamp(src.stat().st_mtime, datetime.timezone.utc)
     command = " ".join(spec.command(Path(src.name), quiet=True))
-    meta = {"spec": {k: v for k, v in cached_meta.items() if k not in ("harness_wall_s", "from_store")}
-            or {"method": spec.method, "scene": spec.scene, "spacing": spec.spacing, "end": spec.end,
-                "courant": spec.courant, "extra": list(spec.extra), "ranks": spec.ranks},
+    meta = {"spec": dataclasses.asdict(spec) | {"extra": list(spec.extra)},  # as runner.run writes it
             "harness_wall_s": cached_meta.get("harness_wall_s"),
             "provenance": {"date": date.strftime("%Y-%m-%d %H:%M UTC"), "host": platform.node(),
                            "commit": _commit(), "solver_version": solver_version(spec.method),
