@@ -15,6 +15,7 @@ import numpy as np
 
 from verification import config, figures
 from verification.christoffel import Material, group_velocity
+from verification.dispersion import efit_phase_errors
 from verification.metrics import ComparisonError, compare
 from verification.reference import Extrapolation, direct_window_end, reference_diagnostics, richardson
 from verification.results import RunResults
@@ -215,7 +216,13 @@ def scene_reference_diagnostics(table: dict, level_runs: dict, ref: RunResults, 
     rec = recs.get("A") or next(iter(recs.values()))
     t_direct = direct_window_end(Material.from_scene(table), (table["source"]["center"], 0.0),
                                  (rec["x1"], rec["x3"]))
-    return reference_diagnostics(level_runs, ref, cross, rec["name"], end, t_direct)
+    diag = reference_diagnostics(level_runs, ref, cross, rec["name"], end, t_direct)
+    if level_runs.get("efit"):
+        efit = sorted(level_runs["efit"], key=lambda r: -float(r.attrs["spacing"]))
+        diag["efit_dispersion"] = efit_phase_errors(
+            Material.from_scene(table), [(float(r.attrs["spacing"]), float(r.attrs["dt"])) for r in efit],
+            (table["source"]["center"], 0.0), (rec["x1"], rec["x3"]))
+    return diag
 
 
 def diagnostics_section(diag: dict) -> list[str]:
@@ -246,6 +253,17 @@ def diagnostics_section(diag: dict) -> list[str]:
     out += [f"<p>Scalar measures of each level, each extrapolated with its own observed order (the direct "
             f"window ends at {diag['direct_window_end_s'] * 1e6:.2f} µs, halfway between the qP and qS "
             "arrivals):</p>", _table(head, rows)]
+    disp = diag.get("efit_dispersion")
+    if disp:
+        freqs = disp["frequencies_hz"]
+        rows = [[f"{lv['spacing'] * 1e3:g}", f"{lv['dt'] * 1e9:.3g}", mode]
+                + [("beyond the grid" if e is None else f"{e:.3g}") for e in lv["phase_error_rad"][mode]]
+                for lv in disp["levels"] for mode in ("qP", "qS")]
+        out += [f"<p>EFIT's phase error from its grid dispersion over the {disp['distance_m'] * 1e3:g} mm "
+                f"from the patch centre to {rec} (analytic: the staggered grid's plane-wave relation at each "
+                "level's spacing and step, verification/dispersion.py; positive: the grid's wave lags). "
+                "Where it is of order one radian, the band's difference cannot shrink by refining once.</p>",
+                _table(["EFIT spacing (mm)", "dt (ns)", "mode"] + [f"{f / 1e6:g} MHz (rad)" for f in freqs], rows)]
     gap = diag.get("efit_minus_fem")
     if gap:
         def fmt(g, k, unit):

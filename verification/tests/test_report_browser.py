@@ -40,6 +40,9 @@ def test_summary_has_the_contract_keys(ci_report):
         total = sum(b["difference"] ** 2 for b in diag["bands"]) ** 0.5
         assert total == pytest.approx(entry["reference_uncertainty"]["A"]["rel_l2"], rel=1e-9)
         assert set(diag["methods"]) == {"fem", "efit"}
+        # EFIT's analytic phase error at A for each of its three levels, finest last
+        disp = [lv["spacing"] for lv in diag["efit_dispersion"]["levels"]]
+        assert disp == [r["spacing"] for r in diag["methods"]["efit"]["levels"]] and disp == sorted(disp, reverse=True)
         assert set(entry["time_to_error"]) >= {"mps", "efit", "fem"}
         for m in ("mps", "efit", "fem"):
             run = entry["runs"][m]
