@@ -9,7 +9,8 @@ difference is the reference's own uncertainty, reported beside every error, toge
 finest runs' differences from the extrapolations. Both run on the mirror half of the symmetric
 plates (CROSSCHECK_SETTINGS, REFERENCE_SETTINGS).
 Scenes in RAISED_LEVELS use finer levels instead (both seed plates: FEM at the scene's cell size,
-half and a quarter; EFIT at half, a quarter and an eighth of the scene's spacing).
+half and a quarter, CFRP's one level finer; EFIT at half, a quarter and an eighth of the scene's
+spacing).
 
 FEM runs use 2 MPI ranks (the solver scales with ranks, not threads; one rank and two give the same
 histories to 1e-14), so every method uses the machine's two cores.
@@ -55,9 +56,14 @@ FEM_RANKS = 2
 # CFRP: both the same; the uncertainty at A fell 6.42 (defaults: EFIT 0.1-0.025 mm, the gap at
 # 4-10 MHz where EFIT's slow qS has the fewest cells per wavelength) -> 1.59 (EFIT 0.025-0.00625
 # mm; the gap now above 10 MHz, where FEM 0.25 mm p4 has ~3 nodes per qS wavelength) -> 0.72 %
-# (FEM 0.5-0.125 mm), 0.67 of it above 10 MHz.
+# (FEM 0.5-0.125 mm), 0.67 of it above 10 MHz -> 0.77 % (FEM 0.25-0.0625 mm). That last step
+# settled the FEM above 10 MHz (its successive differences there 0.56, 0.95, 0.21 % of the
+# reference's norm; the finest run 0.10 % from its extrapolation at A); the gap left is EFIT's
+# above 10 MHz (0.72 %), where its grid's phase error over the 25 mm to A is still 1.2 rad for qS
+# at 10 MHz at 0.00625 mm (reference_diagnostics.efit_dispersion).
 _RAISED = {"efit": (2.5e-5, 1.25e-5, 6.25e-6), "fem": (5e-4, 2.5e-4, 1.25e-4)}
 RAISED_LEVELS = {(name, method): levels for name in REPORT_SCENES for method, levels in _RAISED.items()}
+RAISED_LEVELS[("cfrp_plate", "fem")] = (2.5e-4, 1.25e-4, 6.25e-5)
 # How the EFIT cross-check runs (RunSpec fields), whatever the scene says:
 # * at the stability limit (courant 1: dt = 0.99 of the limit the power iteration finds). The
 #   staggered grid's temporal dispersion (phase too fast) offsets its spatial dispersion (too

@@ -47,7 +47,7 @@ def test_level_specs_default_and_raised():
     fem = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "fem")]
     assert fem == [None, 2.5e-4, 1.25e-4]  # raised: the scene's 0.5 mm, half and a quarter
     cfem = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "fem")]
-    assert cfem == [None, 2.5e-4, 1.25e-4]  # raised likewise
+    assert cfem == [2.5e-4, 1.25e-4, 6.25e-5]  # raised once more: half, a quarter and an eighth
     # the default levels of a scene not raised, where no coarser level tiles the patch (2.5 mm
     # cells, patch edges at 47.5 / 52.5 mm): the scene's, half of it and a quarter
     ci = [s.spacing for s in config.level_specs("scenes/cfrp_plate_ci.toml", "fem")]

@@ -42,6 +42,10 @@ def test_put_and_fetch_give_the_solvers_file_under_its_key_only(dirs):
     assert meta["provenance"]["solver_version"] == runner.solver_version("efit")
     assert "efit_solver" in meta["provenance"]["command"]
     _same(read_results(stored), computed)
+    # Storing it again keeps the entry as it is: its provenance is the run's, not the latest put's.
+    before = stored.with_suffix(".json").read_text()
+    (runner.cache_path(spec).with_suffix(".json")).write_text("{}")
+    assert store.put(spec) == stored and stored.with_suffix(".json").read_text() == before
 
     # An empty cache takes the stored file (the solver is not run: its results would carry another
     # wall time) and says where it came from.
