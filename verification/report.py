@@ -214,14 +214,13 @@ def scene_reference_diagnostics(table: dict, level_runs: dict, ref: RunResults, 
     direct-P window ending halfway between the qP and qS arrivals from the patch centre."""
     recs = {r["name"]: r for r in table["receivers"]}
     rec = recs.get("A") or next(iter(recs.values()))
-    t_direct = direct_window_end(Material.from_scene(table), (table["source"]["center"], 0.0),
-                                 (rec["x1"], rec["x3"]))
-    diag = reference_diagnostics(level_runs, ref, cross, rec["name"], end, t_direct)
+    material, src_xy, rec_xy = Material.from_scene(table), (table["source"]["center"], 0.0), (rec["x1"], rec["x3"])
+    diag = reference_diagnostics(level_runs, ref, cross, rec["name"], end,
+                                 direct_window_end(material, src_xy, rec_xy))
     if level_runs.get("efit"):
         efit = sorted(level_runs["efit"], key=lambda r: -float(r.attrs["spacing"]))
         diag["efit_dispersion"] = efit_phase_errors(
-            Material.from_scene(table), [(float(r.attrs["spacing"]), float(r.attrs["dt"])) for r in efit],
-            (table["source"]["center"], 0.0), (rec["x1"], rec["x3"]))
+            material, [(float(r.attrs["spacing"]), float(r.attrs["dt"])) for r in efit], src_xy, rec_xy)
     return diag
 
 

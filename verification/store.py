@@ -102,14 +102,14 @@ def put(spec: RunSpec) -> Path | None:
     if not src.exists():
         return None
     dst = stored_path(spec)
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    meta_path = src.with_suffix(".json")
-    cached_meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
     if dst.exists() and dst.with_suffix(".json").exists():
         # Stored already, under the same key (the same scene, settings and sources): keep that
         # entry and its provenance (the commit and date it was made at). To replace it (a quieter
         # wall time), remove it first.
         return dst
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    meta_path = src.with_suffix(".json")
+    cached_meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
     with h5py.File(src, "r") as f:
         wall = float(f.attrs["wall_time_s"])
     tmp = dst.with_name(dst.name + ".part")
