@@ -25,6 +25,7 @@ double sleep_per_step = 0.0;
 int main(int argc, char** argv) {
     wave::SolverDescription d;
     d.method = "probe";
+    d.numerics_version = 1;
     d.summary = "front-end probe (test fixture)";
     d.add_options = [](CLI::App& app) {
         app.add_option("--fail-at-step", fail_at_step, "throw at this step");

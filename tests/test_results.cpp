@@ -24,6 +24,7 @@ wave::Results sample() {
     r.set("n_steps", std::int64_t{3});
     r.set("threads", std::int64_t{2});
     r.set("n_unknowns", std::int64_t{100});
+    r.set("numerics_version", std::int64_t{1});
     return r;
 }
 wave::Scene scene() {
@@ -41,7 +42,7 @@ TEST(Results, LayoutAndAttributes) {
     EXPECT_TRUE(fs::exists(fs::path(p).replace_extension(".xdmf")));
     hid_t f = H5Fopen(p.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     ASSERT_GE(f, 0);
-    for (const char* a : {"method", "scene", "scene_toml", "version", "dt", "n_unknowns"})
+    for (const char* a : {"method", "scene", "scene_toml", "version", "dt", "n_unknowns", "numerics_version"})
         EXPECT_GT(H5Aexists(f, a), 0) << a;
     for (const char* d : {"/receivers/A/t", "/receivers/A/u1", "/receivers/A/u3", "/snapshots/x1",
                           "/snapshots/0/u1"})

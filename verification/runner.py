@@ -1,15 +1,22 @@
 """Run the solvers through their command lines, with a cache of results files.
 
-A run is keyed by the scene text, the settings (spacing, end time, courant, extra arguments) and
-the solver's version -- a content hash of the solver's sources and common/ -- so a rerun with
-nothing changed only reads files.
+Two kinds of cache entry (results/):
+* scene runs (`cache/<scene>/`, cheap): keyed by the scene text, the settings (spacing, end time,
+  courant, extra arguments) and a content hash of the solver's sources and common/, so a rerun
+  with nothing changed only reads files and any edit recomputes;
+* reference levels (`levels/<scene>/`, hours): keyed by the scene text, the settings and the
+  solver's declared numerics version (`<solver> --describe`), so a refactor or a comment keeps
+  them and only a change that moves results (and raises the version) recomputes. Each has a .json
+  of its provenance: the command, the commit, the host, the date, the wall time.
 """
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import hashlib
 import json
 import os
+import platform
 import subprocess
 import sys
 import time
@@ -117,6 +124,37 @@ def solver_version(method: str) -> str:
     return _source_hashes[method]
 
 
+_numerics_versions: dict[str, int] = {}
+
+
+def numerics_version(method: str) -> int:
+    """The solver's declared numerics version, as its executable reports it (`--describe`)."""
+    if method not in _numerics_versions:
+        exe = build_dir() / "bin" / f"{method}_solver"
+        if not exe.exists():
+            raise FileNotFoundError(f"{exe} is not built (./suite build)")
+        proc = subprocess.run([str(exe), "--describe"], capture_output=True, text=True)
+        try:
+            _numerics_versions[method] = int(json.loads(proc.stdout)["numerics_version"])
+        except (ValueError, KeyError, TypeError):
+            raise RuntimeError(f"{exe} --describe: no numerics version in its answer "
+                               f"(exit {proc.returncode}: {proc.stdout.strip() or proc.stderr.strip()})") from None
+    return _numerics_versions[method]
+
+
+def commit() -> str:
+    """The repository's HEAD (short), '+dirty' when a solver's sources differ from it."""
+    try:
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--",
+                                *SOLVER_SOURCES.values(), *SHARED_SOURCES], capture_output=True,
+                               text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+dirty" if dirty else "")
+
+
 SPACING_KEYS = {"mps": ("spacing", 0.1e-3), "efit": ("spacing", 0.05e-3), "fem": ("cell_size", 0.5e-3)}
 
 
@@ -127,7 +165,9 @@ def scene_spacing(scene_path: Path, method: str) -> float:
     return float(table.get(method, {}).get(key, default))
 
 
-def cache_key(spec: RunSpec) -> str:
+def cache_key(spec: RunSpec, keyed: str = "sources") -> str:
+    """The entry's key: scene text, settings and either the solver's source hash (keyed="sources")
+    or its numerics version (keyed="numerics")."""
     h = hashlib.sha256()
     h.update(spec.scene_path.read_bytes())
     settings = dataclasses.asdict(spec)
@@ -137,27 +177,38 @@ def cache_key(spec: RunSpec) -> str:
         # asked for by spacing (e.g. by a convergence study) share one cache entry.
         settings["spacing"] = scene_spacing(spec.scene_path, spec.method)
     h.update(json.dumps(settings, sort_keys=True).encode())
-    h.update(solver_version(spec.method).encode())
+    if keyed == "numerics":
+        h.update(f"numerics_version={numerics_version(spec.method)}".encode())
+    elif keyed == "sources":
+        h.update(solver_version(spec.method).encode())
+    else:
+        raise ValueError(f"cache_key: keyed must be 'sources' or 'numerics', not {keyed!r}")
     return h.hexdigest()[:20]
 
 
-def cache_path(spec: RunSpec) -> Path:
-    return results_dir() / "cache" / spec.scene_name() / f"{spec.method}_{cache_key(spec)}.h5"
+def cache_path(spec: RunSpec, keyed: str = "sources") -> Path:
+    folder = "levels" if keyed == "numerics" else "cache"
+    return results_dir() / folder / spec.scene_name() / f"{spec.method}_{cache_key(spec, keyed)}.h5"
+
+
+def relative_command(spec: RunSpec, output: str = "RESULT.h5", threads: int | None = None) -> str:
+    """The solver's command line for `spec`, with paths relative to the repository (provenance)."""
+    cmd = " ".join(spec.command(Path(output), threads=threads, quiet=True))
+    return cmd.replace(str(ROOT) + "/", "")
 
 
 def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True,
-        label: str = "") -> RunResults:
-    """The results of `spec`: from the cache, else from the reference store (verification/store.py),
-    else by running the solver."""
-    out = cache_path(spec)
+        label: str = "", keyed: str = "sources") -> RunResults:
+    """The results of `spec`: from the cache (keyed by the solver's sources, or for reference
+    levels by its numerics version), else by running the solver. Each computed entry gets a .json:
+    its settings and its provenance."""
+    out = cache_path(spec, keyed)
     if out.exists():
-        return read_results(out)
-    from verification import store  # (store imports this module)
-    if store.fetch(spec, out) is not None:
         return read_results(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     prefix = f"{label} " if label else ""
     print(f"[harness] {prefix}running {spec.describe()}", file=sys.stderr, flush=True)
+    started = datetime.datetime.now(datetime.timezone.utc)
     t0 = time.monotonic()
     proc = subprocess.run(spec.command(out, threads=threads, quiet=not show_progress),
                           stdout=subprocess.DEVNULL, stderr=None if show_progress else subprocess.PIPE,
@@ -165,29 +216,39 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
     if proc.returncode != 0:
         msg = (proc.stderr or "").strip().splitlines()
         raise SolverFailed(spec, proc.returncode, msg[-1] if msg else "see the output above")
-    meta = dataclasses.asdict(spec) | {"harness_wall_s": time.monotonic() - t0}
+    result = read_results(out)
+    meta = dataclasses.asdict(spec) | {
+        "harness_wall_s": time.monotonic() - t0,
+        "provenance": {"command": relative_command(spec, out.name, threads), "commit": commit(),
+                       "host": platform.node(), "cpus": os.cpu_count(),
+                       "date": started.strftime("%Y-%m-%d %H:%M UTC"),
+                       "wall_time_s": float(result.attrs["wall_time_s"]),
+                       "numerics_version": result.attrs.get("numerics_version"),
+                       "version": result.attrs.get("version")}}
     out.with_suffix(".json").write_text(json.dumps(meta, indent=1))
-    return read_results(out)
+    return result
 
 
 def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
-    """Every run the cache holds for a scene made by the current solver sources (for the
-    speed-against-error plot): entries of older versions stay on disk but are left out."""
-    folder = results_dir() / "cache" / scene_name
+    """Every run the cache holds for a scene (scene runs and reference levels) whose numerics
+    version is the solver's current one (for the speed-against-error plot and time_to_error):
+    entries of other versions, or made before results carried one, stay on disk but are left out."""
     found = []
-    for meta in sorted(folder.glob("*.json")):
-        h5 = meta.with_suffix(".h5")
-        if not h5.exists():
-            continue
-        d = json.loads(meta.read_text())
-        d.pop("harness_wall_s", None)
-        d.pop("from_store", None)  # provenance of a run the reference store supplied
-        d["extra"] = tuple(d.get("extra", ()))
-        try:
-            spec = RunSpec(**d)
-            if cache_path(spec) != h5:
-                continue  # made by other solver sources
-            found.append((spec, read_results(h5)))
-        except Exception:  # a stale or foreign file: the plot simply leaves it out
-            continue
+    for folder in ("cache", "levels"):
+        for meta in sorted((results_dir() / folder / scene_name).glob("*.json")):
+            h5 = meta.with_suffix(".h5")
+            if not h5.exists():
+                continue
+            try:
+                d = json.loads(meta.read_text())
+                d.pop("harness_wall_s", None)
+                d.pop("provenance", None)
+                d["extra"] = tuple(d.get("extra", ()))
+                spec = RunSpec(**d)
+                r = read_results(h5)
+            except (OSError, ValueError, TypeError) as e:
+                print(f"[harness] left out of the cached runs: {h5}: {e}", file=sys.stderr)
+                continue
+            if r.attrs.get("numerics_version") == numerics_version(spec.method):
+                found.append((spec, r))
     return found

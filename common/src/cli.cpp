@@ -35,6 +35,17 @@ double machine_memory_bytes() {
 
 int solver_main(int argc, char** argv, const SolverDescription& solver) {
     const std::string prog = solver.method + "_solver";
+    if (solver.numerics_version < 1) {
+        std::fprintf(stderr, "%s: error: no numerics version declared\n", prog.c_str());
+        return 1;
+    }
+    // --describe stands alone (no scene, no output): what the harness asks before it trusts a
+    // cached run or a stored reference.
+    if (argc == 2 && std::string(argv[1]) == "--describe") {
+        std::printf("{\"method\": \"%s\", \"numerics_version\": %d, \"version\": \"%s\"}\n",
+                    solver.method.c_str(), solver.numerics_version, suite_version());
+        return exit_ok;
+    }
     CLI::App app{solver.summary, prog};
     std::string scene_path, output;
     double spacing = NAN, courant = NAN, end = NAN;
@@ -49,6 +60,9 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     app.add_option("--threads", threads, "OpenMP threads (default: all cores)");
     app.add_flag("--quiet", quiet, "No progress output");
     app.add_flag("--force", force, "Run above the stability limit (courant > 1)");
+    bool describe = false;
+    app.add_flag("--describe", describe,
+                 "Print the method, numerics version and suite version as JSON and exit (alone)");
     if (solver.add_options) solver.add_options(app);
 
     try {
@@ -126,6 +140,7 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     try {
         Results results = solver.run(scene, ctx);
         check_interrupt();
+        results.set("numerics_version", static_cast<std::int64_t>(solver.numerics_version));
         write_results(output, scene, results);
     } catch (const BlowUp& e) {
         std::fprintf(stderr, "%s: error: %s\n", prog.c_str(), e.what());

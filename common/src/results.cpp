@@ -162,7 +162,7 @@ void write_xdmf(const std::string& path, const std::string& h5_name, const Resul
 
 void write_results(const std::string& path, const Scene& scene, const Results& r) {
     for (const char* key : {"spacing", "dt", "n_steps", "stable_dt", "courant", "wall_time_s",
-                            "setup_time_s", "threads", "n_unknowns"}) {
+                            "setup_time_s", "threads", "n_unknowns", "numerics_version"}) {
         const bool found = std::any_of(r.attributes.begin(), r.attributes.end(),
                                        [&](const auto& kv) { return kv.first == key; });
         if (!found) throw std::logic_error(std::string("results: attribute '") + key + "' not set");

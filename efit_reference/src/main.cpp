@@ -1,6 +1,7 @@
 // efit_solver: the EFIT reference (formulation.md §3) behind the shared front end.
 #include <CLI/CLI.hpp>
 
+#include "efit/kernels.hpp"
 #include "efit/solver.hpp"
 #include "wave/cli.hpp"
 
@@ -11,6 +12,7 @@ efit::EfitOptions opt;
 int main(int argc, char** argv) {
     wave::SolverDescription d;
     d.method = "efit";
+    d.numerics_version = efit::numerics_version;
     d.summary = "EFIT reference: staggered-grid velocity-stress finite integration (2-D orthotropic)";
     d.add_options = [](CLI::App& app) {
         app.add_flag("--mirror-x1", opt.mirror_x1,

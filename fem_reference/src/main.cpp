@@ -78,6 +78,7 @@ int main(int argc, char** argv) {
 
     wave::SolverDescription d;
     d.method = "fem";
+    d.numerics_version = wave::fem::numerics_version;
     d.summary = "Explicit FEM reference (deal.II, FE_Q(p) on Gauss-Lobatto points, matrix-free)";
     d.add_options = [](CLI::App& app) {
         app.add_option("--degree", degree_option, "Polynomial degree p (1..6; default fem.degree)");

@@ -1,6 +1,7 @@
 // mps_solver: the seed's MPS formulation (formulation.md §2) behind the suite's common front end.
 #include <CLI/CLI.hpp>
 
+#include "mps/kernels.hpp"
 #include "mps/solver.hpp"
 #include "wave/cli.hpp"
 #include "wave/scene.hpp"
@@ -18,6 +19,7 @@ Options opt;
 int main(int argc, char** argv) {
     wave::SolverDescription d;
     d.method = "mps";
+    d.numerics_version = wave::mps::numerics_version;
     d.summary = "MPS particle method for 2-D orthotropic elastic waves (Noguchi & Saitoh)";
     d.add_options = [](CLI::App& app) {
         app.add_option("--re", opt.re, "Influence radius re / l0 (scene mps.re_over_l0)");

@@ -1,6 +1,7 @@
 // The command-line front end shared by the three solvers (scenes_and_contract.md §3):
 //   <solver> SCENE.toml -o RESULT.h5 [--spacing L] [--courant C] [--end T] [--threads N]
 //            [--quiet] [--force] + the solver's own options.
+//   <solver> --describe   prints {"method": ..., "numerics_version": ..., "version": ...} (JSON)
 // Exit codes: 0 done, 2 bad input, 3 blew up, 130 interrupted. A run that does not finish
 // leaves no results file.
 #pragma once
@@ -36,6 +37,13 @@ struct RunContext {
 struct SolverDescription {
     std::string method;  // "mps" | "efit" | "fem"
     std::string summary; // one line for --help
+    // The solver's numerics version (a constant beside its kernels, >= 1): raised only by a change
+    // that moves its results beyond the regression tier (1e-10 against the stored baselines; a
+    // refactor or a comment keeps it, and the regression check in CI shows that it moved nothing).
+    // Written into every results file as the attribute numerics_version, printed by --describe;
+    // the harness decides by it whether a stored reference (verification/references/) or a
+    // cached reference level is current.
+    int numerics_version = 0;
     // Add the solver's own options to the app (they write into storage the solver owns).
     std::function<void(CLI::App&)> add_options;
     // Apply those options to the scene after it is read (before validation).

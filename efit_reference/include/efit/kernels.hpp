@@ -19,6 +19,10 @@
 
 namespace efit {
 
+// The numerics version of these kernels: raise it with any change that moves results beyond
+// the regression tier (what it decides: wave::SolverDescription::numerics_version).
+inline constexpr int numerics_version = 1;
+
 struct Layout {
     std::int64_t n1 = 0;  // cells along x1
     std::int64_t n3 = 0;  // cells along x3

@@ -19,6 +19,10 @@
 
 namespace wave::fem {
 
+// The numerics version of these kernels: raise it with any change that moves results beyond
+// the regression tier (what it decides: wave::SolverDescription::numerics_version).
+inline constexpr int numerics_version = 1;
+
 // MPI (and deal.II's p4est/PETSc) set up for the life of the object: one per process, created
 // before any other call here. Wraps Utilities::MPI::MPI_InitFinalize.
 class MpiSession {

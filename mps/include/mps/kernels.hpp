@@ -11,6 +11,11 @@
 
 namespace wave::mps {
 
+// The numerics version of these kernels: raise it with any change that moves results beyond
+// the regression tier (what it decides: wave::SolverDescription::numerics_version).
+// Covers every variant (seed, corrected, lsmps, drp) and neighbour path.
+inline constexpr int numerics_version = 1;
+
 enum class Rotation { polar, bond, none };
 
 // (S1): w(r) = re/r - 1 for 0 < r <= re, else 0.
