@@ -14,16 +14,13 @@ def main(argv=None) -> int:
     r.add_argument("--quiet", action="store_true", help="no solver progress lines")
     r.add_argument("--ci", action="store_true", help="the coarse CI scenes instead of the full ones")
     r.add_argument("--out", default=None, help="output folder (default report/)")
-    r.add_argument("--no-store", action="store_true",
-                   help="recompute the reference levels instead of taking them from verification/reference_runs")
-
-    st = sub.add_parser("store", help="put the report's reference and cross-check level runs from the cache "
-                                      "into verification/reference_runs")
-    st.add_argument("--scene", dest="scenes", action="append", help="only this scene (repeatable)")
-    st.add_argument("--prune", action="store_true", help="remove stored runs that no current level run has")
+    r.add_argument("--strict", action="store_true",
+                   help="refuse a stored reference built with other numerics versions than the solvers' current ones")
 
     g = sub.add_parser("regress", help="the CI regression check against stored baselines")
     g.add_argument("--update", action="store_true", help="rewrite the baselines and say what moved")
+    g.add_argument("--force", action="store_true",
+                   help="with --update: rewrite a baseline that moved under an unchanged numerics version")
     g.add_argument("--threads", type=int, default=None)
 
     c = sub.add_parser("convergence", help="error, wall time and observed order over spacings")
@@ -38,18 +35,14 @@ def main(argv=None) -> int:
     b = sub.add_parser("bench", help="kernel benchmarks of the three solvers -> results/bench.json")
     b.add_argument("--min-time", type=float, default=None, help="Google Benchmark min time (s)")
 
-    from verification import stability
+    from verification import reference_build, stability
+    reference_build.add_arguments(sub.add_parser(
+        "reference", help="build, verify or show a scene's stored reference (verification/references/)"))
     stability.add_arguments(sub.add_parser("stability", help="stability limits and energy on the hard cases (scenes/hard)"))
     args = p.parse_args(argv)
     if args.command == "report":
-        if args.no_store:
-            import os
-            os.environ["WAVE_NO_STORE"] = "1"
         from verification import report
         return report.main(args)
-    if args.command == "store":
-        from verification import store
-        return store.main(args)
     if args.command == "regress":
         from verification import regress
         return regress.main(args)
@@ -59,6 +52,8 @@ def main(argv=None) -> int:
     if args.command == "bench":
         from verification import bench
         return bench.main(args)
+    if args.command == "reference":
+        return reference_build.main(args)
     if args.command == "stability":
         return stability.main(args)
     return 2

@@ -123,15 +123,6 @@ def level_specs(scene_file: str, method: str) -> list[RunSpec]:
     return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks, **how) for x in levels]
 
 
-def reference_spec(scene_file: str) -> RunSpec:
-    """The finest reference level (the FEM run the extrapolation is anchored on)."""
-    return level_specs(scene_file, "fem")[-1]
-
-
-def crosscheck_spec(scene_file: str) -> RunSpec:
-    return level_specs(scene_file, "efit")[-1]
-
-
 def end_time(scene_file: str) -> float:
     end = scene_table(scene_file)["time"]["end"]
     if isinstance(end, str):

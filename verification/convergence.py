@@ -12,13 +12,14 @@ from pathlib import Path
 
 from verification import config, figures
 from verification.metrics import compare, observed_order
-from verification.reference import scene_reference
+from verification.reference_build import ReferenceMissing, load
 from verification.runner import ROOT, RunSpec, results_dir, run
 
 
 def resolve_scene(scene: str) -> tuple[str, str]:
-    if scene in config.REPORT_SCENES:
-        return scene, config.REPORT_SCENES[scene]
+    known = {**config.REPORT_SCENES, **config.CI_REPORT_SCENES}
+    if scene in known:
+        return scene, known[scene]
     p = Path(scene)
     if not (p if p.is_absolute() else ROOT / p).exists():
         raise SystemExit(f"convergence: --scene: no scene named or at '{scene}'")
@@ -42,8 +43,12 @@ def parse_variants(items: list[str]) -> list[tuple[str, tuple[str, ...]]]:
 def study(scene: str, method: str, spacings: list[float], variants, threads=None, quiet=False) -> dict:
     name, scene_file = resolve_scene(scene)
     end = config.end_time(scene_file)
-    ref, extrapolation = scene_reference(
-        scene_file, end, lambda s: run(s, threads=threads, show_progress=not quiet, label="reference"))
+    # The stored reference (verification/references/<scene>.h5): a study never builds one.
+    stored, stale = load(name)
+    if stale:
+        print(f"[convergence] {name}: the stored reference is stale ({'; '.join(stale)}); used as it is",
+              file=sys.stderr)
+    ref = stored.reference
     rows = []
     for label, extra in variants:
         for h in spacings:
@@ -65,7 +70,10 @@ def study(scene: str, method: str, spacings: list[float], variants, threads=None
             p["order"] = orders[label]
     return {"scene": name, "method": method, "reference": {"method": "fem", "spacing": ref.attrs["spacing"],
                                                           "degree": ref.attrs.get("degree"),
-                                                          "extrapolation": extrapolation.as_dict()},
+                                                          "extrapolation": stored.extrapolations["reference"],
+                                                          "file": str(stored.path), "stale": bool(stale),
+                                                          "uncertainty": {r: u["rel_l2"] for r, u in
+                                                                          stored.summary.get("uncertainty", {}).items()}},
             "rows": rows, "observed_order_A": orders}
 
 
@@ -84,7 +92,11 @@ def main(args) -> int:
     spacings = [float(s) for s in args.spacings.split(",") if s]
     if not spacings or any(h <= 0 for h in spacings):
         raise SystemExit("convergence: --spacings: give positive spacings in m, e.g. 4e-4,2e-4")
-    result = study(args.scene, args.method, spacings, parse_variants(args.variant), args.threads, args.quiet)
+    try:
+        result = study(args.scene, args.method, spacings, parse_variants(args.variant), args.threads, args.quiet)
+    except ReferenceMissing as e:
+        print(f"convergence: {e}", file=sys.stderr)
+        return 2
     out = results_dir()
     out.mkdir(parents=True, exist_ok=True)
     stem = output_stem(result["scene"], args.method, args.variant)

@@ -74,3 +74,36 @@ def efit_phase_errors(m: Material, levels: list[tuple[float, float]], source_xy,
     return {"distance_m": dist, "direction_deg": math.degrees(phi),
             "frequencies_hz": list(frequencies), "levels": rows}
 
+
+
+PHASE_TOLERANCE_RAD = 0.1  # the cross-check resolves a frequency when both modes stay within this
+
+
+def resolved_band_edge(m: Material, h: float, dt: float, source_xy, receiver_xy,
+                       tolerance: float = PHASE_TOLERANCE_RAD, f_max: float = 100e6, df: float = 0.05e6) -> float:
+    """The highest frequency f such that at every frequency up to f the phase error of both qP and
+    qS over the straight ray from the source centre to the receiver stays within `tolerance`
+    (radians): the upper edge of the band an EFIT level resolves on that path. Scanned in steps
+    of `df`, then refined by bisection to 1 kHz; a frequency beyond the grid counts as unresolved."""
+    if not (h > 0 and dt > 0 and tolerance > 0):
+        raise ValueError("resolved_band_edge: h, dt and tolerance must be positive")
+    dx, dz = receiver_xy[0] - source_xy[0], receiver_xy[1] - source_xy[1]
+    dist, phi = math.hypot(dx, dz), math.atan2(dz, dx)
+
+    def within(f: float) -> bool:
+        for mode in ("qP", "qS"):
+            e = phase_error(m, f, phi, h, dt, mode, dist)
+            if e is None or abs(e) > tolerance:
+                return False
+        return True
+
+    lo = 0.0
+    while lo + df <= f_max and within(lo + df):
+        lo += df
+    if lo + df > f_max:
+        return f_max
+    hi = lo + df
+    while hi - lo > 1e3:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if within(mid) else (lo, mid)
+    return lo

@@ -148,3 +148,38 @@ def first_arrival(t: np.ndarray, u: np.ndarray, fraction: float = 0.01) -> float
     if k == 0:
         return float(t[0])
     return float(t[k - 1] + (thr - m[k - 1]) / (m[k] - m[k - 1]) * (t[k] - t[k - 1]))
+
+
+def errors_against(run_, ref, end: float) -> dict:
+    """compare() of a run against a reference at every receiver of the reference (RunResults-like:
+    .receivers, .path); a receiver the run lacks is an error naming it."""
+    out = {}
+    for name, tr in ref.receivers.items():
+        if name not in run_.receivers:
+            raise ComparisonError(f"{run_.path.name}: receiver {name} missing")
+        out[name] = compare(run_.receivers[name], tr, end).as_dict()
+    return out
+
+
+def rel_l2_shift_removed(a: Trace, b: Trace, end: float, shift_s: float) -> float:
+    """rel-L2 of a against b after moving a earlier by shift_s (its cross-correlation lag): how
+    much of the error is an arrival-time shift. Samples of a beyond its span count as zero."""
+    t = common_axis(a, b, end)
+    a1 = np.interp(t + shift_s, a.t, a.u1, left=0.0, right=0.0)
+    a3 = np.interp(t + shift_s, a.t, a.u3, left=0.0, right=0.0)
+    b1, b3 = resample(b, t)
+    ref = np.sqrt(np.sum(b1 ** 2 + b3 ** 2))
+    if ref == 0:
+        raise ComparisonError("reference trace is identically zero")
+    return float(np.sqrt(np.sum((a1 - b1) ** 2 + (a3 - b3) ** 2)) / ref)
+
+
+def same_axis_rel_l2(a: Trace, b: Trace) -> float:
+    """||a - b|| / ||b|| on (u1, u3) sample by sample, for two runs that must share their time axis
+    (a rerun against its stored self, the regression tier): inf when the axes differ."""
+    if len(a.t) != len(b.t) or np.max(np.abs(a.t - b.t)) > 1e-12 * max(abs(b.t[-1]), 1e-300):
+        return float("inf")
+    ref = np.sqrt(np.sum(b.u1 ** 2 + b.u3 ** 2))
+    if ref == 0:
+        raise ComparisonError("reference trace is identically zero")
+    return float(np.sqrt(np.sum((a.u1 - b.u1) ** 2 + (a.u3 - b.u3) ** 2)) / ref)

@@ -105,13 +105,6 @@ def richardson(runs: list[RunResults], end: float) -> tuple[RunResults, Extrapol
     return out, Extrapolation(h, order, by_rec, (d12, d23), correction, True, note)
 
 
-def scene_reference(scene_file: str, end: float, run_spec, method: str = "fem"):
-    """The reference (method "fem") or the cross-check ("efit") of a scene: its three level runs
-    through `run_spec` (a callable RunSpec -> RunResults, e.g. the cached runner) extrapolated."""
-    from verification import config
-    return richardson([run_spec(s) for s in config.level_specs(scene_file, method)], end)
-
-
 # --- Where the reference's uncertainty lies (report diagnostics) --------------------------------
 #
 # The per-sample Richardson above assumes one power law for the whole history. On the seed's

@@ -1,8 +1,14 @@
 """`./suite regress`: the coarse CI scenes through every solver, against baselines stored in the
-repository (regression tier: rel-L2 <= 1e-3 per receiver) and against each other (cross-method
+repository (regression tier, tiers.REGRESSION = 1e-10: rel-L2 per receiver, sample by sample on the
+baseline's own time axis; the solvers are deterministic) and against each other (cross-method
 tier: EFIT against FEM on a smooth-source block, rel-L2 <= 1e-2; the MPS's error there must fall
-with its spacing). `--update` rewrites the baselines and says what
-moved."""
+with its spacing).
+
+The check guards the numerics versions (runner.numerics_version): a run whose version equals its
+baseline's must match it at the regression tier, so a change that moves results and does not raise
+the version fails here; a raised version fails until `--update` writes new baselines. `--update`
+refuses to rewrite a baseline that moved under an unchanged version (raise the version first, or
+`--force` for a change of the CI scene itself) and says what moved."""
 from __future__ import annotations
 
 import dataclasses
@@ -13,14 +19,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from verification import config
-from verification.metrics import compare, observed_order
+from verification import config, tiers
+from verification.metrics import compare, observed_order, same_axis_rel_l2
 from verification.results import RunResults, Trace
-from verification.runner import METHODS, ROOT, RunSpec, build_dir, run
+from verification.runner import METHODS, NUMERICS_VERSION_FILES, ROOT, RunSpec, build_dir, run
 
 BASELINE_DIR = ROOT / "verification" / "baselines"
-REGRESSION_TOL = 1e-3
-CROSS_TOL = 1e-2
+REGRESSION_TOL = tiers.REGRESSION
+CROSS_TOL = tiers.CROSS_METHOD
 MPS_MIN_ORDER = 0.8
 
 
@@ -46,9 +52,13 @@ def baseline_path(scene: str, method: str) -> Path:
     return BASELINE_DIR / f"{scene}_{method}.h5"
 
 
-def read_baseline(path: Path) -> dict[str, Trace]:
+def read_baseline(path: Path) -> tuple[dict[str, Trace], int | None]:
+    """The baseline's traces and the numerics version it was made with (None: made before
+    results carried one)."""
     with h5py.File(path) as f:
-        return {n: Trace(g["t"][()], g["u1"][()], g["u3"][()]) for n, g in f["receivers"].items()}
+        version = f.attrs.get("numerics_version")
+        return ({n: Trace(g["t"][()], g["u1"][()], g["u3"][()]) for n, g in f["receivers"].items()},
+                None if version is None else int(version))
 
 
 def write_baseline(path: Path, r: RunResults, spec: RunSpec) -> None:
@@ -61,7 +71,7 @@ def write_baseline(path: Path, r: RunResults, spec: RunSpec) -> None:
         f.attrs["command"] = " ".join(cmd)
         f.attrs["version"] = r.attrs["version"]
         f.attrs["date"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-        for k in ("method", "spacing", "dt", "n_steps", "courant"):
+        for k in ("method", "spacing", "dt", "n_steps", "courant", "numerics_version"):
             f.attrs[k] = r.attrs[k]
         for name, tr in r.receivers.items():
             g = f.create_group(f"receivers/{name}")
@@ -75,16 +85,46 @@ def regression_checks(scene: str, scene_file: str, method: str, r: RunResults) -
     if not path.exists():
         return [Check(f"{scene}/{method}: no baseline at {path.relative_to(ROOT)} "
                       "(./suite regress --update writes it)", np.inf, REGRESSION_TOL)]
-    base = read_baseline(path)
-    end = config.end_time(scene_file)
+    base, version = read_baseline(path)
+    now = r.attrs.get("numerics_version")
+    solver = r.attrs["method"]
+    if version is None or now != version:
+        why = ("has no numerics version" if version is None else
+               f"was made with numerics version {version}, the solver now declares {now}")
+        return [Check(f"{scene}/{method}: the baseline {why} (./suite regress --update writes new baselines)",
+                      np.inf, REGRESSION_TOL)]
     checks = []
     for name, tr in base.items():
         if name not in r.receivers:
             checks.append(Check(f"{scene}/{method}/{name}: receiver missing", np.inf, REGRESSION_TOL))
             continue
-        e = compare(r.receivers[name], tr, end)
-        checks.append(Check(f"{scene}/{method}/{name} rel-L2 vs baseline", e.rel_l2, REGRESSION_TOL))
+        d = same_axis_rel_l2(r.receivers[name], tr)
+        hint = "" if d <= REGRESSION_TOL else (
+            f" (numerics version {now} unchanged: if the change is meant to move results, raise "
+            f"numerics_version in {NUMERICS_VERSION_FILES[solver]}; inf: the time axis differs)")
+        checks.append(Check(f"{scene}/{method}/{name} rel-L2 vs baseline{hint}", d, REGRESSION_TOL))
     return checks
+
+
+def update_baseline(scene: str, scene_file: str, label: str, r: RunResults, spec: RunSpec,
+                    force: bool = False) -> list[Check]:
+    """Rewrite a baseline from run `r` and say what moved; refused (the failing checks returned,
+    the file kept) when it moved beyond the regression tier under an unchanged numerics version."""
+    path = baseline_path(scene, label)
+    same_version = path.exists() and read_baseline(path)[1] == r.attrs.get("numerics_version")
+    moved = regression_checks(scene, scene_file, label, r) if same_version else []
+    if any(not c.ok for c in moved) and not force:
+        for c in moved:
+            print(f"[regress] refused: {c.line()}", file=sys.stderr)
+        print(f"[regress] {path.relative_to(ROOT)} kept: it moved beyond the regression tier under an "
+              f"unchanged numerics version (raise it in {NUMERICS_VERSION_FILES[r.attrs['method']]}, or --force "
+              "when the CI scene itself changed)", file=sys.stderr)
+        return [c for c in moved if not c.ok]
+    write_baseline(path, r, spec)
+    for c in moved:
+        print(f"[regress] {c.name} moved by {c.value:.3e}", file=sys.stderr)
+    print(f"[regress] wrote {path.relative_to(ROOT)}", file=sys.stderr)
+    return []
 
 
 def cross_method_checks(threads: int | None = None) -> list[Check]:
@@ -114,7 +154,7 @@ def cross_method_checks(threads: int | None = None) -> list[Check]:
 
 
 def run_regression(methods: list[str] | None = None, update: bool = False,
-                   threads: int | None = None) -> list[Check]:
+                   threads: int | None = None, force: bool = False) -> list[Check]:
     methods = methods or built_methods()
     checks: list[Check] = []
     # Each method at the scene's settings, plus the variants the baselines also hold (the best
@@ -126,12 +166,10 @@ def run_regression(methods: list[str] | None = None, update: bool = False,
             spec = RunSpec(m, scene_file, extra=extra)
             r = run(spec, threads=threads, show_progress=False, label="regress")
             if update:
-                path = baseline_path(scene, label)
-                moved = regression_checks(scene, scene_file, label, r) if path.exists() else []
-                write_baseline(path, r, spec)
-                for c in moved:
-                    print(f"[regress] {c.name} moved by {c.value:.3e}", file=sys.stderr)
-                print(f"[regress] wrote {path.relative_to(ROOT)}", file=sys.stderr)
+                refused = update_baseline(scene, scene_file, label, r, spec, force)
+                if refused:
+                    checks += refused
+                    continue
             checks += regression_checks(scene, scene_file, label, r)
     if not update and {"efit", "fem", "mps"} <= set(methods):
         checks += cross_method_checks(threads)
@@ -143,7 +181,7 @@ def main(args) -> int:
     missing = [m for m in METHODS if m not in methods]
     if missing:
         print(f"[regress] not built, not checked: {', '.join(missing)}", file=sys.stderr)
-    checks = run_regression(methods, update=args.update, threads=args.threads)
+    checks = run_regression(methods, update=args.update, threads=args.threads, force=args.force)
     for c in checks:
         print(c.line())
     failed = [c for c in checks if not c.ok]

@@ -13,26 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
-from verification import config, figures
+from verification import config, figures, reference_build
 from verification.christoffel import Material, group_velocity
-from verification.dispersion import efit_phase_errors
-from verification.metrics import ComparisonError, compare
-from verification.reference import Extrapolation, direct_window_end, reference_diagnostics, richardson
+from verification.metrics import ComparisonError, compare, errors_against, rel_l2_shift_removed
+from verification.reference_build import ReferenceMissing, build_command
 from verification.results import RunResults
-from verification.runner import ROOT, RunSpec, SolverFailed, cache_path, cached_runs, run
+from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, run
 
 SETTINGS_KEYS = ("method", "spacing", "dt", "stable_dt", "courant", "n_steps", "n_unknowns",
                  "threads", "wall_time_s", "setup_time_s", "degree", "re_over_l0", "n0", "rotation",
                  "version")
-
-
-def errors_against(run_: RunResults, ref: RunResults, end: float) -> dict:
-    out = {}
-    for name, tr in ref.receivers.items():
-        if name not in run_.receivers:
-            raise ComparisonError(f"{run_.path.name}: receiver {name} missing")
-        out[name] = compare(run_.receivers[name], tr, end).as_dict()
-    return out
 
 
 def front_reach(profile: np.ndarray, x: np.ndarray, threshold: float) -> float | None:
@@ -83,10 +73,12 @@ def series_name(spec: RunSpec) -> str:
     return spec.method + (":" + ",".join(parts) if parts else "")
 
 
-def speed_error_points(scene_name: str, ref: RunResults, end: float) -> list[dict]:
-    """rel-L2 at A and wall time of every current run in the cache of a scene (full length only)."""
+def speed_error_points(scene_name: str, ref: RunResults, end: float,
+                       extra: list[tuple[RunSpec, RunResults]] = ()) -> list[dict]:
+    """rel-L2 at A and wall time of every run of a scene whose numerics version is current (full
+    length only): the cache's, and `extra` (the stored reference's level runs)."""
     points = []
-    for spec, r in cached_runs(scene_name):
+    for spec, r in [*cached_runs(scene_name), *extra]:
         if spec.end is not None:
             continue
         try:
@@ -208,22 +200,6 @@ def _tte_cell(c: dict) -> str:
     return w if c["how"] == "interpolated" else f"{w} ({c['how']})"
 
 
-def scene_reference_diagnostics(table: dict, level_runs: dict, ref: RunResults, cross: RunResults,
-                                end: float) -> dict:
-    """reference.reference_diagnostics at receiver A (the first receiver if there is no A), its
-    direct-P window ending halfway between the qP and qS arrivals from the patch centre."""
-    recs = {r["name"]: r for r in table["receivers"]}
-    rec = recs.get("A") or next(iter(recs.values()))
-    material, src_xy, rec_xy = Material.from_scene(table), (table["source"]["center"], 0.0), (rec["x1"], rec["x3"])
-    diag = reference_diagnostics(level_runs, ref, cross, rec["name"], end,
-                                 direct_window_end(material, src_xy, rec_xy))
-    if level_runs.get("efit"):
-        efit = sorted(level_runs["efit"], key=lambda r: -float(r.attrs["spacing"]))
-        diag["efit_dispersion"] = efit_phase_errors(
-            material, [(float(r.attrs["spacing"]), float(r.attrs["dt"])) for r in efit], src_xy, rec_xy)
-    return diag
-
-
 def diagnostics_section(diag: dict) -> list[str]:
     """The band split and the scalar limits as two tables, with one sentence on each."""
     rec = diag["receiver"]
@@ -281,15 +257,6 @@ def run_settings(r: RunResults) -> dict:
     return {k: r.attrs[k] for k in SETTINGS_KEYS if k in r.attrs}
 
 
-def stored_provenance(r: RunResults) -> dict | None:
-    """Where a cached run came from, when the reference store supplied it (store.fetch)."""
-    meta = Path(str(r.path).split("#")[0]).with_suffix(".json")
-    try:
-        return json.loads(meta.read_text()).get("from_store")
-    except (OSError, ValueError):
-        return None
-
-
 def _img(path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode()
     return f'<img src="data:image/png;base64,{data}" alt="{html.escape(path.stem)}">'
@@ -303,176 +270,258 @@ def _fmt(x, spec=".3g"):
     return html.escape(str(x))
 
 
-def _table(header: list[str], rows: list[list]) -> str:
+def _table(header: list[str], rows: list[list], css_class: str | None = None) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in rows)
-    return f"<table><tr>{head}</tr>{body}</table>"
+    cls = f" class='{css_class}'" if css_class else ""
+    return f"<table{cls}><tr>{head}</tr>{body}</table>"
 
 
-def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], progress) -> tuple[dict, list[str]]:
-    """Run, compare and draw one scene; returns its summary entry and its HTML section."""
-    table = config.scene_table(scene_file)
-    end = config.end_time(scene_file)
-    material = Material.from_scene(table)
-    specs: dict[str, RunSpec] = dict(config.scene_runs(scene_file))
-    levels = {"reference": config.level_specs(scene_file, "fem"),
-              "crosscheck": config.level_specs(scene_file, "efit")}
-    for kind, lv in levels.items():
-        for i, spec in enumerate(lv):
-            specs[f"{kind}_{i}"] = spec
+METHOD_LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM"}
+HEADLINE_TARGETS = (0.03, 0.01)
+
+
+def collect_scene_runs(name: str, scene_file: str, notes: list[str], progress) -> dict[str, RunResults]:
+    """The three methods at the scene's own resolutions (cached or computed)."""
     runs: dict[str, RunResults] = {}
-    for key, spec in specs.items():
+    for key, spec in config.scene_runs(scene_file).items():
         try:
             runs[key] = progress(spec, f"{name}/{key}")
         except (SolverFailed, FileNotFoundError) as e:
             notes.append(f"{name}: {key} did not run: {e}")
-    results = {k: runs[k] for k in ("mps", "efit", "fem") if k in runs}
-    extrapolations: dict[str, Extrapolation] = {}
-    for kind, lv in levels.items():
-        level_runs = [runs[f"{kind}_{i}"] for i in range(len(lv)) if f"{kind}_{i}" in runs]
-        if len(level_runs) == 3:
-            results[kind], extrapolations[kind] = richardson(level_runs, end)
-        elif level_runs:
-            results[kind] = min(level_runs, key=lambda r: float(r.attrs["spacing"]))
-            notes.append(f"{name}: {kind} from {len(level_runs)} of 3 levels: the finest run, not extrapolated")
-    summary: dict = {}
-    section = [f"<h2>{html.escape(name)}</h2>"]
-    ref = results.get("reference")
-    if ref is not None:
-        ex = extrapolations.get("reference")
-        summary["reference"] = {"method": "fem", "spacing": ref.attrs["spacing"],
-                                "degree": ref.attrs.get("degree"),
-                                "kind": "richardson" if ex and ex.extrapolated else "finest run",
-                                "extrapolation": ex.as_dict() if ex else None}
-    runs_summary = {}
-    error_rows = []
-    for key in ("mps", "efit", "fem"):
-        if key not in results:
-            continue
-        r = results[key]
-        entry = {"spacing": r.attrs["spacing"], "wall_time_s": r.attrs["wall_time_s"],
-                 "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"]}
-        if ref is not None:
-            entry["errors"] = errors_against(r, ref, end)
-            for rec, e in entry["errors"].items():
-                error_rows.append([key, rec, e["rel_l2"], e["rel_l2_abs"], e["peak_rel"],
-                                   e["shift_s"] * 1e9, e["correlation"], e["envelope_misfit"],
-                                   e["phase_misfit"], r.attrs["wall_time_s"], r.attrs["n_unknowns"],
-                                   r.attrs["dt"] * 1e9])
-        runs_summary[key] = entry
-    summary["runs"] = runs_summary
-    if ref is not None and "fem" in results:
-        summary["reference_self_convergence"] = errors_against(results["fem"], ref, end)
-    if ref is not None and "crosscheck" in results:
-        cross = results["crosscheck"]
-        unc = errors_against(cross, ref, end)
-        finest_efit = runs.get(f"crosscheck_{len(levels['crosscheck']) - 1}")
-        finest_fem = runs.get(f"reference_{len(levels['reference']) - 1}")
+    return runs
+
+
+def current_levels(stored, stale: list[str]) -> list[tuple[str, RunSpec, RunResults, dict]]:
+    """(key, spec, run, provenance) of the stored reference's level runs, e.g. reference_2; none of
+    a method whose numerics version is no longer current (stale_reasons names the method)."""
+    stale_methods = {r.split()[0] for r in stale}
+    return [(f"{kind}_{i}", lv.spec, lv.run, lv.provenance) for kind, levels in stored.levels.items()
+            for i, lv in enumerate(levels) if lv.spec.method not in stale_methods]
+
+
+def _time_to(tte: dict, method: str, target: float) -> dict:
+    """The fastest of a method's series (e.g. fem and fem:mirror-x1) to reach `target` at A."""
+    cells = [(series, c[f"{target:g}"]) for series, c in tte.items() if series.split(":")[0] == method]
+    reached = [(series, c) for series, c in cells if c["wall_time_s"] is not None]
+    if not reached:
+        return {"wall_time_s": None, "how": "not reached by any run" if cells else "no runs", "series": None}
+    series, c = min(reached, key=lambda sc: sc[1]["wall_time_s"])
+    return c | {"series": series}
+
+
+def finding(method: str, entry: dict, run_: RunResults, ref: RunResults, end: float, tte: dict) -> str:
+    """One sentence on what the suite found for a method, from the numbers alone."""
+    e = entry["errors"]["A"]
+    removed = rel_l2_shift_removed(run_.receivers["A"], ref.receivers["A"], end, e["shift_s"])
+    text = (f"{METHOD_LABELS[method]} at {entry['spacing'] * 1e3:.4g} mm is {e['rel_l2']:.1%} off at A in "
+            f"{entry['wall_time_s']:.3g} s")
+    if removed < 0.5 * e["rel_l2"]:
+        text += (f", mostly an arrival-time shift of {e['shift_s'] * 1e9:+.1f} ns ({removed:.1%} with the shift "
+                 "removed)")
+    else:
+        text += (f"; the waveform differs beyond a shift (peak {e['peak_rel']:+.1%}, shift "
+                 f"{e['shift_s'] * 1e9:+.1f} ns, {removed:.1%} with the shift removed)")
+    one = _time_to(tte, method, 0.01)
+    if one["wall_time_s"] is None:
+        text += "; no run of it reaches 1 % at A."
+    else:
+        text += f"; 1 % at A costs {one['wall_time_s']:.3g} s ({one['series']}, {one['how']})."
+    return text
+
+
+def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, stale: list[str]) -> dict:
+    """The scene's summary entry (contract §5) from its runs and its stored reference: no solver is
+    started and nothing is drawn."""
+    ref, cross = stored.reference, stored.crosscheck
+    material = Material.from_scene(table)
+    s = stored.summary
+    summary: dict = {"reference": {"method": "fem", "spacing": ref.attrs["spacing"], "degree": ref.attrs.get("degree"),
+                                   "kind": s["reference"]["kind"], "extrapolation": stored.extrapolations["reference"],
+                                   "stale": bool(stale), "stale_reasons": stale,
+                                   "file": str(stored.path.relative_to(ROOT)) if stored.path.is_relative_to(ROOT)
+                                   else str(stored.path),
+                                   "numerics_versions": stored.numerics_versions, "built": stored.built}}
+    entries = {}
+    for key in METHODS:
+        if key in runs:
+            r = runs[key]
+            entries[key] = {"spacing": r.attrs["spacing"], "wall_time_s": r.attrs["wall_time_s"],
+                            "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"],
+                            "errors": errors_against(r, ref, end)}
+    summary["runs"] = entries
+    if "fem" in runs:
+        summary["reference_self_convergence"] = errors_against(runs["fem"], ref, end)
+    if cross is not None and "uncertainty" in s:
+        unc = {rec: dict(u) for rec, u in s["uncertainty"].items()}
         unc["crosscheck"] = {"method": "efit", "spacing": cross.attrs["spacing"],
-                             "extrapolation": extrapolations["crosscheck"].as_dict()
-                             if "crosscheck" in extrapolations else None}
-        if finest_efit is not None:
-            unc["finest_efit_run"] = errors_against(finest_efit, ref, end)
-        if finest_fem is not None:
-            unc["finest_fem_run"] = errors_against(finest_fem, ref, end)
+                             "extrapolation": stored.extrapolations.get("crosscheck")}
+        unc["finest_efit_run"] = s["finest_efit_run"]
+        unc["finest_fem_run"] = s["finest_fem_run"]
         summary["reference_uncertainty"] = unc
-        lines = []
-        for kind, label in (("reference", "Reference: FEM"), ("crosscheck", "Cross-check: EFIT")):
-            ex = extrapolations.get(kind)
-            lv = levels[kind]
-            sp = ", ".join(f"{config.scene_spacing(scene_file, lv[0].method) * 1e3 if s.spacing is None else s.spacing * 1e3:.4g}"
-                           for s in lv)
-            how = (f", degree {ref.attrs.get('degree')}" if kind == "reference"
-                   else f", courant {lv[0].courant:g}" if lv[0].courant is not None else "")
-            lines.append(f"{label} ({sp} mm{how}): "
-                         + html.escape(ex.note if ex else "the finest run"))
-        a = unc["A"]["rel_l2"]
-        lines.append(f"Reference uncertainty (cross-check against reference) at A: rel-L2 = <b>{a:.3%}</b>"
-                     + (" — <b>above the 0.5 % target</b>" if a > 0.005 else " (within the 0.5 % target)")
-                     + (f"; the finest EFIT run alone: {unc['finest_efit_run']['A']['rel_l2']:.3%}"
-                        if "finest_efit_run" in unc else "")
-                     + (f"; FEM at the scene's cell size: {summary['reference_self_convergence']['A']['rel_l2']:.3%}"
-                        if "reference_self_convergence" in summary else "") + ".")
-        section.append("<p>" + "<br>".join(lines) + "</p>")
-        level_runs = {m: [runs[f"{kind}_{i}"] for i in range(len(levels[kind])) if f"{kind}_{i}" in runs]
-                      for kind, m in (("reference", "fem"), ("crosscheck", "efit"))}
-        if all(len(v) == 3 for v in level_runs.values()):
-            summary["reference_diagnostics"] = diag = scene_reference_diagnostics(
-                table, level_runs, ref, cross, end)
-            p = figures.reference_diagnostics_figure(diag, out_dir / f"{name}_reference_diagnostics.png",
-                                                     f"{name}: where the reference uncertainty lies")
-            section += diagnostics_section(diag) + [_img(p)]
-    receivers = list(ref.receivers) if ref is not None else []
-    if receivers:
-        p = figures.traces_figure({k: v for k, v in results.items()}, receivers,
-                                  out_dir / f"{name}_traces.png",
-                                  f"{name}: displacement at the receivers (first column: the seed's Fig. 2)")
-        section.append(_img(p))
+        summary["reference_diagnostics"] = s["diagnostics"]
+    if any(r.snapshots for r in runs.values()):
+        xs = table["source"]["center"]
+        summary["wavefronts"] = {k: wavefront_errors(runs[k], material, xs, 0.5 * table["source"]["width"],
+                                                     table["domain"]["width"])
+                                 for k in METHODS if k in runs and runs[k].snapshots}
+    levels = [(spec, r) for _, spec, r, _ in current_levels(stored, stale)]
+    points = speed_error_points(table["name"], ref, end, extra=levels)
+    summary["speed_vs_error"] = points
+    summary["time_to_error"] = tte = time_to_error(points)
+    variants = mps_variant_entries(table["name"], ref, end)
+    if variants:
+        summary["mps_variants"] = variants
+    summary["headline"] = {
+        "methods": {m: {"spacing": e["spacing"], "wall_time_s": e["wall_time_s"], "n_unknowns": e["n_unknowns"],
+                        "dt": e["dt"], "rel_l2": {rec: x["rel_l2"] for rec, x in e["errors"].items()},
+                        "time_to_error": {f"{t:g}": _time_to(tte, m, t) for t in HEADLINE_TARGETS},
+                        "finding": finding(m, e, runs[m], ref, end, tte)} for m, e in entries.items()},
+        "reference_uncertainty": {rec: u["rel_l2"] for rec, u in s.get("uncertainty", {}).items()}}
+    summary["run_files"] = {k: str(r.path.relative_to(ROOT)) if r.path.is_relative_to(ROOT) else str(r.path)
+                            for k, r in runs.items()}
+    return summary
+
+
+def headline_section(name: str, summary: dict) -> list[str]:
+    """The scene's answer first: method x (rel-L2 per receiver, wall time, unknowns, dt, time to
+    3 % and 1 % at A), the reference uncertainty, and one sentence per method."""
+    h = summary["headline"]
+    receivers = list(h["reference_uncertainty"]) or sorted({r for m in h["methods"].values() for r in m["rel_l2"]})
+    rows = []
+    for m, e in h["methods"].items():
+        tte = [e["time_to_error"][f"{t:g}"] for t in HEADLINE_TARGETS]
+        rows.append([METHOD_LABELS[m]] + [f"{e['rel_l2'][r]:.2%}" for r in receivers]
+                    + [e["wall_time_s"], e["n_unknowns"], e["dt"] * 1e9]
+                    + [_tte_cell(c) + (f" [{c['series']}]" if c.get("series") else "") for c in tte])
+    unc = h["reference_uncertainty"]
+    rows.append(["reference uncertainty"] + [f"{unc[r]:.2%}" if r in unc else "–" for r in receivers]
+                + [None] * 5)
+    ref = summary["reference"]
+    stale = (f"<p class='note'>The stored reference is <b>stale</b>: {html.escape('; '.join(ref['stale_reasons']))}. "
+             f"It is used as it is; rebuild it with <code>{build_command(name)}</code>.</p>") if ref["stale"] else ""
+    return [f"<h3 id='headline-{html.escape(name)}'>{html.escape(name)}</h3>", stale,
+            _table(["method"] + [f"rel-L2 {r}" for r in receivers]
+                   + ["wall (s)", "unknowns", "dt (ns)"] + [f"time to {t:.0%} at A" for t in HEADLINE_TARGETS],
+                   rows, css_class="headline"),
+            "<ul>" + "".join(f"<li>{html.escape(e['finding'])}</li>" for e in h["methods"].values()) + "</ul>"]
+
+
+def scene_section(name: str, table: dict, end: float, runs: dict[str, RunResults], stored, stale: list[str],
+                  summary: dict, out_dir: Path) -> list[str]:
+    """The scene's section of the page and its figures, from its summary (no solver is started)."""
+    material = Material.from_scene(table)
+    ref, cross = stored.reference, stored.crosscheck
+    section = [f"<h2>{html.escape(name)}</h2>"]
+    lines = []
+    for kind, label in (("reference", "Reference: FEM"), ("crosscheck", "Cross-check: EFIT")):
+        info = stored.summary.get(kind)
+        if info:
+            how = (f", degree {ref.attrs.get('degree')}" if kind == "reference" else
+                   f", courant {stored.levels[kind][0].spec.courant:g}" if stored.levels[kind][0].spec.courant else "")
+            sp = ", ".join(f"{x * 1e3:.4g}" for x in info["spacings"])
+            lines.append(f"{label} ({sp} mm{how}): {html.escape(info['note'])}")
+    b = stored.built
+    lines.append(f"Stored reference <code>{html.escape(summary['reference']['file'])}</code>, built {html.escape(b.get('date', '?'))} "
+                 f"at {html.escape(b.get('commit', '?'))} on {html.escape(b.get('host', '?'))} with numerics versions "
+                 + ", ".join(f"{m} {v}" for m, v in sorted(stored.numerics_versions.items()))
+                 + (" — <b>stale</b>" if stale else " (current)") + ".")
+    section.append("<p>" + "<br>".join(lines) + "</p>")
+    unc = summary.get("reference_uncertainty")
+    if unc:
+        recs = [r for r in unc if r not in ("crosscheck", "finest_efit_run", "finest_fem_run")]
+        section.append("<h3>Reference uncertainty</h3>")
+        section.append(
+            f"<p>Per receiver, the larger of (a) the cross-check's gap within the band it resolves (where the "
+            f"finest EFIT level's own grid phase error over the path from the patch centre stays within "
+            f"{unc[recs[0]]['phase_tolerance_rad']:g} rad for qP and qS) and (b) the FEM reference's own "
+            f"convergence over the whole band (its finest run against its extrapolation, and its last level "
+            f"difference); target {unc[recs[0]]['target']:.1%}. The full-band gap is a diagnostic: above the "
+            "band edge it is EFIT's grid dispersion.</p>")
+        section.append(_table(
+            ["receiver", "uncertainty", "(a) band gap", "band edge (MHz)", "(b) FEM self", "finest vs extrapolation",
+             "last level difference", "full-band gap", "finest EFIT run", "within target"],
+            [[r, f"{u['rel_l2']:.3%}", f"{u['rel_l2_crosscheck_band']:.3%}", u["crosscheck_band_hz"] / 1e6,
+              f"{u['rel_l2_self']:.3%}", None if u["rel_l2_self_finest"] is None else f"{u['rel_l2_self_finest']:.3%}",
+              f"{u['rel_l2_self_last_difference']:.3%}", f"{u['rel_l2_full_band_gap']:.3%}",
+              f"{unc['finest_efit_run'][r]['rel_l2']:.3%}", "yes" if u["within_target"] else "NO"]
+             for r, u in ((r, unc[r]) for r in recs)]))
+    diag = summary.get("reference_diagnostics")
+    if diag:
+        p = figures.reference_diagnostics_figure(diag, out_dir / f"{name}_reference_diagnostics.png",
+                                                 f"{name}: where the reference uncertainty lies")
+        section += diagnostics_section(diag) + [_img(p)]
+    results = {k: runs[k] for k in METHODS if k in runs} | {"reference": ref}
+    if cross is not None:
+        results["crosscheck"] = cross
+    p = figures.traces_figure(results, list(ref.receivers), out_dir / f"{name}_traces.png",
+                              f"{name}: displacement at the receivers (first column: the seed's Fig. 2)")
+    section.append(_img(p))
+    error_rows = [[key, rec, e["rel_l2"], e["rel_l2_abs"], e["peak_rel"], e["shift_s"] * 1e9, e["correlation"],
+                   e["envelope_misfit"], e["phase_misfit"], entry["wall_time_s"], entry["n_unknowns"], entry["dt"] * 1e9]
+                  for key, entry in summary["runs"].items() for rec, e in entry["errors"].items()]
     if error_rows:
         section.append("<h3>Errors against the reference</h3>")
-        section.append(_table(["method", "receiver", "rel-L2 (u)", "rel-L2 |u|", "peak err",
-                               "shift (ns)", "corr", "env. misfit", "phase misfit", "wall (s)",
-                               "unknowns", "dt (ns)"], error_rows))
-    if any(r.snapshots for r in results.values()):
+        section.append(_table(["method", "receiver", "rel-L2 (u)", "rel-L2 |u|", "peak err", "shift (ns)", "corr",
+                               "env. misfit", "phase misfit", "wall (s)", "unknowns", "dt (ns)"], error_rows))
+    if "wavefronts" in summary:
         xs = table["source"]["center"]
-        p = figures.group_velocity_figure(material, out_dir / f"{name}_group_velocity.png",
-                                          f"{name}: group-velocity curves (seed Fig. 1(b))")
-        section.append(_img(p))
+        section.append(_img(figures.group_velocity_figure(material, out_dir / f"{name}_group_velocity.png",
+                                                          f"{name}: group-velocity curves (seed Fig. 1(b))")))
         snaps = {k: v for k, v in results.items() if v.snapshots and k in ("mps", "efit", "fem", "reference")}
-        p = figures.snapshots_figure(snaps, material, xs, out_dir / f"{name}_snapshots.png",
-                                     f"{name}: |u| snapshots (seed Fig. 3)")
-        section.append(_img(p))
+        section.append(_img(figures.snapshots_figure(snaps, material, xs, out_dir / f"{name}_snapshots.png",
+                                                     f"{name}: |u| snapshots (seed Fig. 3)")))
         if "reference" in snaps and len(snaps) > 1:
-            p = figures.difference_figure(snaps, "reference", out_dir / f"{name}_differences.png",
-                                          f"{name}: difference maps")
-            section.append(_img(p))
-        fronts = {}
-        for k in ("mps", "efit", "fem"):
-            if k in results and results[k].snapshots:
-                fronts[k] = wavefront_errors(results[k], material, xs, 0.5 * table["source"]["width"],
-                                             table["domain"]["width"])
-        summary["wavefronts"] = fronts
+            section.append(_img(figures.difference_figure(snaps, "reference", out_dir / f"{name}_differences.png",
+                                                          f"{name}: difference maps")))
         section.append("<h3>qP front reach against Christoffel</h3>")
         section.append(_table(["method", "qP along x1 (rel)", "qP along x3 (rel)"],
-                              [[k, v["qP_x1_rel"], v["qP_x3_rel"]] for k, v in fronts.items()]))
-    # Speed against error over every run the cache holds for this scene.
-    if ref is not None:
-        points = speed_error_points(table["name"], ref, end)
-        if points:
-            p = figures.speed_error_figure(points, out_dir / f"{name}_speed_vs_error.png",
-                                           f"{name}: wall time against error at A")
-            section.append("<h3>Speed against error</h3>")
-            section.append(_img(p))
-            tte = time_to_error(points)
-            summary["time_to_error"] = tte
-            section.append("<p>Wall time to reach a rel-L2 error at A, interpolated log-log between "
-                           "the two runs of a series that bracket it (<i>extrapolated</i> from the two "
-                           f"finest when no run reaches it, down to {MAX_EXTRAPOLATION:g}x below the "
-                           "finest run's error; ≤ the coarsest run's time when every run is better):</p>")
-            section.append(_table(["series"] + [f"{t:.1%}" for t in TARGETS],
-                                  [[k] + [_tte_cell(v[f"{t:g}"]) for t in TARGETS] for k, v in tte.items()]))
-        summary["speed_vs_error"] = points
-    if ref is not None:
-        variants = mps_variant_entries(table["name"], ref, end)
-        if variants:
-            summary["mps_variants"] = variants
-            section += variants_section(name, variants, out_dir)
+                              [[k, v["qP_x1_rel"], v["qP_x3_rel"]] for k, v in summary["wavefronts"].items()]))
+    points = summary["speed_vs_error"]
+    if points:
+        p = figures.speed_error_figure(points, out_dir / f"{name}_speed_vs_error.png",
+                                       f"{name}: wall time against error at A")
+        section += ["<h3>Speed against error</h3>", _img(p),
+                    "<p>Every run of this scene whose numerics version is current (the stored reference's levels "
+                    "and the local cache's runs), one point per series and spacing (the fastest). Wall time to "
+                    "reach a rel-L2 error at A, interpolated log-log between the two runs of a series that "
+                    "bracket it (<i>extrapolated</i> from the two finest when no run reaches it, down to "
+                    f"{MAX_EXTRAPOLATION:g}x below the finest run's error; ≤ the coarsest run's time when every "
+                    "run is better):</p>",
+                    _table(["series"] + [f"{t:.1%}" for t in TARGETS],
+                           [[k] + [_tte_cell(v[f"{t:g}"]) for t in TARGETS] for k, v in summary["time_to_error"].items()])]
+    if "mps_variants" in summary:
+        section += variants_section(name, summary["mps_variants"], out_dir)
     section.append("<h3>Run settings</h3>")
-    stored = {k: p for k, r in runs.items() if (p := stored_provenance(r)) is not None}
-    if stored:
-        summary["stored_runs"] = stored
-        section.append(f"<p>{len(stored)} of these runs were taken from the reference store "
-                       "(verification/reference_runs: the same results file the solver writes from the same "
-                       "sources, scene and settings; <code>./suite report --no-store</code> recomputes them); "
-                       "the last column says where and when each was computed.</p>")
-    rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]]
-            + [f"store: {stored[k]['date']}, {stored[k]['host']}, {stored[k]['commit']}" if k in stored else "here"]
-            for k, r in runs.items()]
+    rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]] + ["here"] for k, r in runs.items()]
+    for kind, levels in stored.levels.items():
+        for i, lv in enumerate(levels):
+            p = lv.provenance
+            rows.append([f"{kind}_{i}"] + [run_settings(lv.run).get(c) for c in SETTINGS_KEYS[1:]]
+                        + [f"stored reference: {p.get('date', '?')}, {p.get('host', '?')}, {p.get('commit', '?')}"])
     section.append(_table(["run"] + list(SETTINGS_KEYS[1:]) + ["computed"], rows))
-    summary["run_files"] = {k: str(r.path.relative_to(ROOT)) if r.path.is_relative_to(ROOT)
-                            else str(r.path) for k, r in runs.items()}
-    return summary, section
+    return section
 
+
+def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], progress,
+                strict: bool = False) -> tuple[dict, list[str], list[str]]:
+    """Collect, analyse and draw one scene: its summary entry, its headline and its section."""
+    table = config.scene_table(scene_file)
+    end = config.end_time(scene_file)
+    try:
+        stored, stale = reference_build.load(name, strict)
+    except ReferenceMissing as e:
+        notes.append(str(e))
+        msg = f"<p class='note'>{html.escape(str(e))}</p>"
+        return {"reference": None, "reference_missing": str(e)}, [f"<h3>{html.escape(name)}</h3>", msg], \
+            [f"<h2>{html.escape(name)}</h2>", msg]
+    if stale:
+        notes.append(f"{name}: the stored reference is stale ({'; '.join(stale)}); it is used as it is "
+                     f"(--strict refuses it); rebuild it with: {build_command(name)}")
+    runs = collect_scene_runs(name, scene_file, notes, progress)
+    summary = analyse_scene(table, end, runs, stored, stale)
+    return summary, headline_section(name, summary), scene_section(name, table, end, runs, stored, stale,
+                                                                   summary, out_dir)
 
 MPS_VARIANTS = ("seed", "corrected", "lsmps", "drp")
 FOURIER_PPW = (6, 8, 10, 15, 20, 30)
@@ -585,7 +634,7 @@ def main(args) -> int:
         raise SystemExit(f"report: --scene: unknown {unknown}; known: {list(all_scenes)}")
     scenes = {k: v for k, v in all_scenes.items() if not args.scenes or k in args.scenes}
     counter = {"n": 0}
-    total = len(scenes) * 9  # three methods, three reference levels, three cross-check levels
+    total = len(scenes) * len(METHODS)  # the scene runs; the reference levels come from the stored files
 
     def progress(spec: RunSpec, label: str):
         counter["n"] += 1
@@ -596,11 +645,18 @@ def main(args) -> int:
 
     summary = {"generated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
                "scenes": {}}
-    body = ["<h1>Verification report: MPS against EFIT and FEM</h1>"]
+    headlines, sections = [], []
     for name, scene_file in scenes.items():
-        s, section = build_scene(name, scene_file, out_dir, notes, progress)
+        s, headline, section = build_scene(name, scene_file, out_dir, notes, progress, strict=args.strict)
         summary["scenes"][name] = s
-        body += section
+        headlines += headline
+        sections += section
+    body = ["<h1>Verification report: MPS against EFIT and FEM</h1>",
+            "<h2 id='answer'>The answer</h2>",
+            "<p>Per scene: each method at the scene's resolution against the stored reference (rel-L2 of the "
+            "vector history at each receiver), what it cost, and the wall time to reach 3 % and 1 % at A over "
+            "every current run of the method; the reference's own uncertainty below them. Details follow.</p>",
+            *headlines, *sections]
     body += extra_sections(out_dir, summary)
     summary["notes"] = notes
     summary["report_wall_time_s"] = time.monotonic() - t0

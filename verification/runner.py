@@ -124,6 +124,9 @@ def solver_version(method: str) -> str:
     return _source_hashes[method]
 
 
+# Where each solver declares its numerics version (the constant the messages point to).
+NUMERICS_VERSION_FILES = {"mps": "mps/include/mps/kernels.hpp", "efit": "efit_reference/include/efit/kernels.hpp",
+                          "fem": "fem_reference/include/fem/fem_reference.hpp"}
 _numerics_versions: dict[str, int] = {}
 
 

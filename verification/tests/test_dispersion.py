@@ -48,3 +48,18 @@ def test_phase_errors_table_along_the_source_receiver_ray():
     # the slow qS along x3 lags more than the qP at the same grid (fewer cells per wavelength)
     assert fine["qS"][0] > fine["qP"][0] > 0
     assert phase_velocity(CFRP, math.pi / 2, "qS") < phase_velocity(CFRP, math.pi / 2, "qP")
+
+
+def test_resolved_band_edge_is_where_the_phase_error_reaches_the_tolerance():
+    """The band edge (reference uncertainty (a)): within the tolerance below it, beyond it just
+    above (the scan's step and the 1 kHz bisection), and it rises as the grid is refined (the
+    spatial error ~ f^3 h^2 at fixed dt/h: halving h raises the edge by about 2^(2/3))."""
+    from verification.dispersion import resolved_band_edge
+    h, dt, src, rec = 1e-5, 1e-9, (0.05, 0.0), (0.05, 0.025)
+    edge = resolved_band_edge(CFRP, h, dt, src, rec, tolerance=0.1)
+    worst = lambda f: max(abs(phase_error(CFRP, f, math.pi / 2, h, dt, m, 0.025)) for m in ("qP", "qS"))  # noqa: E731
+    assert worst(edge) <= 0.1 < worst(edge + 2e3)
+    finer = resolved_band_edge(CFRP, h / 2, dt / 2, src, rec, tolerance=0.1)
+    assert finer / edge == pytest.approx(2 ** (2 / 3), rel=0.05)
+    with pytest.raises(ValueError):
+        resolved_band_edge(CFRP, 0.0, dt, src, rec)

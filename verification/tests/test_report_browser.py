@@ -33,12 +33,25 @@ def test_summary_has_the_contract_keys(ci_report):
         # The reference says how it was made: Richardson over three levels, or the finest run.
         assert entry["reference"]["kind"] in ("richardson", "finest run")
         assert len(entry["reference"]["extrapolation"]["spacings"]) == 3
-        assert "rel_l2" in entry["reference_uncertainty"]["A"]
+        # the stored reference, current, and its uncertainty figures per receiver
+        assert entry["reference"]["stale"] is False
+        assert entry["reference"]["file"] == f"verification/references/{scene}.h5"
+        for rec in ("A", "B", "C"):
+            u = entry["reference_uncertainty"][rec]
+            assert {"rel_l2", "rel_l2_crosscheck_band", "crosscheck_band_hz", "rel_l2_self",
+                    "rel_l2_full_band_gap"} <= set(u)
+            assert u["rel_l2"] == max(u["rel_l2_crosscheck_band"], u["rel_l2_self"])
         assert "rel_l2" in entry["reference_uncertainty"]["finest_efit_run"]["A"]
-        # where the uncertainty lies: its frequency bands add up to it (Parseval)
+        # where the full-band gap lies: its frequency bands add up to it (Parseval)
         diag = entry["reference_diagnostics"]
         total = sum(b["difference"] ** 2 for b in diag["bands"]) ** 0.5
-        assert total == pytest.approx(entry["reference_uncertainty"]["A"]["rel_l2"], rel=1e-9)
+        assert total == pytest.approx(entry["reference_uncertainty"]["A"]["rel_l2_full_band_gap"], rel=1e-9)
+        # the headline: every method with its errors, costs and one sentence
+        head = entry["headline"]
+        assert set(head["methods"]) == {"mps", "efit", "fem"}
+        for m in head["methods"].values():
+            assert set(m["rel_l2"]) == {"A", "B", "C"} and m["finding"].endswith(".")
+            assert set(m["time_to_error"]) == {"0.03", "0.01"}
         assert set(diag["methods"]) == {"fem", "efit"}
         # EFIT's analytic phase error at A for each of its three levels, finest last
         disp = [lv["spacing"] for lv in diag["efit_dispersion"]["levels"]]
@@ -69,3 +82,7 @@ def test_every_figure_loads_in_chromium(ci_report):
     total, loaded = int(m.group(1)), int(m.group(2))
     assert total == len(pngs), (total, pngs)  # every PNG written is embedded once
     assert loaded == total
+    # the page opens with its answer: a headline table per scene before the first scene's details
+    heads = [m.start() for m in re.finditer(r'<table class="headline">', dom)]
+    assert len(heads) == 2, dom[:2000]
+    assert heads[-1] < dom.index("<h2>steel_plate_ci</h2>")
