@@ -8,9 +8,9 @@ scene's spacing, the scene's, and half of it (run as CROSSCHECK_SETTINGS says). 
 difference is the reference's own uncertainty, reported beside every error, together with the
 finest runs' differences from the extrapolations. Both run on the mirror half of the symmetric
 plates (CROSSCHECK_SETTINGS, REFERENCE_SETTINGS).
-Scenes in RAISED_LEVELS use finer levels instead (both seed plates: FEM at the scene's cell size,
-half and a quarter, CFRP's one level finer; EFIT at half, a quarter and an eighth of the scene's
-spacing).
+Scenes in RAISED_LEVELS (scenes/reference_levels.toml) use the levels given there instead (both
+seed plates: finer ones). The runs are made by `./suite reference build` and kept in
+verification/references/ (verification/reference_build.py); the report only reads them.
 
 FEM runs use 2 MPI ranks (the solver scales with ranks, not threads; one rank and two give the same
 histories to 1e-14), so every method uses the machine's two cores.
@@ -46,24 +46,11 @@ CROSSCHECK_REFINEMENT = 2  # finest cross-check level = scene EFIT spacing / thi
 # 0.5 mm cells and patch edges at 47.5 / 52.5 mm, 5/3 does).
 COARSE_FACTORS = (2.0, 5.0 / 3.0, 1.5, 4.0 / 3.0)
 FEM_RANKS = 2
-# Levels raised past the default three (issue 6: the uncertainty at A exceeded 0.5 %), by scene
-# name and method, coarsest first (m): on steel, FEM at its scene cell size, half and a quarter,
-# EFIT at half, a quarter and an eighth of its scene spacing. On the seed's patch both converge
-# at first order in amplitude from opposite sides (reference_diagnostics), and the default levels
-# are pre-asymptotic; the uncertainty at A fell 2.19 (defaults) -> 1.16 (EFIT 0.05-0.0125 mm) ->
-# 0.80 (FEM 0.5-0.125 mm) -> 0.62 (EFIT at courant 1) -> 0.39 % (EFIT 0.025-0.00625 mm, courant 1,
-# mirror half).
-# CFRP: both the same; the uncertainty at A fell 6.42 (defaults: EFIT 0.1-0.025 mm, the gap at
-# 4-10 MHz where EFIT's slow qS has the fewest cells per wavelength) -> 1.59 (EFIT 0.025-0.00625
-# mm; the gap now above 10 MHz, where FEM 0.25 mm p4 has ~3 nodes per qS wavelength) -> 0.72 %
-# (FEM 0.5-0.125 mm), 0.67 of it above 10 MHz -> 0.77 % (FEM 0.25-0.0625 mm). That last step
-# settled the FEM above 10 MHz (its successive differences there 0.56, 0.95, 0.21 % of the
-# reference's norm; the finest run 0.10 % from its extrapolation at A); the gap left is EFIT's
-# above 10 MHz (0.72 %), where its grid's phase error over the 25 mm to A is still 1.2 rad for qS
-# at 10 MHz at 0.00625 mm (reference_diagnostics.efit_dispersion).
-_RAISED = {"efit": (2.5e-5, 1.25e-5, 6.25e-6), "fem": (5e-4, 2.5e-4, 1.25e-4)}
-RAISED_LEVELS = {(name, method): levels for name in REPORT_SCENES for method, levels in _RAISED.items()}
-RAISED_LEVELS[("cfrp_plate", "fem")] = (2.5e-4, 1.25e-4, 6.25e-5)
+# Levels in place of the default three, by scene name and method, coarsest first (m): data beside
+# the scenes (scenes/reference_levels.toml).
+RAISED_LEVELS = {(name, method): tuple(float(x) for x in levels)
+                 for name, table in tomllib.loads((ROOT / "scenes" / "reference_levels.toml").read_text()).items()
+                 for method, levels in table.items()}
 # How the EFIT cross-check runs (RunSpec fields), whatever the scene says:
 # * at the stability limit (courant 1: dt = 0.99 of the limit the power iteration finds). The
 #   staggered grid's temporal dispersion (phase too fast) offsets its spatial dispersion (too

@@ -44,7 +44,7 @@ def study(scene: str, method: str, spacings: list[float], variants, threads=None
     name, scene_file = resolve_scene(scene)
     end = config.end_time(scene_file)
     # The stored reference (verification/references/<scene>.h5): a study never builds one.
-    stored, stale = load(name)
+    stored, stale = load(name, scene_file=scene_file)
     if stale:
         print(f"[convergence] {name}: the stored reference is stale ({'; '.join(stale)}); used as it is",
               file=sys.stderr)

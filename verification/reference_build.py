@@ -67,8 +67,9 @@ def resolve_scene(scene: str) -> tuple[str, str]:
     return config.scene_table(scene)["name"], scene
 
 
-def build_command(name: str) -> str:
-    return f"./suite reference build --scene {name}"
+def build_command(name: str, scene_file: str | None = None) -> str:
+    """The command that builds a scene's reference (by name for a built-in scene, else by file)."""
+    return f"./suite reference build --scene {name if name in known_scenes() or not scene_file else scene_file}"
 
 
 # --- the analysis (pure: level runs in, reference and figures out) ---------------------------
@@ -300,21 +301,22 @@ def current_versions() -> dict[str, int]:
     return {m: numerics_version(m) for m in KINDS.values()}
 
 
-def load(name: str, strict: bool = False) -> tuple[StoredReference, list[str]]:
+def load(name: str, strict: bool = False, scene_file: str | None = None) -> tuple[StoredReference, list[str]]:
     """The scene's stored reference and the reasons it is stale (empty when current). Raises
-    ReferenceMissing when there is none, it cannot be read, or it is stale under `strict`."""
+    ReferenceMissing when there is none, it cannot be read, or it is stale under `strict`; its
+    message names the command that builds one (`scene_file`: for a scene that is not built in)."""
     path = reference_path(name)
     if not path.exists():
         raise ReferenceMissing(f"{name}: no stored reference ({path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}); "
-                               f"build it with: {build_command(name)}")
+                               f"build it with: {build_command(name, scene_file)}")
     try:
         stored = read_reference(path)
     except ReferenceFileError as e:
-        raise ReferenceMissing(f"{e}; rebuild it with: {build_command(name)}") from None
+        raise ReferenceMissing(f"{e}; rebuild it with: {build_command(name, scene_file)}") from None
     reasons = stored.stale_reasons(current_versions())
     if reasons and strict:
         raise ReferenceMissing(f"{name}: the stored reference is stale ({'; '.join(reasons)}) and --strict "
-                               f"refuses it; rebuild it with: {build_command(name)}")
+                               f"refuses it; rebuild it with: {build_command(name, scene_file)}")
     return stored, reasons
 
 

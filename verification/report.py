@@ -73,6 +73,12 @@ def series_name(spec: RunSpec) -> str:
     return spec.method + (":" + ",".join(parts) if parts else "")
 
 
+def _left_out(r: RunResults, why: Exception) -> None:
+    """A cached run of the scene that cannot be compared with its reference (made from another
+    text of the scene: other receivers, a shorter end) is left out, and said so."""
+    print(f"[report] left out: {r.path}: {type(why).__name__}: {why}", file=sys.stderr)
+
+
 def speed_error_points(scene_name: str, ref: RunResults, end: float,
                        extra: list[tuple[RunSpec, RunResults]] = ()) -> list[dict]:
     """rel-L2 at A and wall time of every run of a scene whose numerics version is current (full
@@ -83,7 +89,8 @@ def speed_error_points(scene_name: str, ref: RunResults, end: float,
             continue
         try:
             e = compare(r.receivers["A"], ref.receivers["A"], end)
-        except (ComparisonError, KeyError):
+        except (ComparisonError, KeyError) as err:
+            _left_out(r, err)
             continue
         points.append({"method": series_name(spec), "rel_l2": e.rel_l2, "spacing": float(r.attrs["spacing"]),
                        "wall_time_s": float(r.attrs["wall_time_s"]), "n_steps": int(r.attrs["n_steps"]),
@@ -149,7 +156,8 @@ def mps_variant_entries(scene_name: str, ref: RunResults, end: float) -> dict:
         variant = spec.extra[1] if spec.extra else "seed"
         try:
             errors = errors_against(r, ref, end)
-        except (ComparisonError, KeyError):
+        except (ComparisonError, KeyError) as err:
+            _left_out(r, err)
             continue
         h = float(r.attrs["spacing"])
         steps = int(r.attrs["n_steps"]) * int(r.attrs["n_unknowns"])
@@ -504,8 +512,10 @@ def scene_section(name: str, table: dict, end: float, runs: dict[str, RunResults
 
 
 def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], progress,
-                strict: bool = False) -> tuple[dict, list[str], list[str]]:
-    """Collect, analyse and draw one scene: its summary entry, its headline and its section."""
+                strict: bool = False, warnings: list[str] | None = None) -> tuple[dict, list[str], list[str]]:
+    """Collect, analyse and draw one scene: its summary entry, its headline and its section.
+    `notes` gets what kept a part of the report from being made (the report then exits 1),
+    `warnings` what the reader must know about a part that was made (a stale reference)."""
     table = config.scene_table(scene_file)
     end = config.end_time(scene_file)
     try:
@@ -515,8 +525,8 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
         msg = f"<p class='note'>{html.escape(str(e))}</p>"
         return {"reference": None, "reference_missing": str(e)}, [f"<h3>{html.escape(name)}</h3>", msg], \
             [f"<h2>{html.escape(name)}</h2>", msg]
-    if stale:
-        notes.append(f"{name}: the stored reference is stale ({'; '.join(stale)}); it is used as it is "
+    if stale and warnings is not None:
+        warnings.append(f"{name}: the stored reference is stale ({'; '.join(stale)}); it is used as it is "
                      f"(--strict refuses it); rebuild it with: {build_command(name)}")
     runs = collect_scene_runs(name, scene_file, notes, progress)
     summary = analyse_scene(table, end, runs, stored, stale)
@@ -628,6 +638,7 @@ def main(args) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     notes: list[str] = []
+    warnings: list[str] = []
     all_scenes = config.CI_REPORT_SCENES if args.ci else config.REPORT_SCENES
     unknown = [s for s in (args.scenes or []) if s not in all_scenes]
     if unknown:
@@ -647,7 +658,8 @@ def main(args) -> int:
                "scenes": {}}
     headlines, sections = [], []
     for name, scene_file in scenes.items():
-        s, headline, section = build_scene(name, scene_file, out_dir, notes, progress, strict=args.strict)
+        s, headline, section = build_scene(name, scene_file, out_dir, notes, progress, strict=args.strict,
+                                           warnings=warnings)
         summary["scenes"][name] = s
         headlines += headline
         sections += section
@@ -659,9 +671,11 @@ def main(args) -> int:
             *headlines, *sections]
     body += extra_sections(out_dir, summary)
     summary["notes"] = notes
+    summary["warnings"] = warnings
     summary["report_wall_time_s"] = time.monotonic() - t0
-    if notes:
-        body.insert(1, "<ul class='note'>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+    if notes or warnings:
+        body.insert(1, "<ul class='note'>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes + warnings)
+                    + "</ul>")
     body.append(f"<p>Generated {summary['generated']} in {summary['report_wall_time_s']:.0f} s.</p>")
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     (out_dir / "index.html").write_text(
@@ -671,4 +685,6 @@ def main(args) -> int:
           f"{summary['report_wall_time_s']:.0f} s", file=sys.stderr)
     for n in notes:
         print(f"[report] note: {n}", file=sys.stderr)
+    for n in warnings:
+        print(f"[report] warning: {n}", file=sys.stderr)
     return 0 if not notes else 1

@@ -9,7 +9,7 @@ import numpy as np
 
 REQUIRED_ATTRIBUTES = (
     "method", "scene", "scene_toml", "spacing", "dt", "n_steps", "stable_dt", "courant",
-    "wall_time_s", "setup_time_s", "threads", "n_unknowns", "version",
+    "wall_time_s", "setup_time_s", "threads", "n_unknowns", "version", "numerics_version",
 )
 
 

@@ -112,6 +112,16 @@ def test_report_after_a_source_edit_runs_no_reference_level(monkeypatch, tmp_pat
     assert not (tmp_path / "results" / "levels").exists()
     assert summary["reference"]["stale"] is False and notes == []
     assert "class='headline'" in "".join(headline)
+    # A raised numerics version: the same report marks the reference stale at its top (a warning,
+    # not a failure) and still uses it; no level run either, and the scene runs come from the cache.
+    monkeypatch.setitem(runner._numerics_versions, "fem", runner.numerics_version("fem") + 1)
+    started.clear()
+    warnings = []
+    summary, headline, _ = report.build_scene(name, scene_file, tmp_path, notes, progress, warnings=warnings)
+    assert summary["reference"]["stale"] is True and summary["reference"]["stale_reasons"][0].startswith("fem")
+    assert len(warnings) == 1 and "stale" in warnings[0] and notes == []
+    assert "<b>stale</b>" in "".join(headline)
+    assert not (tmp_path / "results" / "levels").exists()
 
 
 @pytest.mark.parametrize("scene", CI_SCENES)
@@ -171,3 +181,17 @@ def test_committed_references_name_their_provenance():
                 for k in ("command", "commit", "host", "date", "wall_time_s", "numerics_version"):
                     assert k in lv.provenance, (scene, kind, k)
         json.dumps(stored.summary)
+
+
+def test_convergence_without_a_stored_reference_names_the_command(tmp_path):
+    """A study of a scene with no stored reference starts no run: one line, the command, exit 2."""
+    import subprocess
+    import sys
+    env = dict(__import__("os").environ, WAVE_RESULTS_DIR=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-m", "verification", "convergence", "--scene", "scenes/block_ricker_ci.toml",
+                           "--method", "mps", "--spacings", "1e-3"], cwd=runner.ROOT, capture_output=True,
+                          text=True, env=env)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().count("\n") == 0
+    assert "./suite reference build --scene scenes/block_ricker_ci.toml" in proc.stderr
+    assert not list(tmp_path.iterdir())

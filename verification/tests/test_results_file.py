@@ -74,3 +74,18 @@ def test_sigint_stops_quickly_and_leaves_no_file(tmp_path):
     assert time.monotonic() - t0 < 1.0
     assert p.returncode == 130, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("method", ["mps", "efit", "fem"])
+def test_describe_gives_the_numerics_version_the_results_carry(tmp_path, method):
+    """`<solver> --describe` (JSON, no scene needed) names the numerics version that every results
+    file of the solver carries: the harness's key for stored references and reference levels."""
+    import json
+    exe = executable(f"{method}_solver")
+    d = json.loads(subprocess.run([str(exe), "--describe"], capture_output=True, text=True, check=True).stdout)
+    assert d["method"] == method and isinstance(d["numerics_version"], int) and d["numerics_version"] >= 1
+    out = tmp_path / "r.h5"
+    proc = subprocess.run([str(exe), str(ROOT / "scenes" / "steel_plate_ci.toml"), "-o", str(out), "--quiet",
+                           "--end", "1e-7"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert read_results(out).attrs["numerics_version"] == d["numerics_version"]
