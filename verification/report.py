@@ -16,7 +16,7 @@ import numpy as np
 from verification import config, figures, reference_build
 from verification.christoffel import Material, group_velocity
 from verification.metrics import ComparisonError, compare, errors_against, rel_l2_shift_removed
-from verification.reference_build import ReferenceMissing, build_command
+from verification.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
 from verification.results import RunResults
 from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, run
 
@@ -403,7 +403,7 @@ def headline_section(name: str, summary: dict) -> list[str]:
                     + [e["wall_time_s"], e["n_unknowns"], e["dt"] * 1e9]
                     + [_tte_cell(c) + (f" [{c['series']}]" if c.get("series") else "") for c in tte])
     unc = h["reference_uncertainty"]
-    rows.append(["reference uncertainty"] + [f"{unc[r]:.2%}" if r in unc else "–" for r in receivers]
+    rows.append([f"reference uncertainty (target {UNCERTAINTY_TARGET:.1%})"] + [f"{unc[r]:.2%}" if r in unc else "–" for r in receivers]
                 + [None] * 5)
     ref = summary["reference"]
     stale = (f"<p class='note'>The stored reference is <b>stale</b>: {html.escape('; '.join(ref['stale_reasons']))}. "
