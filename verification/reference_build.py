@@ -44,7 +44,8 @@ from verification.reference import band_split, direct_window_end, reference_diag
 from verification.reference_file import (KINDS, Level, ReferenceFileError, StoredReference, read_reference,
                                          reference_path, write_reference)
 from verification.results import RunResults, read_results
-from verification.runner import ROOT, RunSpec, SolverFailed, cache_path, commit, numerics_version, run
+from verification.runner import (ROOT, RunSpec, SolverFailed, cache_path, commit, numerics_version, results_dir,
+                                 run)
 
 UNCERTAINTY_TARGET = 0.005
 
@@ -183,7 +184,6 @@ def _known_times(name: str, stored: StoredReference | None) -> list[tuple[RunSpe
     the level cache's entries."""
     known = [(lv.spec, float(lv.run.attrs["wall_time_s"])) for lvs in (stored.levels.values() if stored else [])
              for lv in lvs]
-    from verification.runner import results_dir
     for meta in sorted((results_dir() / "levels" / name).glob("*.json")):
         try:
             d = json.loads(meta.read_text())
