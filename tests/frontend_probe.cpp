@@ -2,6 +2,7 @@
 // three solvers do, and "solves" nothing: each receiver records the source time function delayed
 // by the P travel time (so a reader can check the values), snapshots are zero fields. It lets the
 // bad-input and results-file tests run before, and independently of, the real solvers.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -9,17 +10,54 @@
 #include <CLI/CLI.hpp>
 
 #include "wave/cli.hpp"
-#include "wave/monitor.hpp"
-#include "wave/progress.hpp"
 #include "wave/results.hpp"
-#include "wave/sampling.hpp"
 #include "wave/scene.hpp"
 #include "wave/stable_dt.hpp"
+#include "wave/time_loop.hpp"
 
 namespace {
 int fail_at_step = -1;   // throw a std::runtime_error at this step
 int blow_up_at = -1;     // report a blow-up at this step
 double sleep_per_step = 0.0;
+
+// Through the shared time loop like the three solvers: its state is the time level.
+class Probe final : public wave::SteppedSolver {
+public:
+    explicit Probe(const wave::Scene& s) : s_(s), c_(s.material.c_max()) {}
+    wave::StableDt setup() override {
+        const double dt_max = 0.5 * s_.fem.cell_size / c_;
+        return wave::stable_dt_from_lambda(std::pow(2.0 / dt_max, 2), 1.0, 1);
+    }
+    void start(const wave::TimePlan& plan) override { dt_ = plan.dt; }
+    bool advance(double, wave::StepEnergy& e) override {
+        if (n_ == fail_at_step) throw std::runtime_error("probe failure requested");
+        e.norm = n_ == blow_up_at ? NAN : 1.0;
+        if (sleep_per_step > 0) std::this_thread::sleep_for(std::chrono::duration<double>(sleep_per_step));
+        ++n_;
+        return true;
+    }
+    void sample_receivers(std::span<double> u1, std::span<double> u3) override {
+        const double t = static_cast<double>(n_) * dt_;
+        for (std::size_t k = 0; k < u1.size(); ++k) {
+            const double d3 = std::hypot(s_.receivers[k].x1 - s_.source.center, s_.receivers[k].x3);
+            u1[k] = 0.0;
+            u3[k] = s_.source.time_function.value(t - d3 / c_);
+        }
+    }
+    void sample_snapshot(std::span<double> u1, std::span<double> u3) override {
+        std::fill(u1.begin(), u1.end(), 0.0);
+        std::fill(u3.begin(), u3.end(), 1.0);
+    }
+    [[nodiscard]] std::int64_t n_unknowns() const override { return 0; }
+    [[nodiscard]] double spacing() const override { return s_.fem.cell_size; }
+    void add_attributes(wave::Results&, const wave::LoopTiming&) const override {}
+
+private:
+    const wave::Scene& s_;
+    double c_;
+    double dt_ = 0.0;
+    std::int64_t n_ = 0;
+};
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -36,48 +74,8 @@ int main(int argc, char** argv) {
         return 8.0 * 10 * (s.width / s.fem.cell_size) * (s.height / s.fem.cell_size);
     };
     d.run = [](const wave::Scene& s, const wave::RunContext& ctx) {
-        const double c = s.material.c_max();
-        const double dt_max = 0.5 * s.fem.cell_size / c;
-        const wave::TimePlan plan = wave::plan_time_steps(dt_max, s.time.courant, s.time.end,
-                                                          s.snapshots.times);
-        wave::Results r;
-        r.method = "probe";
-        for (const auto& rc : s.receivers) r.receivers.push_back({rc.name, {}, {}, {}});
-        wave::Progress progress("probe", plan.n_steps, s.time.end, ctx.quiet);
-        wave::BlowUpMonitor monitor(s.source.time_function.support_end());
-        for (std::int64_t n = 0; n <= plan.n_steps; ++n) {
-            const double t = n * plan.dt;
-            wave::check_interrupt();
-            if (n == fail_at_step) throw std::runtime_error("probe failure requested");
-            monitor.check(n, t, n == blow_up_at ? NAN : 1.0);
-            for (std::size_t k = 0; k < s.receivers.size(); ++k) {
-                const double d3 = std::hypot(s.receivers[k].x1 - s.source.center, s.receivers[k].x3);
-                r.receivers[k].t.push_back(t);
-                r.receivers[k].u1.push_back(0.0);
-                r.receivers[k].u3.push_back(s.source.time_function.value(t - d3 / c));
-            }
-            if (sleep_per_step > 0)
-                std::this_thread::sleep_for(std::chrono::duration<double>(sleep_per_step));
-            progress.update(n, t);
-        }
-        progress.finish();
-        const wave::SnapshotGrid g = wave::make_snapshot_grid(s);
-        r.snapshot_x1 = g.x1;
-        r.snapshot_x3 = g.x3;
-        for (std::size_t k = 0; k < s.snapshots.times.size(); ++k)
-            r.snapshots.push_back(wave::Snapshot{static_cast<double>(plan.snapshot_steps[k]) * plan.dt,
-                                   std::vector<double>(g.x1.size() * g.x3.size(), 0.0),
-                                   std::vector<double>(g.x1.size() * g.x3.size(), 1.0)});
-        r.set("spacing", s.fem.cell_size);
-        r.set("dt", plan.dt);
-        r.set("n_steps", plan.n_steps);
-        r.set("stable_dt", dt_max);
-        r.set("courant", s.time.courant);
-        r.set("wall_time_s", 0.0);
-        r.set("setup_time_s", 0.0);
-        r.set("threads", static_cast<std::int64_t>(ctx.threads));
-        r.set("n_unknowns", static_cast<std::int64_t>(0));
-        return r;
+        Probe probe(s);
+        return wave::run_time_loop(probe, s, ctx, "probe");
     };
     return wave::solver_main(argc, argv, d);
 }

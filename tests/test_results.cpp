@@ -5,9 +5,11 @@
 #include <hdf5.h>
 
 #include <filesystem>
+#include <string>
 
 #include "wave/results.hpp"
 #include "wave/scene.hpp"
+#include "wave/standard_attributes.hpp"
 
 namespace fs = std::filesystem;
 
@@ -19,12 +21,14 @@ wave::Results sample() {
     r.snapshot_x1 = {0.0, 0.5, 1.0};
     r.snapshot_x3 = {0.0, 0.5};
     r.snapshots.push_back({2e-6, std::vector<double>(6, 1.0), std::vector<double>(6, 2.0)});
-    for (const char* k : {"spacing", "dt", "stable_dt", "courant", "wall_time_s", "setup_time_s"})
-        r.set(k, 0.5);
-    r.set("n_steps", std::int64_t{3});
-    r.set("threads", std::int64_t{2});
-    r.set("n_unknowns", std::int64_t{100});
-    r.set("numerics_version", std::int64_t{1});
+    // Every standard attribute but the writer's own (common/standard_attributes.tsv), by type.
+    for (const wave::StandardAttribute& a : wave::standard_attributes) {
+        if (a.set_by == "writer") continue;
+        const std::string k(a.name);
+        if (a.type == "float") r.set(k, 0.5);
+        if (a.type == "int") r.set(k, std::int64_t{3});
+        if (a.type == "str") r.set(k, std::string("x"));
+    }
     return r;
 }
 wave::Scene scene() {
@@ -68,4 +72,18 @@ TEST(Results, MissingRequiredAttributeWritesNothing) {
 TEST(Results, UnwritablePathThrowsAndLeavesNothing) {
     EXPECT_THROW(wave::write_results("/nonexistent/dir/r.h5", scene(), sample()), std::runtime_error);
     EXPECT_THROW(wave::check_output_writable("/nonexistent/dir/r.h5"), std::runtime_error);
+}
+
+// A standard attribute of the wrong type is refused like a missing one (no file).
+TEST(Results, StandardAttributeOfTheWrongTypeWritesNothing) {
+    const fs::path p = fs::path(testing::TempDir()) / "mistyped.h5";
+    wave::Results r = sample();
+    r.set("n_steps", 3.0);  // an int attribute written as a float
+    try {
+        wave::write_results(p.string(), scene(), r);
+        FAIL() << "no exception";
+    } catch (const std::logic_error& e) {
+        EXPECT_NE(std::string(e.what()).find("n_steps"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(p));
 }

@@ -116,7 +116,7 @@ WHOLE_RUN_END = 5e-6
 
 
 def whole_runs(threads_list=(1, 2)) -> dict:
-    """Each solver's time loop (wall - setup) at 1 and 2 threads (FEM: ranks), unknown-steps/s."""
+    """Each solver's time loop (stepping_time_s) at 1 and 2 threads (FEM: ranks), unknown-steps/s."""
     import tempfile
     from verification.results import read_results
     from verification.runner import RunSpec
@@ -134,8 +134,16 @@ def whole_runs(threads_list=(1, 2)) -> dict:
                 if proc.returncode != 0:
                     raise RuntimeError(f"{method} whole run failed: {proc.stderr.strip()[-300:]}")
                 a = read_results(path).attrs
-                loop = float(a["wall_time_s"]) - float(a.get("setup_time_s", 0.0))
-                rec[str(n)] = {"wall_time_s": float(a["wall_time_s"]), "setup_time_s": float(a.get("setup_time_s", 0.0)),
+                # Old binaries (before the shared time loop) lack stepping_time_s: their loop is
+                # wall - setup (the MPS's wall then left its set-up out: wall itself).
+                if "stepping_time_s" in a:
+                    loop = float(a["stepping_time_s"])
+                elif a["method"] == "mps":
+                    loop = float(a["wall_time_s"])
+                else:
+                    loop = float(a["wall_time_s"]) - float(a["setup_time_s"])
+                rec[str(n)] = {"wall_time_s": float(a["wall_time_s"]), "setup_time_s": float(a["setup_time_s"]),
+                               "stepping_time_s": loop,
                                "n_unknowns": int(a["n_unknowns"]), "n_steps": int(a["n_steps"]),
                                "unknown_steps_per_s": int(a["n_unknowns"]) * int(a["n_steps"]) / loop}
             if all(str(n) in rec for n in (1, 2)):
@@ -150,7 +158,8 @@ def whole_runs(threads_list=(1, 2)) -> dict:
 # (mps/src/kernels.cpp); the list path's are baseline code.
 MULTIVERSIONED = {f"bm_step/list:0/variant:{v}" for v in range(4)}
 
-# SPECFEM2D's throughput on this kind of machine (issue 8): ~35 M GLL points per second per core.
+# SPECFEM2D's throughput on this kind of machine: ~35 M GLL points per second per core (its
+# published 2-D spectral-element figures; the yardstick for the FEM's matrix-free kernel).
 SPECFEM2D_POINTS_PER_S_PER_CORE = 35e6
 
 

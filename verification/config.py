@@ -34,7 +34,7 @@ CI_REPORT_SCENES = {
 }
 REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
 # Baselines beside the three methods' (label -> method, solver options): the best MPS variant
-# (issue 9: drp, the lowest error at A at every l0 measured on steel_plate).
+# (drp: the lowest error at A at every l0 measured on steel_plate, README "MPS variants").
 REGRESSION_VARIANTS = {"mps_drp": ("mps", ("--variant", "drp"))}
 # A small smooth-source scene where the references must agree at the cross-method tier.
 CROSS_METHOD_SCENE = "scenes/block_ricker_ci.toml"

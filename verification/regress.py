@@ -158,7 +158,7 @@ def run_regression(methods: list[str] | None = None, update: bool = False,
     methods = methods or built_methods()
     checks: list[Check] = []
     # Each method at the scene's settings, plus the variants the baselines also hold (the best
-    # MPS variant, issue 9), each under its own label.
+    # MPS variant, drp), each under its own label.
     runs = [(m, m, ()) for m in methods]
     runs += [(label, m, extra) for label, (m, extra) in config.REGRESSION_VARIANTS.items() if m in methods]
     for scene, scene_file in config.REGRESSION_SCENES.items():

@@ -7,10 +7,34 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-REQUIRED_ATTRIBUTES = (
-    "method", "scene", "scene_toml", "spacing", "dt", "n_steps", "stable_dt", "courant",
-    "wall_time_s", "setup_time_s", "threads", "n_unknowns", "version", "numerics_version",
-)
+# The standard attributes are data shared with the C++ writer: common/standard_attributes.tsv.
+STANDARD_ATTRIBUTES_FILE = Path(__file__).resolve().parents[1] / "common" / "standard_attributes.tsv"
+
+
+@dataclasses.dataclass(frozen=True)
+class StandardAttribute:
+    name: str
+    type: str     # float | int | str
+    kind: str     # contract (every results file has it) | standard (written since the shared time loop)
+    set_by: str
+    meaning: str
+
+
+def _standard_attributes() -> tuple[StandardAttribute, ...]:
+    out = []
+    for n, line in enumerate(STANDARD_ATTRIBUTES_FILE.read_text().splitlines(), 1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        fields = line.split("\t")
+        if len(fields) != 5:
+            raise ValueError(f"{STANDARD_ATTRIBUTES_FILE}:{n}: expected 5 tab-separated fields, got {len(fields)}")
+        out.append(StandardAttribute(*fields))
+    return tuple(out)
+
+
+STANDARD_ATTRIBUTES = _standard_attributes()
+# What a reader requires of every results file, old or new.
+REQUIRED_ATTRIBUTES = tuple(a.name for a in STANDARD_ATTRIBUTES if a.kind == "contract")
 
 
 class ResultsLayoutError(ValueError):

@@ -235,7 +235,8 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
 def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
     """Every run the cache holds for a scene (scene runs and reference levels) whose numerics
     version is the solver's current one (for the speed-against-error plot and time_to_error):
-    entries of other versions, or made before results carried one, stay on disk but are left out."""
+    entries of other versions, or made before results carried one, stay on disk but are left out,
+    as are MPS runs made before the shared time loop (their wall time meant less)."""
     found = []
     for folder in ("cache", "levels"):
         for meta in sorted((results_dir() / folder / scene_name).glob("*.json")):
@@ -252,6 +253,13 @@ def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
             except (OSError, ValueError, TypeError) as e:
                 print(f"[harness] left out of the cached runs: {h5}: {e}", file=sys.stderr)
                 continue
-            if r.attrs.get("numerics_version") == numerics_version(spec.method):
-                found.append((spec, r))
+            if r.attrs.get("numerics_version") != numerics_version(spec.method):
+                continue
+            if spec.method == "mps" and "stepping_time_s" not in r.attrs:
+                # Before the shared time loop the MPS's wall_time_s left its set-up out (EFIT's and
+                # the FEM's counted it, as all three do now): not comparable in time-to-error.
+                print(f"[harness] left out of the cached runs: {h5}: made before the shared time loop, "
+                      "its wall_time_s leaves the set-up out", file=sys.stderr)
+                continue
+            found.append((spec, r))
     return found

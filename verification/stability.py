@@ -1,4 +1,5 @@
-"""`./suite stability [--quick]`: the three solvers on the hard cases of scenes/hard/ (issue 7).
+"""`./suite stability [--quick]`: the three solvers on the hard cases of scenes/hard/ (strong
+anisotropy, near-fluid, corners, long runs, jittered and wide MPS stencils).
 
 For each case and method:
 
@@ -68,7 +69,7 @@ class Case:
     extra: tuple[str, ...] = ()  # solver arguments of every run of the case (e.g. an MPS variant)
 
 
-# The MPS variants of issue 9 (mps/README.md "Variants") on the hard cases their stencil path
+# The MPS variants (mps/README.md "Variants") on the hard cases their stencil path
 # supports: not the jittered sets (list path), not re 3.1 / 4.0 for drp (its own fixed stencil).
 MPS_VARIANTS = ("corrected", "drp", "lsmps")
 
@@ -126,12 +127,12 @@ def smallest_resolved_excess(steps: int) -> float:
 # ------------------------------------------------------------------ measurements
 
 def predicted_limit(attrs: dict) -> tuple[float, float]:
-    """(dt_limit = 2/omega_max, safety) from a results file's attributes (each solver names them
-    its own way: MPS and FEM stable_dt_limit / stable_dt_safety, EFIT dt_limit / stability_safety)."""
-    limit = attrs.get("stable_dt_limit", attrs.get("dt_limit"))
-    safety = attrs.get("stable_dt_safety", attrs.get("stability_safety"))
-    if limit is None or safety is None:
-        raise KeyError(f"{attrs.get('method')}: results file names neither stable_dt_limit nor dt_limit")
+    """(stable_dt_limit = 2/omega_max, stable_dt_safety) from a results file's standard
+    attributes (common/standard_attributes.tsv: the same names in all three solvers)."""
+    missing = [k for k in ("stable_dt_limit", "stable_dt_safety") if k not in attrs]
+    if missing:
+        raise KeyError(f"{attrs.get('method')}: results file lacks the standard attributes {missing}")
+    limit, safety = attrs["stable_dt_limit"], attrs["stable_dt_safety"]
     if not math.isclose(attrs["stable_dt"], safety * limit, rel_tol=1e-9):
         raise ValueError(f"{attrs.get('method')}: stable_dt {attrs['stable_dt']} != safety x limit")
     return float(limit), float(safety)

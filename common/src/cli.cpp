@@ -141,7 +141,7 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
         Results results = solver.run(scene, ctx);
         check_interrupt();
         results.set("numerics_version", static_cast<std::int64_t>(solver.numerics_version));
-        write_results(output, scene, results);
+        if (solver.writes_results) write_results(output, scene, results);
     } catch (const BlowUp& e) {
         std::fprintf(stderr, "%s: error: %s\n", prog.c_str(), e.what());
         return exit_blew_up;

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "wave/scene.hpp"
+#include "wave/standard_attributes.hpp"
 #include "wave/version.hpp"
 
 namespace wave {
@@ -161,11 +162,19 @@ void write_xdmf(const std::string& path, const std::string& h5_name, const Resul
 }  // namespace
 
 void write_results(const std::string& path, const Scene& scene, const Results& r) {
-    for (const char* key : {"spacing", "dt", "n_steps", "stable_dt", "courant", "wall_time_s",
-                            "setup_time_s", "threads", "n_unknowns", "numerics_version"}) {
-        const bool found = std::any_of(r.attributes.begin(), r.attributes.end(),
-                                       [&](const auto& kv) { return kv.first == key; });
-        if (!found) throw std::logic_error(std::string("results: attribute '") + key + "' not set");
+    // Every standard attribute the writer does not add itself, with its declared type.
+    for (const StandardAttribute& a : standard_attributes) {
+        if (a.set_by == "writer") continue;
+        const auto it = std::find_if(r.attributes.begin(), r.attributes.end(),
+                                     [&](const auto& kv) { return kv.first == a.name; });
+        if (it == r.attributes.end())
+            throw std::logic_error("results: standard attribute '" + std::string(a.name) + "' not set");
+        const bool typed = a.type == "float"  ? std::holds_alternative<double>(it->second)
+                           : a.type == "int" ? std::holds_alternative<std::int64_t>(it->second)
+                                             : std::holds_alternative<std::string>(it->second);
+        if (!typed)
+            throw std::logic_error("results: standard attribute '" + std::string(a.name) + "' is not of type " +
+                                   std::string(a.type));
     }
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // our own messages, not HDF5's stack dumps
     const std::string tmp = path + ".tmp" + std::to_string(::getpid());

@@ -1,7 +1,6 @@
 #include "efit/solver.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -12,18 +11,10 @@
 #endif
 #include <omp.h>
 
-#include "wave/monitor.hpp"
-#include "wave/progress.hpp"
 
 namespace efit {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-    return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 std::string fmt(double x) {
     char buf[64];
@@ -198,7 +189,7 @@ wave::BilinearStencil EfitSolver::sampler(const wave::RegularGrid& grid, double 
     return s;
 }
 
-void EfitSolver::setup() {
+wave::StableDt EfitSolver::setup() {
     h_ = scene_.efit.spacing;
     x0_ = 0.0;
     mass_ = 1.0;
@@ -222,8 +213,6 @@ void EfitSolver::setup() {
     rho_ = m.rho;
 
     stable_ = estimate_efit_stable_dt(g_, c_, rho_, h_);
-    plan_ = wave::plan_time_steps(stable_.dt_max, scene_.time.courant, scene_.time.end,
-                                  scene_.snapshots.times);
 
     auto sz = [](std::int64_t n) { return static_cast<std::size_t>(n); };
     t11_.assign(sz(g_.normal_size()), 0.0);
@@ -231,7 +220,7 @@ void EfitSolver::setup() {
     t13_.assign(sz(g_.shear_size()), 0.0);
     v1_.assign(sz(g_.v1_size()), 0.0);
     v3_.assign(sz(g_.v3_size()), 0.0);
-    track_fields_ = !plan_.snapshot_steps.empty();
+    track_fields_ = !scene_.snapshots.times.empty();
     if (track_fields_) {
         u1_.assign(v1_.size(), 0.0);
         u3_.assign(v3_.size(), 0.0);
@@ -264,28 +253,9 @@ void EfitSolver::setup() {
     rec_u1_.assign(scene_.receivers.size(), 0.0);
     rec_u3_.assign(scene_.receivers.size(), 0.0);
 
-    results_ = wave::Results{};
-    results_.method = "efit";
-    const int every = std::max(1, scene_.output.receiver_interval);
-    const auto samples = static_cast<std::size_t>(plan_.n_steps / every + 2);
-    for (const auto& r : scene_.receivers) {
-        wave::ReceiverTrace tr{r.name, {}, {}, {}};
-        tr.t.reserve(samples);
-        tr.u1.reserve(samples);
-        tr.u3.reserve(samples);
-        results_.receivers.push_back(std::move(tr));
-    }
     energy_interval_ = std::max(1, scene_.output.energy_interval);
-    if (scene_.output.energy) {
-        const auto ne = static_cast<std::size_t>(plan_.n_steps / energy_interval_ + 2);
-        results_.energy.t.reserve(ne);
-        results_.energy.kinetic.reserve(ne);
-        results_.energy.strain.reserve(ne);
-    }
-    if (!plan_.snapshot_steps.empty()) {
+    if (track_fields_) {
         const wave::SnapshotGrid sg = wave::make_snapshot_grid(scene_);
-        results_.snapshot_x1 = sg.x1;
-        results_.snapshot_x3 = sg.x3;
         snap1_.clear();
         snap3_.clear();
         snap_sign1_.clear();
@@ -295,14 +265,15 @@ void EfitSolver::setup() {
                 snap3_.push_back(sampler(g3, x1, x3, false, even));
                 snap_sign1_.push_back(sign);
             }
-        for (std::size_t k = 0; k < plan_.snapshot_steps.size(); ++k)
-            results_.snapshots.push_back(wave::Snapshot{
-                static_cast<double>(plan_.snapshot_steps[k]) * plan_.dt,
-                std::vector<double>(snap1_.size(), 0.0), std::vector<double>(snap1_.size(), 0.0)});
     }
+    return stable_;
+}
+
+void EfitSolver::start(const wave::TimePlan& plan) {
+    plan_ = plan;
     step_ = 0;
     strain_sum_ = 0.0;
-    receivers_recorded_ = 0;
+    snapshots_taken_ = 0;
 }
 
 void EfitSolver::update_source(double t_n, double dt) {
@@ -318,7 +289,7 @@ void EfitSolver::update_source(double t_n, double dt) {
     }
 }
 
-void EfitSolver::advance(double dt) {
+bool EfitSolver::advance(double dt, wave::StepEnergy& energy) {
     const std::int64_t n = step_;
     const double t_n = static_cast<double>(n) * dt;
     update_source(t_n, dt);
@@ -333,14 +304,14 @@ void EfitSolver::advance(double dt) {
     // Velocities to v^{n+1/2}, then stresses to T^{n+1}, in one fused sweep.
     const StepSums sums = leapfrog_step(g_, c_, dt / h_, dt / (rho_ * h_), top, t11_, t33_, t13_,
                                         v1_, v3_, energy_now, strain_next);
-    last_sums_ = sums.velocity;
     if (energy_now) {
-        // Energy at t_n: the leap-frog invariant (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n.
+        // Energy at t_n: the leap-frog invariant (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n;
+        // the monitor's norm (1/2)|v^{n+1/2}|_M^2 + the strain energy is positive.
         const double area = mass_ * h_ * h_;  // the whole body's: twice the half's with mirror_x1
-        last_energy_ = {t_n, 0.5 * rho_ * area * last_sums_.old_dot_new, 0.5 * area * strain_sum_,
-                        0.5 * rho_ * area * last_sums_.new_sq + 0.5 * area * strain_sum_};
+        energy.kinetic = 0.5 * rho_ * area * sums.velocity.old_dot_new;
+        energy.strain = 0.5 * area * strain_sum_;
+        energy.norm = 0.5 * rho_ * area * sums.velocity.new_sq + 0.5 * area * strain_sum_;
     }
-    have_energy_ = energy_now;
     if (strain_next) strain_sum_ = sums.strain;
 
     // Displacement u^{n+1} = u^n + dt v^{n+1/2}: at the integer steps, like the stresses.
@@ -353,85 +324,38 @@ void EfitSolver::advance(double dt) {
         accumulate(dt, v3_, u3_);
     }
     step_ = n + 1;
+    return energy_now;
 }
 
-void EfitSolver::sample_receivers() {
-    const double t = static_cast<double>(step_) * plan_.dt;
-    for (std::size_t r = 0; r < results_.receivers.size(); ++r) {
-        results_.receivers[r].t.push_back(t);
-        results_.receivers[r].u1.push_back(rec_u1_[r]);
-        results_.receivers[r].u3.push_back(rec_u3_[r]);
+void EfitSolver::sample_receivers(std::span<double> u1, std::span<double> u3) {
+    for (std::size_t r = 0; r < u1.size(); ++r) {
+        u1[r] = rec_u1_[r];
+        u3[r] = rec_u3_[r];
     }
-    ++receivers_recorded_;
 }
 
-void EfitSolver::take_snapshot(std::size_t index) {
-    wave::Snapshot& s = results_.snapshots[index];
+void EfitSolver::sample_snapshot(std::span<double> u1, std::span<double> u3) {
     const auto np = static_cast<std::int64_t>(snap1_.size());
 #pragma omp parallel for schedule(static)
     for (std::int64_t p = 0; p < np; ++p) {
         const auto q = static_cast<std::size_t>(p);
-        s.u1[q] = snap_sign1_[q] * snap1_[q].apply(u1_);
-        s.u3[q] = snap3_[q].apply(u3_);
+        u1[q] = snap_sign1_[q] * snap1_[q].apply(u1_);
+        u3[q] = snap3_[q].apply(u3_);
     }
+    // The displacement fields are integrated only while snapshots are pending.
+    if (++snapshots_taken_ == plan_.snapshot_steps.size()) track_fields_ = false;
+}
+
+std::int64_t EfitSolver::n_unknowns() const {
+    return 2 * g_.normal_size() + (g_.n1 - 1) * (g_.n3 - 1) + g_.v1_size() + g_.v3_size();
 }
 
 wave::Results EfitSolver::run() {
-    const auto t0 = Clock::now();
     const FlushSubnormals flush;
-    setup();
-    const double setup_time = seconds_since(t0);
+    return wave::run_time_loop(*this, scene_, ctx_, "efit");
+}
 
-    const double dt = plan_.dt;
-    const int every = std::max(1, scene_.output.receiver_interval);
-    const std::int64_t last_snapshot =
-        plan_.snapshot_steps.empty()
-            ? -1
-            : *std::max_element(plan_.snapshot_steps.begin(), plan_.snapshot_steps.end());
-    auto snapshots_due = [&]() {
-        for (std::size_t k = 0; k < plan_.snapshot_steps.size(); ++k)
-            if (plan_.snapshot_steps[k] == step_) take_snapshot(k);
-        if (step_ >= last_snapshot) track_fields_ = false;
-    };
-    wave::Progress progress("efit", plan_.n_steps, scene_.time.end, ctx_.quiet);
-    wave::BlowUpMonitor monitor(scene_.source.time_function.support_end());
-
-    sample_receivers();
-    snapshots_due();
-    while (step_ < plan_.n_steps) {
-        wave::check_interrupt();
-        const std::int64_t n = step_;
-        advance(dt);
-        if (have_energy_) {
-            if (scene_.output.energy) {
-                results_.energy.t.push_back(last_energy_.t);
-                results_.energy.kinetic.push_back(last_energy_.kinetic);
-                results_.energy.strain.push_back(last_energy_.strain);
-            }
-            monitor.check(n, last_energy_.t, last_energy_.positive);
-        }
-        if (step_ % every == 0 || step_ == plan_.n_steps) sample_receivers();
-        snapshots_due();
-        progress.update(step_, static_cast<double>(step_) * dt);
-    }
-    progress.finish();
-    const double wall = seconds_since(t0);
-
-    wave::Results r = std::move(results_);
-    r.set("spacing", h_);
-    r.set("dt", dt);
-    r.set("n_steps", plan_.n_steps);
-    r.set("stable_dt", stable_.dt_max);
-    r.set("courant", scene_.time.courant);
-    r.set("wall_time_s", wall);
-    r.set("setup_time_s", setup_time);
-    r.set("threads", static_cast<std::int64_t>(ctx_.threads));
-    r.set("n_unknowns", 2 * g_.normal_size() + (g_.n1 - 1) * (g_.n3 - 1) + g_.v1_size() + g_.v3_size());
-    r.set("dt_limit", stable_.dt_limit);
-    r.set("stability_safety", stable_.safety);
-    r.set("omega_max", stable_.omega_max);
-    r.set("power_iterations", static_cast<std::int64_t>(stable_.iterations));
-    r.set("power_rel_change", stable_.rel_change);
+void EfitSolver::add_attributes(wave::Results& r, const wave::LoopTiming&) const {
     r.set("cells_x1", g_.n1);
     r.set("cells_x3", g_.n3);
     r.set("source_nodes", static_cast<std::int64_t>(profile_.size()));
@@ -441,7 +365,6 @@ wave::Results EfitSolver::run() {
           std::string("bilinear on each staggered grid, linear extrapolation to faces"));
     r.set("symmetry", std::string(g_.mirror_x0 ? "mirror_x1: the half x1 >= W/2 computed, mirror plane at W/2"
                                                : "none: the whole plate computed"));
-    return r;
 }
 
 wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx, EfitOptions options) {

@@ -36,9 +36,9 @@
 
 #include "central_difference.hpp"
 #include "elastic_operator.h"
-#include "wave/monitor.hpp"
 #include "wave/progress.hpp"
 #include "wave/sampling.hpp"
+#include "wave/time_loop.hpp"
 
 namespace wave::fem {
 
@@ -150,11 +150,6 @@ double hashed_unit(double x, double y, unsigned comp) {
     return static_cast<double>(h >> 11) * 0x1.0p-52 - 1.0;
 }
 
-void sum_over_ranks(std::vector<double>& v, MPI_Comm comm) {
-    if (!v.empty() && dl::Utilities::MPI::n_mpi_processes(comm) > 1)
-        MPI_Allreduce(MPI_IN_PLACE, v.data(), static_cast<int>(v.size()), MPI_DOUBLE, MPI_SUM, comm);
-}
-
 std::span<double> owned(Vector& v) { return {v.begin(), v.locally_owned_size()}; }
 std::span<const double> owned(const Vector& v) { return {v.begin(), v.locally_owned_size()}; }
 
@@ -185,7 +180,7 @@ struct PointSampler {
     }
 };
 
-class ElasticWaveProblem {
+class ElasticWaveProblem final : public SteppedSolver {
 public:
     ElasticWaveProblem(const Scene& scene, int threads, bool mirror_x1 = false)
         : scene_(scene),
@@ -200,9 +195,22 @@ public:
           dof_handler_(tria_),
           mapping_(1) {}
 
-    void setup();
+    // The mesh, the DoFs, the matrix-free operator, the lumped mass, the source and the samplers.
+    void build_model();
     [[nodiscard]] StableDt estimate_stable_dt() const;
+    // The whole scene through the shared time loop (wave/time_loop.hpp), collectively.
     Results run(const RunContext& ctx, const RunOptions& options);
+
+    // SteppedSolver
+    [[nodiscard]] StableDt setup() override;
+    void start(const TimePlan& plan) override;
+    bool advance(double dt, StepEnergy& energy) override;
+    void sample_receivers(std::span<double> u1, std::span<double> u3) override;
+    void sample_snapshot(std::span<double> u1, std::span<double> u3) override;
+    [[nodiscard]] std::int64_t n_unknowns() const override { return static_cast<std::int64_t>(dof_handler_.n_dofs()); }
+    [[nodiscard]] double spacing() const override { return h_; }
+    void add_attributes(Results& r, const LoopTiming& timing) const override;
+    void sum_over_processes(std::span<double> values) const override;
     void assemble_sparse(dl::SparsityPattern& pattern, dl::SparseMatrix<double>& matrix) const;
 
     [[nodiscard]] std::size_t n_dofs() const { return dof_handler_.n_dofs(); }
@@ -217,9 +225,7 @@ private:
     void setup_source();
     PointSampler make_sampler(const std::vector<double>& x1, const std::vector<double>& x3) const;
     // u^{n+1} from u^n (in u_) and u^{n-1} (in u_prev_, overwritten); returns the energy at n.
-    StepSums advance(double t, double dt);
-    void sample_receivers(std::vector<double>& u1, std::vector<double>& u3, std::size_t column,
-                          std::size_t n_columns) const;
+    StepSums step(double t, double dt);
     void impose_source(Vector& v, double value) const;
     void impose_mirror(Vector& v) const;
 
@@ -247,9 +253,12 @@ private:
     std::vector<unsigned> cell_dofs_;    // [slot][component][scalar shape], local vector indices
     std::vector<dl::Point<2>> slot_origin_;
     PointSampler receivers_;
+    PointSampler snapshot_points_;
+    StableDt stable_;
+    std::int64_t step_ = 0;
 };
 
-void ElasticWaveProblem::setup() {
+void ElasticWaveProblem::build_model() {
     dl::MultithreadInfo::set_thread_limit(static_cast<unsigned>(threads_));
     // Cells of size h on [x0, W] x [0, H] (x = x1, y = x3 = depth; x0 = 0, or W/2 for the mirror
     // half); colorize gives the top face x3 = 0 the boundary id 2.
@@ -536,10 +545,11 @@ StableDt ElasticWaveProblem::estimate_stable_dt() const {
     }
     StableDt out = stable_dt_from_lambda(lambda, o.safety, it);
     out.rel_change = r.rel_change;
+    out.method = "lanczos";
     return out;
 }
 
-StepSums ElasticWaveProblem::advance(double t, double dt) {
+StepSums ElasticWaveProblem::step(double t, double dt) {
     op_->vmult(ku_, u_);
     const TimeFunction& tf = scene_.source.time_function;
     StepSums e = central_difference_update(
@@ -565,155 +575,83 @@ StepSums ElasticWaveProblem::advance(double t, double dt) {
     return e;
 }
 
-void ElasticWaveProblem::sample_receivers(std::vector<double>& u1, std::vector<double>& u3,
-                                          std::size_t column, std::size_t n_columns) const {
-    for (std::size_t k = 0; k < receivers_.slot.size(); ++k)
-        receivers_.evaluate(k, u_, cell_dofs_, u1[k * n_columns + column], u3[k * n_columns + column]);
-}
-
-Results ElasticWaveProblem::run(const RunContext& ctx, const RunOptions& options) {
-    using Clock = std::chrono::steady_clock;
-    const auto t0 = Clock::now();
-    const bool root = dl::Utilities::MPI::this_mpi_process(comm_) == 0;
-    setup();
-    const StableDt sdt = estimate_stable_dt();
-    TimePlan plan;
-    if (options.dt_override > 0.0) {
-        plan.n_steps = static_cast<std::int64_t>(std::ceil(scene_.time.end / options.dt_override - 1e-9));
-        plan.dt = scene_.time.end / static_cast<double>(plan.n_steps);
-        for (double t : scene_.snapshots.times)
-            plan.snapshot_steps.push_back(static_cast<std::int64_t>(std::llround(t / plan.dt)));
-    } else {
-        plan = plan_time_steps(sdt.dt_max, scene_.time.courant, scene_.time.end, scene_.snapshots.times);
-    }
-    if (plan.dt > sdt.dt_limit && !ctx.force)
-        throw BadInput("--courant: dt = " + fmt(plan.dt) + " s is above the predicted stability limit " +
-                       fmt(sdt.dt_limit) + " s; add --force to run it");
-    const double dt = plan.dt;
-    const std::int64_t n_steps = plan.n_steps;
-
-    // Snapshot sampling on the common grid, set up once.
-    const SnapshotGrid grid = make_snapshot_grid(scene_);
-    PointSampler snap;
+StableDt ElasticWaveProblem::setup() {
+    build_model();
     if (!scene_.snapshots.times.empty()) {
+        // Snapshot sampling on the common grid, set up once.
+        const SnapshotGrid grid = make_snapshot_grid(scene_);
         std::vector<double> px1, px3;
         for (double z : grid.x3)
             for (double x : grid.x1) px1.push_back(x), px3.push_back(z);
-        snap = make_sampler(px1, px3);
+        snapshot_points_ = make_sampler(px1, px3);
     }
+    stable_ = estimate_stable_dt();
+    return stable_;
+}
 
+void ElasticWaveProblem::start(const TimePlan& plan) {
     // At rest; the patch at s(0) (and s(-dt) before it).
     const TimeFunction& tf = scene_.source.time_function;
     u_ = 0.0;
     u_prev_ = 0.0;
     if (!traction_) {
         impose_source(u_, tf.value(0.0));
-        impose_source(u_prev_, tf.value(-dt));
+        impose_source(u_prev_, tf.value(-plan.dt));
     }
     u_.update_ghost_values();
+    step_ = 0;
+}
 
-    const int rint = std::max(1, scene_.output.receiver_interval);
-    const int eint = std::max(1, scene_.output.energy_interval);
-    const std::size_t n_samples = static_cast<std::size_t>(n_steps / rint) + 1;
-    const std::size_t n_rec = scene_.receivers.size();
-    std::vector<double> r1(n_rec * n_samples, 0.0), r3(n_rec * n_samples, 0.0);
-    std::vector<double> times(n_samples);
-    Results res;
-    res.method = "fem";
-    res.snapshot_x1 = grid.x1;
-    res.snapshot_x3 = grid.x3;
-    const std::size_t n_points = grid.x1.size() * grid.x3.size();
-    for (std::size_t k = 0; k < scene_.snapshots.times.size(); ++k)
-        res.snapshots.push_back({static_cast<double>(plan.snapshot_steps[k]) * dt,
-                                 std::vector<double>(n_points, 0.0), std::vector<double>(n_points, 0.0)});
-    if (scene_.output.energy) {
-        const std::size_t ne = static_cast<std::size_t>(n_steps / eint) + 1;
-        res.energy.t.reserve(ne);
-        res.energy.kinetic.reserve(ne);
-        res.energy.strain.reserve(ne);
-    }
+bool ElasticWaveProblem::advance(double dt, StepEnergy& energy) {
+    const StepSums local = step(static_cast<double>(step_) * dt, dt);
+    ++step_;
+    // This rank's part (the loop sums over ranks); the mirror half's energy is half the body's.
+    const double body = mirror_ ? 2.0 : 1.0;
+    energy.kinetic = body * local.kinetic;
+    energy.strain = body * local.strain;
+    energy.norm = energy.strain + energy.kinetic;
+    return true;
+}
 
-    BlowUpMonitor monitor(tf.support_end());
-    Progress progress("fem", n_steps, scene_.time.end, ctx.quiet || !root);
-    const auto t_loop = Clock::now();
-    std::size_t column = 0;
-    for (std::int64_t n = 0; n <= n_steps; ++n) {
-        const double t = static_cast<double>(n) * dt;
-        if (n % rint == 0) {
-            times[column] = t;
-            sample_receivers(r1, r3, column, n_samples);
-            ++column;
-        }
-        for (std::size_t k = 0; k < plan.snapshot_steps.size(); ++k)
-            if (plan.snapshot_steps[k] == n)
-                for (std::size_t j = 0; j < n_points; ++j)
-                    snap.evaluate(j, u_, cell_dofs_, res.snapshots[k].u1[j], res.snapshots[k].u3[j]);
-        if (n == n_steps) {
-            double stop = interrupt_requested() ? 1.0 : 0.0;
-            if (dl::Utilities::MPI::max(stop, comm_) > 0.0) throw Interrupted();
-            break;
-        }
-        const StepSums local = advance(t, dt);
-        // One reduction per step: the energy for the monitor and the interrupt flag, so that
-        // every rank stops at the same step with the same exit code. The mirror half's energy is
-        // half the whole body's.
-        const double body = mirror_ ? 2.0 : 1.0;
-        double sums[3] = {body * local.strain, body * local.kinetic, interrupt_requested() ? 1.0 : 0.0};
-        MPI_Allreduce(MPI_IN_PLACE, sums, 3, MPI_DOUBLE, MPI_SUM, comm_);
-        if (sums[2] > 0.0) throw Interrupted();
-        if (scene_.output.energy && n % eint == 0) {
-            res.energy.t.push_back(t);
-            res.energy.kinetic.push_back(sums[1]);
-            res.energy.strain.push_back(sums[0]);
-        }
-        monitor.check(n, t, sums[0] + sums[1]);
-        progress.update(n + 1, t + dt);
+void ElasticWaveProblem::sample_receivers(std::span<double> u1, std::span<double> u3) {
+    for (std::size_t k = 0; k < u1.size(); ++k) {
+        u1[k] = 0.0, u3[k] = 0.0;  // a point another rank owns stays 0 here
+        receivers_.evaluate(k, u_, cell_dofs_, u1[k], u3[k]);
     }
-    progress.finish();
-    const double loop_s = std::chrono::duration<double>(Clock::now() - t_loop).count();
+}
 
-    sum_over_ranks(r1, comm_);
-    sum_over_ranks(r3, comm_);
-    for (Snapshot& s : res.snapshots) {
-        sum_over_ranks(s.u1, comm_);
-        sum_over_ranks(s.u3, comm_);
+void ElasticWaveProblem::sample_snapshot(std::span<double> u1, std::span<double> u3) {
+    for (std::size_t j = 0; j < u1.size(); ++j) {
+        u1[j] = 0.0, u3[j] = 0.0;
+        snapshot_points_.evaluate(j, u_, cell_dofs_, u1[j], u3[j]);
     }
-    for (std::size_t k = 0; k < n_rec; ++k) {
-        ReceiverTrace tr;
-        tr.name = scene_.receivers[k].name;
-        tr.t = times;
-        tr.u1.assign(r1.begin() + static_cast<long>(k * n_samples), r1.begin() + static_cast<long>((k + 1) * n_samples));
-        tr.u3.assign(r3.begin() + static_cast<long>(k * n_samples), r3.begin() + static_cast<long>((k + 1) * n_samples));
-        res.receivers.push_back(std::move(tr));
-    }
-    const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double setup_s = std::chrono::duration<double>(t_loop - t0).count();
-    const auto ranks = static_cast<std::int64_t>(dl::Utilities::MPI::n_mpi_processes(comm_));
-    res.set("spacing", h_);
-    res.set("dt", dt);
-    res.set("n_steps", n_steps);
-    res.set("stable_dt", sdt.dt_max);
-    res.set("courant", dt / sdt.dt_max);
-    res.set("wall_time_s", wall);
-    res.set("setup_time_s", setup_s);
-    res.set("threads", static_cast<std::int64_t>(threads_));
-    res.set("n_unknowns", static_cast<std::int64_t>(dof_handler_.n_dofs()));
-    res.set("degree", static_cast<std::int64_t>(degree_));
-    res.set("cell_size", h_);
-    res.set("n_cells", static_cast<std::int64_t>(tria_.n_global_active_cells()));
-    res.set("mpi_ranks", ranks);
-    res.set("stable_dt_limit", sdt.dt_limit);
-    res.set("stable_dt_safety", sdt.safety);
-    res.set("lambda_max", sdt.lambda_max);
-    res.set("stable_dt_method", std::string("lanczos"));
-    res.set("lanczos_iterations", static_cast<std::int64_t>(sdt.iterations));
-    res.set("quadrature", std::string("gauss_lobatto"));
-    res.set("symmetry", std::string(mirror_ ? "mirror_x1: the half x1 >= W/2 computed, mirror plane at W/2 (u1 = 0)"
-                                            : "none: the whole plate computed"));
-    res.set("dof_updates_per_s", loop_s > 0.0 ? static_cast<double>(dof_handler_.n_dofs()) *
-                                                    static_cast<double>(n_steps) / loop_s
-                                              : 0.0);
-    return res;
+}
+
+void ElasticWaveProblem::sum_over_processes(std::span<double> values) const {
+    if (!values.empty() && dl::Utilities::MPI::n_mpi_processes(comm_) > 1)
+        MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_SUM, comm_);
+}
+
+Results ElasticWaveProblem::run(const RunContext& ctx, const RunOptions& options) {
+    RunContext c = ctx;
+    c.quiet = ctx.quiet || dl::Utilities::MPI::this_mpi_process(comm_) != 0;  // rank 0 speaks for all
+    TimeLoopOptions o;
+    o.dt_override = options.dt_override;
+    return run_time_loop(*this, scene_, c, "fem", o);
+}
+
+void ElasticWaveProblem::add_attributes(Results& r, const LoopTiming& timing) const {
+    r.set("threads", static_cast<std::int64_t>(threads_));  // per rank
+    r.set("degree", static_cast<std::int64_t>(degree_));
+    r.set("cell_size", h_);
+    r.set("n_cells", static_cast<std::int64_t>(tria_.n_global_active_cells()));
+    r.set("mpi_ranks", static_cast<std::int64_t>(dl::Utilities::MPI::n_mpi_processes(comm_)));
+    r.set("quadrature", std::string("gauss_lobatto"));
+    r.set("symmetry", std::string(mirror_ ? "mirror_x1: the half x1 >= W/2 computed, mirror plane at W/2 (u1 = 0)"
+                                          : "none: the whole plate computed"));
+    r.set("dof_updates_per_s", timing.stepping_s > 0.0 ? static_cast<double>(dof_handler_.n_dofs()) *
+                                                             static_cast<double>(timing.n_steps) / timing.stepping_s
+                                                       : 0.0);
 }
 
 void ElasticWaveProblem::assemble_sparse(dl::SparsityPattern& pattern,
@@ -761,13 +699,13 @@ Results run(const Scene& scene, const RunContext& ctx, const RunOptions& options
 
 StableDt stable_dt(const Scene& scene, int threads) {
     ElasticWaveProblem problem(scene, threads);
-    problem.setup();
+    problem.build_model();
     return problem.estimate_stable_dt();
 }
 
 OperatorComparison compare_matrix_free_with_sparse(const Scene& scene) {
     ElasticWaveProblem problem(scene, 1);
-    problem.setup();
+    problem.build_model();
     dl::SparsityPattern pattern;
     dl::SparseMatrix<double> matrix;
     problem.assemble_sparse(pattern, matrix);
@@ -799,7 +737,7 @@ OperatorComparison compare_matrix_free_with_sparse(const Scene& scene) {
 struct StepBenchmark::Impl {
     Impl(const Scene& scene, Stiffness s, int n_threads)
         : problem(scene, n_threads), stiffness(s), threads(std::max(1, n_threads)) {
-        problem.setup();
+        problem.build_model();
         // A fixed, stable step: half the Courant-Friedrichs-Lewy-like bound h / (c p^2); the
         // benchmark measures the cost of a step, not its accuracy.
         const double p = scene.fem.degree;

@@ -1,14 +1,10 @@
 // fem_solver: the deal.II FEM reference behind the shared front end (scenes_and_contract.md §3).
 // Under mpirun every rank runs the same front end (so all reach the same exit code); rank 0
-// writes the results file, the others write theirs to a private temporary file that is removed.
-#include <unistd.h>
-
+// writes the results file (SolverDescription::writes_results).
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <string>
 #include <thread>
-#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <omp.h>
@@ -22,23 +18,6 @@ namespace {
 
 int degree_option = 0;
 bool mirror_option = false;
-
-// Replaces the value of -o/--output in argv (all four CLI11 spellings) with `path`.
-std::vector<std::string> redirect_output(int argc, char** argv, const std::string& path) {
-    std::vector<std::string> args(argv, argv + argc);
-    for (std::size_t i = 1; i < args.size(); ++i) {
-        const std::string& a = args[i];
-        if ((a == "-o" || a == "--output") && i + 1 < args.size()) {
-            args[i + 1] = path;
-            ++i;
-        } else if (a.rfind("--output=", 0) == 0) {
-            args[i] = "--output=" + path;
-        } else if (a.size() > 2 && a.rfind("-o", 0) == 0 && a[2] != '-') {
-            args[i] = "-o" + path;
-        }
-    }
-    return args;
-}
 
 bool has_threads_option(int argc, char** argv) {
     for (int i = 1; i < argc; ++i)
@@ -62,19 +41,8 @@ int main(int argc, char** argv) {
         omp_set_num_threads(std::max(1, cores / size));
     }
 
-    std::vector<std::string> args(argv, argv + argc);
-    std::string scratch;
-    if (rank != 0) {
-        // Every rank reaches the same decisions, so rank 0's messages stand for all of them.
-        if (!std::freopen("/dev/null", "w", stderr)) return 1;
-        scratch = (std::filesystem::temp_directory_path() /
-                   ("fem_solver_rank" + std::to_string(rank) + "_" + std::to_string(::getpid()) + ".h5"))
-                      .string();
-        args = redirect_output(argc, argv, scratch);
-    }
-    std::vector<char*> cargs;
-    for (std::string& a : args) cargs.push_back(a.data());
-    cargs.push_back(nullptr);
+    // Every rank reaches the same decisions, so rank 0's messages stand for all of them.
+    if (rank != 0 && !std::freopen("/dev/null", "w", stderr)) return 1;
 
     wave::SolverDescription d;
     d.method = "fem";
@@ -96,11 +64,7 @@ int main(int argc, char** argv) {
         o.mirror_x1 = mirror_option;
         return wave::fem::run(s, ctx, o);
     };
-    const int code = wave::solver_main(static_cast<int>(args.size()), cargs.data(), d);
-    if (!scratch.empty()) {
-        std::error_code ec;
-        std::filesystem::remove(scratch, ec);
-        std::filesystem::remove(std::filesystem::path(scratch).replace_extension(".xdmf"), ec);
-    }
-    return code;
+    // Rank 0 writes the results file; every rank runs the same checks and the run.
+    d.writes_results = rank == 0;
+    return wave::solver_main(argc, argv, d);
 }

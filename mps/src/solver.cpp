@@ -5,16 +5,11 @@
 #include <cmath>
 #include <random>
 
-#include "wave/monitor.hpp"
-#include "wave/progress.hpp"
 #include "wave/sampling.hpp"
 
 namespace wave::mps {
 
 namespace {
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 std::int64_t particles_along(double length, double l0, const char* key) {
     const double n = length / l0;
     const auto k = static_cast<std::int64_t>(std::llround(n));
@@ -95,8 +90,9 @@ StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap) {
 
 Solver::Solver(const Scene& scene, const RunContext& ctx, SolverOptions opt) : scene_(scene), ctx_(ctx), opt_(opt) {}
 
-void Solver::setup() {
-    const auto t0 = std::chrono::steady_clock::now();
+Results Solver::run() { return run_time_loop(*this, scene_, ctx_, "mps"); }
+
+StableDt Solver::setup() {
     ms_ = settings_from_scene(scene_);
     if (opt_.source_at_face && ms_.variant == Variant::seed)
         throw BadInput("--source-at-face: only with mps.variant = corrected, lsmps or drp (the seed keeps its source row)");
@@ -120,12 +116,8 @@ void Solver::setup() {
     std::vector<double> rx1, rx3;
     for (const auto& r : scene_.receivers) rx1.push_back(r.x1), rx3.push_back(r.x3);
     receivers_ = make_interpolator(*op_, rx1, rx3);
-    for (const auto& r : scene_.receivers) results_.receivers.push_back({r.name, {}, {}, {}});
-
-    const SnapshotGrid grid = make_snapshot_grid(scene_);
-    results_.snapshot_x1 = grid.x1;
-    results_.snapshot_x3 = grid.x3;
     if (!scene_.snapshots.times.empty()) {
+        const SnapshotGrid grid = make_snapshot_grid(scene_);
         std::vector<double> sx1, sx3;
         for (double z : grid.x3)
             for (double x : grid.x1) sx1.push_back(x), sx3.push_back(z);
@@ -134,20 +126,10 @@ void Solver::setup() {
 
     // A jittered set is its own random sample: its limit is taken on the whole set.
     sdt_ = stable_dt(ms_, ms_.jitter > 0.0 ? 0 : 96);
-    plan_ = plan_time_steps(sdt_.dt.dt_max, scene_.time.courant, scene_.time.end, scene_.snapshots.times);
-    if (plan_.dt > sdt_.dt.dt_max * (1.0 + 1e-12) && !ctx_.force)
-        throw BadInput("time.courant: the step is above the stability limit; add --force to run it");
-    const std::int64_t interval = scene_.output.receiver_interval;
-    for (auto& r : results_.receivers) {
-        const auto m = static_cast<std::size_t>(plan_.n_steps / interval + 1);
-        r.t.reserve(m), r.u1.reserve(m), r.u3.reserve(m);
-    }
-    if (scene_.output.energy) {
-        const auto m = static_cast<std::size_t>(plan_.n_steps / scene_.output.energy_interval + 1);
-        results_.energy.t.reserve(m), results_.energy.kinetic.reserve(m), results_.energy.strain.reserve(m);
-    }
-    setup_time_ = seconds_since(t0);
+    return sdt_.dt;
 }
+
+void Solver::start(const TimePlan&) { step_ = 0; }
 
 void Solver::impose_source(double t) {
     if (scene_.source.kind != SourceKind::displacement) return;
@@ -170,7 +152,8 @@ void Solver::impose_source(double t) {
     }
 }
 
-void Solver::advance(double dt, double t) {
+bool Solver::advance(double dt, StepEnergy& energy) {
+    const double t = static_cast<double>(step_) * dt;
     op_->acceleration(u1_, u3_, a1_, a3_);
     if (scene_.source.kind == SourceKind::traction) {
         // sigma33 = -p on the patch of the face x3 = 0 (outward normal -e3): the traction on the
@@ -178,81 +161,37 @@ void Solver::advance(double dt, double t) {
         const double g = scene_.source.time_function.value(t) / (scene_.material.rho * ms_.l0);
         for (std::size_t e = 0; e < source_index_.size(); ++e) a3_[source_index_[e]] += g * source_profile_[e];
     }
-    last_sums_ = symplectic_euler(dt, a1_, a3_, v1_, v3_, u1_, u3_);
+    const UpdateSums sums = symplectic_euler(dt, a1_, a3_, v1_, v3_, u1_, u3_);
     impose_source(t + dt);
+    ++step_;
+    // Energy of level n: kinetic 1/2 m v^{n-1/2} . v^{n+1/2} (the velocities on either side of
+    // t_n) and strain -1/2 m u^n . a(u^n), the quadratic form of the linearised operator: the
+    // leap-frog's conserved energy for a symmetric operator.
+    const double mass = scene_.material.rho * ms_.l0 * ms_.l0;
+    energy.kinetic = 0.5 * mass * sums.v2;
+    energy.strain = -0.5 * mass * sums.ua;
+    energy.norm = energy.kinetic + std::abs(energy.strain);
+    return true;
 }
 
-void Solver::sample_receivers(double t) {
-    for (std::size_t k = 0; k < results_.receivers.size(); ++k) {
-        results_.receivers[k].t.push_back(t);
-        results_.receivers[k].u1.push_back(receivers_.apply(k, u1_));
-        results_.receivers[k].u3.push_back(receivers_.apply(k, u3_));
+void Solver::sample_receivers(std::span<double> u1, std::span<double> u3) {
+    for (std::size_t k = 0; k < u1.size(); ++k) {
+        u1[k] = receivers_.apply(k, u1_);
+        u3[k] = receivers_.apply(k, u3_);
     }
 }
 
-void Solver::take_snapshot(double t) {
-    Snapshot s;
-    s.t = t;
+void Solver::sample_snapshot(std::span<double> u1, std::span<double> u3) {
     const std::size_t m = snapshot_points_.points();
-    s.u1.resize(m), s.u3.resize(m);
 #pragma omp parallel for schedule(static)
     for (std::size_t q = 0; q < m; ++q) {
-        s.u1[q] = snapshot_points_.apply(q, u1_);
-        s.u3[q] = snapshot_points_.apply(q, u3_);
+        u1[q] = snapshot_points_.apply(q, u1_);
+        u3[q] = snapshot_points_.apply(q, u3_);
     }
-    results_.snapshots.push_back(std::move(s));
 }
 
-Results Solver::run() {
-    setup();
-    const auto t0 = std::chrono::steady_clock::now();
-    const double dt = plan_.dt;
-    const double mass = scene_.material.rho * ms_.l0 * ms_.l0;
-    Progress progress("mps", plan_.n_steps, scene_.time.end, ctx_.quiet);
-    BlowUpMonitor monitor(scene_.source.time_function.support_end());
-    std::size_t next_snapshot = 0;
-    const std::int64_t rint = scene_.output.receiver_interval, eint = scene_.output.energy_interval;
-    for (std::int64_t n = 0; n <= plan_.n_steps; ++n) {
-        const double t = static_cast<double>(n) * dt;
-        check_interrupt();
-        if (n % rint == 0 || n == plan_.n_steps) sample_receivers(t);
-        while (next_snapshot < plan_.snapshot_steps.size() && plan_.snapshot_steps[next_snapshot] == n) {
-            take_snapshot(t);
-            ++next_snapshot;
-        }
-        if (n == plan_.n_steps) break;
-        advance(dt, t);
-        // Energy of step n: kinetic 1/2 m v^{n-1/2} . v^{n+1/2} (the velocities on either side of
-        // t_n) and strain -1/2 m u^n . a(u^n), the quadratic form of the linearised operator: the
-        // leap-frog's conserved energy for a symmetric operator.
-        const double kinetic = 0.5 * mass * last_sums_.v2;
-        const double strain = -0.5 * mass * last_sums_.ua;
-        if (scene_.output.energy && n % eint == 0) {
-            results_.energy.t.push_back(t);
-            results_.energy.kinetic.push_back(kinetic);
-            results_.energy.strain.push_back(strain);
-        }
-        monitor.check(n, t, kinetic + std::abs(strain));
-        progress.update(n, t);
-    }
-    progress.finish();
-    const double wall = seconds_since(t0);
-
-    Results& r = results_;
-    r.method = "mps";
-    r.set("spacing", ms_.l0);
-    r.set("dt", dt);
-    r.set("n_steps", plan_.n_steps);
-    r.set("stable_dt", sdt_.dt.dt_max);
-    r.set("stable_dt_limit", sdt_.dt.dt_limit);
-    r.set("stable_dt_safety", sdt_.dt.safety);
-    r.set("stable_dt_iterations", static_cast<std::int64_t>(sdt_.dt.iterations));
+void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
     r.set("stable_dt_lattice", std::to_string(sdt_.n1) + "x" + std::to_string(sdt_.n3));
-    r.set("courant", scene_.time.courant);
-    r.set("wall_time_s", wall);
-    r.set("setup_time_s", setup_time_);
-    r.set("threads", static_cast<std::int64_t>(ctx_.threads));
-    r.set("n_unknowns", 2 * op_->size());
     r.set("n_particles", op_->size());
     r.set("n1", ms_.n1);
     r.set("n3", ms_.n3);
@@ -280,8 +219,9 @@ Results Solver::run() {
     r.set("receiver_interpolation", std::string(ms_.jitter == 0.0 ? "bilinear" : "weighted_least_squares"));
     r.set("energy_measure",
           std::string("kinetic 1/2 m v(t_n - dt/2).v(t_n + dt/2); strain -1/2 m u.a(u) (linearised operator)"));
-    r.set("particle_steps_per_s", static_cast<double>(op_->size()) * static_cast<double>(plan_.n_steps) / wall);
-    return std::move(results_);
+    r.set("particle_steps_per_s", timing.stepping_s > 0.0 ? static_cast<double>(op_->size()) *
+                                                                 static_cast<double>(timing.n_steps) / timing.stepping_s
+                                                           : 0.0);
 }
 
 }  // namespace wave::mps

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Design of the MPS `drp` variant from the closed-form interior symbol (issue 9).
+"""Design of the MPS `drp` variant from the closed-form interior symbol.
 
 The variational operators (mps/include/mps/kernels.hpp, V1-V5) have, on the unbounded lattice,
     rho omega^2 = eig[ Gamma(g(k)) ] + kappa (L(k) - |g(k)|^2)

@@ -1,5 +1,5 @@
 // mps_plane_wave: the arrival-time offset of a plane P wave from a full-width displacement source
-// (issue 9 diagnostic). A steel lattice wide enough that nothing from its side faces reaches the
+// (the diagnostic behind the variants' boundary finding). A steel lattice wide enough that nothing from its side faces reaches the
 // centre column; u3 at depth D on the centre column against the exact s(t - D / c_P); the best
 // time shift (positive: the MPS is early) and the rel-L2 before and after removing it.
 //   mps_plane_wave VARIANT row|face L0 COURANT DEPTH

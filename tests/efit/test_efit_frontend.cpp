@@ -78,8 +78,8 @@ TEST(EfitFrontend, CiSceneEndToEnd) {
     EXPECT_EQ(read_string_attribute(f, "method"), "efit");
     EXPECT_EQ(read_string_attribute(f, "scene"), "steel_plate_ci");
     for (const char* a : {"scene_toml", "version", "spacing", "dt", "n_steps", "stable_dt", "courant",
-                          "wall_time_s", "setup_time_s", "threads", "n_unknowns", "dt_limit",
-                          "power_iterations"})
+                          "wall_time_s", "setup_time_s", "threads", "n_unknowns", "stable_dt_limit",
+                          "stable_dt_iterations"})
         EXPECT_GT(H5Aexists(f, a), 0) << a;
     const double dt = read_number_attribute(f, "dt");
     const double n_steps = read_number_attribute(f, "n_steps");

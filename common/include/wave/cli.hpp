@@ -52,6 +52,9 @@ struct SolverDescription {
     std::function<double(const Scene&)> estimate_memory_bytes;
     // Run the scene; throws BlowUp, Interrupted, BadInput or std::exception.
     std::function<Results(const Scene&, const RunContext&)> run;
+    // False on the processes of a distributed run that compute but do not write (the FEM's
+    // ranks other than 0): they make every check and the run, then exit with the same code.
+    bool writes_results = true;
 };
 
 // Parses the command line, reads and validates the scene, checks the output path and the memory

@@ -37,8 +37,8 @@ struct EnergyHistory {
 struct Results {
     std::string method;  // "mps" | "efit" | "fem"
     // Root attributes beyond method, scene, scene_toml and version (which the writer adds).
-    // Required (the writer refuses a file without them): spacing, dt, n_steps, stable_dt, courant,
-    // wall_time_s, setup_time_s, threads, n_unknowns, numerics_version.
+    // The standard ones (common/standard_attributes.tsv) are required with their types: the
+    // writer refuses a file without them. The time loop (wave/time_loop.hpp) sets most of them.
     std::vector<std::pair<std::string, AttributeValue>> attributes;
     std::vector<ReceiverTrace> receivers;
     std::vector<double> snapshot_x1;

@@ -59,7 +59,7 @@ struct OutputSettings {
     int receiver_interval = 1; // steps between receiver samples
 };
 
-// MPS operator variants (issue 9): "seed" is formulation.md §2; "corrected" renormalises the
+// MPS operator variants (mps/README.md "Variants"): "seed" is formulation.md §2; "corrected" renormalises the
 // divergence and Laplacian with A_i^-1; "lsmps" is a least-squares (LSMPS-like) operator; "drp" a
 // dispersion-optimised weight. The MPS solver says which of them it implements.
 inline const std::vector<std::string> kMpsVariants{"seed", "corrected", "lsmps", "drp"};

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <span>
 #include <vector>
 
@@ -34,6 +35,7 @@ struct StableDt {
     double dt_max = 0.0;      // safety * dt_limit: what courant multiplies
     int iterations = 0;
     double rel_change = 0.0;  // last relative change of the estimate
+    std::string method = "power_iteration";  // or "lanczos" (the FEM's distributed estimate)
 };
 
 [[nodiscard]] StableDt estimate_stable_dt(std::size_t n, const ApplyOperator& apply,

@@ -1,6 +1,6 @@
-// The EFIT reference solver (formulation.md §3): setup() builds the staggered grid and the time
-// plan, advance(dt) is one leap-frog step, sample_receivers() records the receiver displacements,
-// run() does the whole scene and returns the contract's Results.
+// The EFIT reference solver (formulation.md §3) behind the shared time loop (wave/time_loop.hpp):
+// setup() builds the staggered grid, advance(dt) is one leap-frog step, sample_receivers()
+// reads the receiver displacements integrated from the velocities.
 #pragma once
 
 #include <cstdint>
@@ -12,6 +12,7 @@
 #include "wave/sampling.hpp"
 #include "wave/scene.hpp"
 #include "wave/stable_dt.hpp"
+#include "wave/time_loop.hpp"
 
 namespace efit {
 
@@ -42,16 +43,24 @@ struct EfitOptions {
     bool mirror_x1 = false;
 };
 
-class EfitSolver {
+class EfitSolver final : public wave::SteppedSolver {
 public:
     EfitSolver(const wave::Scene& scene, const wave::RunContext& ctx, EfitOptions options = {});
 
-    void setup();
-    // One leap-frog step from t_n to t_{n+1} = t_n + dt (n = step()).
-    void advance(double dt);
-    // Append u(t_n) at every receiver to the traces.
-    void sample_receivers();
-    wave::Results run();
+    // The whole scene through the shared time loop (wave/time_loop.hpp), flushing subnormals.
+    [[nodiscard]] wave::Results run();
+
+    // SteppedSolver: the grid, the source, the samplers and the stable-dt estimate.
+    [[nodiscard]] wave::StableDt setup() override;
+    void start(const wave::TimePlan& plan) override;
+    // One leap-frog step from t_n to t_{n+1} = t_n + dt (n = step()); the energy of level n
+    // every output.energy_interval steps.
+    bool advance(double dt, wave::StepEnergy& energy) override;
+    void sample_receivers(std::span<double> u1, std::span<double> u3) override;
+    void sample_snapshot(std::span<double> u1, std::span<double> u3) override;
+    [[nodiscard]] std::int64_t n_unknowns() const override;
+    [[nodiscard]] double spacing() const override { return h_; }
+    void add_attributes(wave::Results& r, const wave::LoopTiming& timing) const override;
 
     [[nodiscard]] const wave::StableDt& stable() const { return stable_; }
     [[nodiscard]] const wave::TimePlan& plan() const { return plan_; }
@@ -60,7 +69,6 @@ public:
 
 private:
     void update_source(double t_n, double dt);
-    void take_snapshot(std::size_t index);
     // The stencil that samples a node grid at (x1, x3), through the mirror plane if x1 < x0_;
     // sign = -1 for the odd component (u1) seen through the mirror.
     [[nodiscard]] wave::BilinearStencil sampler(const wave::RegularGrid& grid, double x1, double x3,
@@ -98,16 +106,8 @@ private:
 
     std::int64_t step_ = 0;
     double strain_sum_ = 0.0;       // sum T : C^-1 : T of T^{step}
-    VelocitySums last_sums_;        // from the latest velocity update (when requested)
-    struct EnergySample {
-        double t = 0.0, kinetic = 0.0, strain = 0.0;
-        double positive = 0.0;  // (1/2)|v^{n+1/2}|_M^2 + strain: a norm for the blow-up monitor
-    };
-    EnergySample last_energy_;
-    bool have_energy_ = false;  // the latest advance() produced an energy sample
+    std::size_t snapshots_taken_ = 0;
     int energy_interval_ = 10;
-    wave::Results results_;
-    std::int64_t receivers_recorded_ = 0;
 };
 
 [[nodiscard]] wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx,

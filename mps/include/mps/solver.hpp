@@ -1,6 +1,6 @@
-// The MPS solver of a scene: setup() builds the model once, advance(dt) takes one symplectic
-// Euler step (S13-S14) with the source imposed, sample_receivers() interpolates the particle
-// displacements, run() is the whole time loop and returns the results for the front end.
+// The MPS solver of a scene behind the shared time loop (wave/time_loop.hpp): setup() builds the
+// model once, advance(dt) takes one symplectic Euler step (S13-S14) with the source imposed,
+// sample_receivers() interpolates the particle displacements.
 #pragma once
 
 #include <cstdint>
@@ -12,6 +12,7 @@
 #include "wave/results.hpp"
 #include "wave/scene.hpp"
 #include "wave/stable_dt.hpp"
+#include "wave/time_loop.hpp"
 
 namespace wave::mps {
 
@@ -38,22 +39,29 @@ struct SolverOptions {
     bool source_at_face = false;
 };
 
-class Solver {
+class Solver final : public SteppedSolver {
 public:
     Solver(const Scene& scene, const RunContext& ctx, SolverOptions opt = {});
 
-    void setup();
-    // One step from t to t + dt: a(u^n), v^{n+1} = v^n + dt a, u^{n+1} = u^n + dt v^{n+1}, then the
-    // source particles' r3 and v3 set to the source at t + dt.
-    void advance(double dt, double t);
-    void sample_receivers(double t);
+    // The whole scene through the shared time loop (wave/time_loop.hpp).
     [[nodiscard]] Results run();
+
+    // SteppedSolver: the model and its stable-dt estimate; the source particles and samplers.
+    [[nodiscard]] StableDt setup() override;
+    void start(const TimePlan& plan) override;
+    // One step from t_n to t_{n+1}: a(u^n), v^{n+1} = v^n + dt a, u^{n+1} = u^n + dt v^{n+1},
+    // then the source particles' r3 and v3 set to the source at t_{n+1}.
+    bool advance(double dt, StepEnergy& energy) override;
+    void sample_receivers(std::span<double> u1, std::span<double> u3) override;
+    void sample_snapshot(std::span<double> u1, std::span<double> u3) override;
+    [[nodiscard]] std::int64_t n_unknowns() const override { return 2 * op_->size(); }
+    [[nodiscard]] double spacing() const override { return ms_.l0; }
+    void add_attributes(Results& r, const LoopTiming& timing) const override;
 
     [[nodiscard]] Operator& model() { return *op_; }
 
 private:
     void impose_source(double t);
-    void take_snapshot(double t);
 
     const Scene& scene_;
     RunContext ctx_;
@@ -64,11 +72,8 @@ private:
     std::vector<std::int64_t> source_index_;
     std::vector<double> source_profile_;
     Interpolator receivers_, snapshot_points_;
-    Results results_;
     StableDtResult sdt_;
-    TimePlan plan_;
-    UpdateSums last_sums_;
-    double setup_time_ = 0.0;
+    std::int64_t step_ = 0;
 };
 
 }  // namespace wave::mps
