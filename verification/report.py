@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import base64
 import datetime
-import html
 import json
 import subprocess
 import sys
 import time
+import traceback
 from pathlib import Path
 
+import jinja2
 import numpy as np
+from markupsafe import Markup
 
 from verification import config, figures, reference_build
 from verification.christoffel import Material, group_velocity
@@ -73,16 +75,22 @@ def series_name(spec: RunSpec) -> str:
     return spec.method + (":" + ",".join(parts) if parts else "")
 
 
-def _left_out(r: RunResults, why: Exception) -> None:
+def _left_out(r: RunResults, why: Exception, left_out: list[str] | None) -> None:
     """A cached run of the scene that cannot be compared with its reference (made from another
-    text of the scene: other receivers, a shorter end) is left out, and said so."""
-    print(f"[report] left out: {r.path}: {type(why).__name__}: {why}", file=sys.stderr)
+    text of the scene: other receivers, a shorter end) is left out, and said so: on stderr, and in
+    `left_out` (the scene's summary entry and its section of the page)."""
+    line = f"left out: {r.path}: {type(why).__name__}: {why}"
+    print(f"[report] {line}", file=sys.stderr)
+    if left_out is not None and line not in left_out:
+        left_out.append(line)
 
 
 def speed_error_points(scene_name: str, ref: RunResults, end: float,
-                       extra: list[tuple[RunSpec, RunResults]] = ()) -> list[dict]:
+                       extra: list[tuple[RunSpec, RunResults]] = (),
+                       left_out: list[str] | None = None) -> list[dict]:
     """rel-L2 at A and wall time of every run of a scene whose numerics version is current (full
-    length only): the cache's, and `extra` (the stored reference's level runs)."""
+    length only): the cache's, and `extra` (the stored reference's level runs); a run that cannot
+    be compared goes to `left_out`."""
     points = []
     for spec, r in [*cached_runs(scene_name), *extra]:
         if spec.end is not None:
@@ -90,7 +98,7 @@ def speed_error_points(scene_name: str, ref: RunResults, end: float,
         try:
             e = compare(r.receivers["A"], ref.receivers["A"], end)
         except (ComparisonError, KeyError) as err:
-            _left_out(r, err)
+            _left_out(r, err, left_out)
             continue
         points.append({"method": series_name(spec), "rel_l2": e.rel_l2, "spacing": float(r.attrs["spacing"]),
                        "wall_time_s": float(r.attrs["wall_time_s"]), "n_steps": int(r.attrs["n_steps"]),
@@ -143,7 +151,7 @@ def time_to_error(points: list[dict], targets=TARGETS) -> dict:
     return out
 
 
-def mps_variant_entries(scene_name: str, ref: RunResults, end: float) -> dict:
+def mps_variant_entries(scene_name: str, ref: RunResults, end: float, left_out: list[str] | None = None) -> dict:
     """contract §5 `mps_variants`: every current full-length MPS run in the cache made with the
     scene's settings and at most `--variant NAME`, by variant and spacing, with its errors and its
     wall time per particle-step relative to the seed's at the same spacing."""
@@ -157,7 +165,7 @@ def mps_variant_entries(scene_name: str, ref: RunResults, end: float) -> dict:
         try:
             errors = errors_against(r, ref, end)
         except (ComparisonError, KeyError) as err:
-            _left_out(r, err)
+            _left_out(r, err, left_out)
             continue
         h = float(r.attrs["spacing"])
         steps = int(r.attrs["n_steps"]) * int(r.attrs["n_unknowns"])
@@ -179,7 +187,8 @@ def mps_variant_entries(scene_name: str, ref: RunResults, end: float) -> dict:
     return out
 
 
-def variants_section(name: str, variants: dict, out_dir: Path) -> list[str]:
+def variants_section(name: str, variants: dict, out_dir: Path) -> dict:
+    """The MPS variants' table and convergence figure (page data)."""
     from verification.metrics import observed_order
     rows, plot_rows = [], []
     for variant, entries in variants.items():
@@ -191,14 +200,12 @@ def variants_section(name: str, variants: dict, out_dir: Path) -> list[str]:
                          a["C"]["rel_l2"] if "C" in a else None, a["A"]["peak_rel"], a["A"]["shift_s"] * 1e9,
                          e["wall_time_s"], e["cost_per_step_rel"], order])
             plot_rows.append({"series": variant, "spacing": e["spacing"], "rel_l2": a["A"]["rel_l2"], "order": order})
-    out = ["<h3>MPS variants</h3>",
-           _table(["variant", "l0 (mm)", "rel-L2 A", "B", "C", "peak err A", "shift A (ns)", "wall (s)",
-                   "cost/step vs seed", "order at A"], rows)]
     first = plot_rows[0]["order"] if plot_rows else None
     p = figures.convergence_figure(plot_rows, first, out_dir / f"{name}_mps_variants.png",
                                    f"{name}: MPS variants, error at A against l0")
-    out.append(_img(p))
-    return out
+    return {"table": _table(["variant", "l0 (mm)", "rel-L2 A", "B", "C", "peak err A", "shift A (ns)", "wall (s)",
+                             "cost/step vs seed", "order at A"], rows),
+            "figure": _img(p)}
 
 
 def _tte_cell(c: dict) -> str:
@@ -208,21 +215,18 @@ def _tte_cell(c: dict) -> str:
     return w if c["how"] == "interpolated" else f"{w} ({c['how']})"
 
 
-def diagnostics_section(diag: dict) -> list[str]:
-    """The band split and the scalar limits as two tables, with one sentence on each."""
+def diagnostics_section(diag: dict, figure: dict) -> dict:
+    """The band split and the scalar limits as two tables (page data; the template says one
+    sentence on each), EFIT's analytic phase error and the EFIT-FEM gap when present."""
     rec = diag["receiver"]
     pairs = [(method, pair) for method, m in diag["methods"].items() for pair in m.get("level_bands", [])]
     rows = [[f"{b['f_lo_hz'] / 1e6:g}–{b['f_hi_hz'] / 1e6:g}" if b["f_hi_hz"] else f"> {b['f_lo_hz'] / 1e6:g}",
              f"{b['signal']:.3%}", f"{b['difference']:.3%}"]
             + [f"{pair['bands'][i]['difference']:.3%}" for _, pair in pairs] for i, b in enumerate(diag["bands"])]
-    out = [f"<h3>Where the reference uncertainty lies (at {rec})</h3>",
-           "<p>The cross-check minus the reference, split over frequency bands (Parseval: the squares "
-           "of the column add up to the squared rel-L2), beside the reference's own share of its norm "
-           "in each band, and each method's successive levels' differences in each band (as shares of "
-           "the reference's norm): a band where a method's last difference is near the signal's share "
-           "is not resolved by that method's levels.</p>",
-           _table(["band (MHz)", "reference", "cross-check − reference"]
-                  + [f"{m} {p['spacings'][0] * 1e3:g} − {p['spacings'][1] * 1e3:g} mm" for m, p in pairs], rows)]
+    out = {"receiver": rec, "figure": figure,
+           "bands": _table(["band (MHz)", "reference", "cross-check − reference"]
+                           + [f"{m} {p['spacings'][0] * 1e3:g} − {p['spacings'][1] * 1e3:g} mm" for m, p in pairs],
+                           rows)}
     head = ["method", "spacings (mm)", "||u||: order", "||u||: finest / limit − 1",
             "direct ||u||: order", "direct arrival centroid: order", "centroid: finest − limit (ns)"]
     rows = []
@@ -233,31 +237,30 @@ def diagnostics_section(diag: dict) -> list[str]:
         rows.append([method, "/".join(f"{r['spacing'] * 1e3:g}" for r in m["levels"]), lim["norm"]["order"],
                      rel("norm"), lim["norm_direct"]["order"], cen["order"],
                      (cen["finest"] - cen["limit"]) * 1e9 if cen["limit"] else None])
-    out += [f"<p>Scalar measures of each level, each extrapolated with its own observed order (the direct "
-            f"window ends at {diag['direct_window_end_s'] * 1e6:.2f} µs, halfway between the qP and qS "
-            "arrivals):</p>", _table(head, rows)]
+    out["direct_window_end_us"] = f"{diag['direct_window_end_s'] * 1e6:.2f}"
+    out["limits"] = _table(head, rows)
+    out["efit_dispersion"] = None
     disp = diag.get("efit_dispersion")
     if disp:
         freqs = disp["frequencies_hz"]
         rows = [[f"{lv['spacing'] * 1e3:g}", f"{lv['dt'] * 1e9:.3g}", mode]
                 + [("beyond the grid" if e is None else f"{e:.3g}") for e in lv["phase_error_rad"][mode]]
                 for lv in disp["levels"] for mode in ("qP", "qS")]
-        out += [f"<p>EFIT's phase error from its grid dispersion over the {disp['distance_m'] * 1e3:g} mm "
-                f"from the patch centre to {rec} (analytic: the staggered grid's plane-wave relation at each "
-                "level's spacing and step, verification/dispersion.py; positive: the grid's wave lags). "
-                "Where it is of order one radian, the band's difference cannot shrink by refining once.</p>",
-                _table(["EFIT spacing (mm)", "dt (ns)", "mode"] + [f"{f / 1e6:g} MHz (rad)" for f in freqs], rows)]
+        out["efit_dispersion"] = {
+            "distance_mm": f"{disp['distance_m'] * 1e3:g}",
+            "table": _table(["EFIT spacing (mm)", "dt (ns)", "mode"] + [f"{f / 1e6:g} MHz (rad)" for f in freqs], rows)}
+    out["efit_minus_fem"] = None
     gap = diag.get("efit_minus_fem")
     if gap:
         def fmt(g, k, unit):
             v = g[k]
             return "not extrapolated" if v is None else (f"{v * 1e12:.1f} ps" if unit == "s" else f"{v:.2e}")
-        out.append("<p>EFIT minus FEM: ||u|| finest runs " + fmt(gap["norm"], "finest_rel", "")
-                   + ", limits " + fmt(gap["norm"], "limits_rel", "")
-                   + "; direct ||u|| finest " + fmt(gap["norm_direct"], "finest_rel", "")
-                   + ", limits " + fmt(gap["norm_direct"], "limits_rel", "")
-                   + "; direct-arrival centroid finest " + fmt(gap["centroid_direct_s"], "finest_s", "s")
-                   + ", limits " + fmt(gap["centroid_direct_s"], "limits_s", "s") + ".</p>")
+        out["efit_minus_fem"] = {
+            "norm_finest": fmt(gap["norm"], "finest_rel", ""), "norm_limits": fmt(gap["norm"], "limits_rel", ""),
+            "norm_direct_finest": fmt(gap["norm_direct"], "finest_rel", ""),
+            "norm_direct_limits": fmt(gap["norm_direct"], "limits_rel", ""),
+            "centroid_finest": fmt(gap["centroid_direct_s"], "finest_s", "s"),
+            "centroid_limits": fmt(gap["centroid_direct_s"], "limits_s", "s")}
     return out
 
 
@@ -265,24 +268,96 @@ def run_settings(r: RunResults) -> dict:
     return {k: r.attrs[k] for k in SETTINGS_KEYS if k in r.attrs}
 
 
-def _img(path: Path) -> str:
+def _img(path: Path) -> dict:
+    """A figure for the page: the PNG as a data URI (the page is self-contained)."""
     data = base64.b64encode(path.read_bytes()).decode()
-    return f'<img src="data:image/png;base64,{data}" alt="{html.escape(path.stem)}">'
+    return {"src": f"data:image/png;base64,{data}", "alt": path.stem}
 
 
-def _fmt(x, spec=".3g"):
+def _fmt(x, spec=".3g") -> str:
+    """A table cell's text (the template's `cell` filter; the template escapes it)."""
     if x is None:
         return "–"
     if isinstance(x, float):
         return format(x, spec)
-    return html.escape(str(x))
+    return str(x)
 
 
-def _table(header: list[str], rows: list[list], css_class: str | None = None) -> str:
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
-    body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in rows)
-    cls = f" class='{css_class}'" if css_class else ""
-    return f"<table{cls}><tr>{head}</tr>{body}</table>"
+def _table(header: list[str], rows: list[list], css_class: str | None = None) -> dict:
+    """A table for the page's `table` macro: header, rows of cells (values, formatted by `_fmt`)."""
+    return {"header": list(header), "rows": [list(r) for r in rows], "css_class": css_class}
+
+
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+
+
+class ReportValueMissing(LookupError):
+    """The page's template asked for a value the report's Python side did not give it."""
+
+
+class _Tracked(dict):
+    """A dict of page data that knows where it sits in the page data (for the missing-value error)."""
+    __slots__ = ("_path",)
+
+
+def _tracked(value, path: str):
+    """The page data with every dict a _Tracked naming its path, e.g. scenes[0].section.speed."""
+    if isinstance(value, dict):
+        t = _Tracked((k, _tracked(v, f"{path}.{k}" if path else str(k))) for k, v in value.items())
+        t._path = path
+        return t
+    if isinstance(value, (list, tuple)):
+        return [_tracked(v, f"{path}[{i}]") for i, v in enumerate(value)]
+    return value
+
+
+class _NamedUndefined(jinja2.StrictUndefined):
+    """StrictUndefined whose message names the missing value's path in the page data."""
+    __slots__ = ()
+
+    @property
+    def _undefined_message(self) -> str:
+        if self._undefined_hint:
+            return self._undefined_hint
+        obj, name = self._undefined_obj, self._undefined_name
+        if obj is jinja2.utils.missing:
+            return f"missing value: {name!r} (not given to the template)"
+        where = getattr(obj, "_path", None)
+        if where is not None:
+            return f"missing value: {where + '.' if where else ''}{name}"
+        return f"missing value: {name!r} of {jinja2.utils.object_type_repr(obj)}"
+
+
+def template_env() -> jinja2.Environment:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES),
+                             autoescape=jinja2.select_autoescape(("html", "j2"), default_for_string=True,
+                                                                 default=True),
+                             undefined=_NamedUndefined, trim_blocks=True, lstrip_blocks=True,
+                             keep_trailing_newline=True)
+    env.filters["cell"] = _fmt
+    return env
+
+
+def _render(call, what: str) -> str:
+    try:
+        return call()
+    except jinja2.UndefinedError as e:
+        lines = [f"{f.filename.rsplit('/', 1)[-1]}:{f.lineno}" for f in traceback.extract_tb(e.__traceback__)
+                 if f.filename.endswith(".j2")]
+        raise ReportValueMissing(f"{what}: {e.message}" + (f" (at {', '.join(lines)})" if lines else "")) from None
+
+
+def render_page(page: dict) -> str:
+    """report/index.html from the page data (see page_data); a value the template uses and `page`
+    lacks raises ReportValueMissing naming it."""
+    return _render(lambda: template_env().get_template("report.html.j2").render(_tracked(page, "")),
+                   "report page")
+
+
+def render_part(macro: str, data: dict) -> str:
+    """One of the page's parts (parts.html.j2: headline, scene_section, table, figure) alone."""
+    parts = template_env().get_template("parts.html.j2")
+    return _render(lambda: str(getattr(parts.module, macro)(_tracked(data, macro))), f"report part {macro}")
 
 
 METHOD_LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM"}
@@ -374,12 +449,14 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
                                                      table["domain"]["width"])
                                  for k in METHODS if k in runs and runs[k].snapshots}
     levels = [(spec, r) for _, spec, r, _ in current_levels(stored, stale)]
-    points = speed_error_points(table["name"], ref, end, extra=levels)
+    left_out: list[str] = []
+    points = speed_error_points(table["name"], ref, end, extra=levels, left_out=left_out)
     summary["speed_vs_error"] = points
     summary["time_to_error"] = tte = time_to_error(points)
-    variants = mps_variant_entries(table["name"], ref, end)
+    variants = mps_variant_entries(table["name"], ref, end, left_out)
     if variants:
         summary["mps_variants"] = variants
+    summary["left_out"] = left_out
     summary["headline"] = {
         "methods": {m: {"spacing": e["spacing"], "wall_time_s": e["wall_time_s"], "n_unknowns": e["n_unknowns"],
                         "dt": e["dt"], "rel_l2": {rec: x["rel_l2"] for rec, x in e["errors"].items()},
@@ -391,129 +468,129 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     return summary
 
 
-def headline_section(name: str, summary: dict) -> list[str]:
-    """The scene's answer first: method x (rel-L2 per receiver, wall time, unknowns, dt, time to
-    3 % and 1 % at A), the reference uncertainty, and one sentence per method."""
+def headline_section(name: str, summary: dict) -> dict:
+    """The scene's answer first (page data): method x (rel-L2 per receiver, wall time, unknowns,
+    dt, time to 3 % and 1 % at A), the reference uncertainty, and one sentence per method."""
     h = summary["headline"]
-    receivers = list(h["reference_uncertainty"]) or sorted({r for m in h["methods"].values() for r in m["rel_l2"]})
+    # every receiver that has a number: one without the reference's uncertainty or a method's error says so
+    receivers = list(h["reference_uncertainty"])
+    receivers += sorted({r for m in h["methods"].values() for r in m["rel_l2"]} - set(receivers))
     rows = []
     for m, e in h["methods"].items():
         tte = [e["time_to_error"][f"{t:g}"] for t in HEADLINE_TARGETS]
-        rows.append([METHOD_LABELS[m]] + [f"{e['rel_l2'][r]:.2%}" for r in receivers]
+        rows.append([METHOD_LABELS[m]] + [f"{e['rel_l2'][r]:.2%}" if r in e["rel_l2"] else f"missing: rel-L2 at {r}"
+                                          for r in receivers]
                     + [e["wall_time_s"], e["n_unknowns"], e["dt"] * 1e9]
                     + [_tte_cell(c) + (f" [{c['series']}]" if c.get("series") else "") for c in tte])
     unc = h["reference_uncertainty"]
-    rows.append([f"reference uncertainty (target {UNCERTAINTY_TARGET:.1%})"] + [f"{unc[r]:.2%}" if r in unc else "–" for r in receivers]
+    rows.append([f"reference uncertainty (target {UNCERTAINTY_TARGET:.1%})"]
+                + [f"{unc[r]:.2%}" if r in unc else f"missing: uncertainty at {r}" for r in receivers]
                 + [None] * 5)
     ref = summary["reference"]
-    stale = (f"<p class='note'>The stored reference is <b>stale</b>: {html.escape('; '.join(ref['stale_reasons']))}. "
-             f"It is used as it is; rebuild it with <code>{build_command(name)}</code>.</p>") if ref["stale"] else ""
-    return [f"<h3 id='headline-{html.escape(name)}'>{html.escape(name)}</h3>", stale,
-            _table(["method"] + [f"rel-L2 {r}" for r in receivers]
-                   + ["wall (s)", "unknowns", "dt (ns)"] + [f"time to {t:.0%} at A" for t in HEADLINE_TARGETS],
-                   rows, css_class="headline"),
-            "<ul>" + "".join(f"<li>{html.escape(e['finding'])}</li>" for e in h["methods"].values()) + "</ul>"]
+    return {"name": name, "reference_missing": None, "stale": ref["stale"], "stale_reasons": ref["stale_reasons"],
+            "build_command": build_command(name),
+            "table": _table(["method"] + [f"rel-L2 {r}" for r in receivers]
+                            + ["wall (s)", "unknowns", "dt (ns)"] + [f"time to {t:.0%} at A" for t in HEADLINE_TARGETS],
+                            rows, css_class="headline"),
+            "findings": [e["finding"] for e in h["methods"].values()]}
 
 
 def scene_section(name: str, table: dict, end: float, runs: dict[str, RunResults], stored, stale: list[str],
-                  summary: dict, out_dir: Path) -> list[str]:
-    """The scene's section of the page and its figures, from its summary (no solver is started)."""
+                  summary: dict, out_dir: Path) -> dict:
+    """The scene's section of the page (page data) and its figures, from its summary (no solver is
+    started)."""
     material = Material.from_scene(table)
     ref, cross = stored.reference, stored.crosscheck
-    section = [f"<h2>{html.escape(name)}</h2>"]
+    section: dict = {"name": name, "reference_missing": None}
     lines = []
     for kind, label in (("reference", "Reference: FEM"), ("crosscheck", "Cross-check: EFIT")):
         info = stored.summary.get(kind)
         if info:
             how = (f", degree {ref.attrs.get('degree')}" if kind == "reference" else
                    f", courant {stored.levels[kind][0].spec.courant:g}" if stored.levels[kind][0].spec.courant else "")
-            sp = ", ".join(f"{x * 1e3:.4g}" for x in info["spacings"])
-            lines.append(f"{label} ({sp} mm{how}): {html.escape(info['note'])}")
+            lines.append({"label": label, "spacings_mm": ", ".join(f"{x * 1e3:.4g}" for x in info["spacings"]),
+                          "how": how, "note": info["note"]})
+    section["reference_lines"] = lines
     b = stored.built
-    lines.append(f"Stored reference <code>{html.escape(summary['reference']['file'])}</code>, built {html.escape(b.get('date', '?'))} "
-                 f"at {html.escape(b.get('commit', '?'))} on {html.escape(b.get('host', '?'))} with numerics versions "
-                 + ", ".join(f"{m} {v}" for m, v in sorted(stored.numerics_versions.items()))
-                 + (" — <b>stale</b>" if stale else " (current)") + ".")
-    section.append("<p>" + "<br>".join(lines) + "</p>")
+    section["stored"] = {"file": summary["reference"]["file"], "date": b.get("date", "?"),
+                         "commit": b.get("commit", "?"), "host": b.get("host", "?"),
+                         "numerics_versions": [f"{m} {v}" for m, v in sorted(stored.numerics_versions.items())],
+                         "stale": bool(stale)}
+    section["uncertainty"] = None
     unc = summary.get("reference_uncertainty")
     if unc:
         recs = [r for r in unc if r not in ("crosscheck", "finest_efit_run", "finest_fem_run")]
-        section.append("<h3>Reference uncertainty</h3>")
-        section.append(
-            f"<p>Per receiver, the larger of (a) the cross-check's gap within the band it resolves (where the "
-            f"finest EFIT level's own grid phase error over the path from the patch centre stays within "
-            f"{unc[recs[0]]['phase_tolerance_rad']:g} rad for qP and qS) and (b) the FEM reference's own "
-            f"convergence over the whole band (its finest run against its extrapolation, and its last level "
-            f"difference); target {unc[recs[0]]['target']:.1%}. The full-band gap is a diagnostic: above the "
-            "band edge it is EFIT's grid dispersion.</p>")
-        section.append(_table(
-            ["receiver", "uncertainty", "(a) band gap", "band edge (MHz)", "(b) FEM self", "finest vs extrapolation",
-             "last level difference", "full-band gap", "finest EFIT run", "within target"],
-            [[r, f"{u['rel_l2']:.3%}", f"{u['rel_l2_crosscheck_band']:.3%}", u["crosscheck_band_hz"] / 1e6,
-              f"{u['rel_l2_self']:.3%}", None if u["rel_l2_self_finest"] is None else f"{u['rel_l2_self_finest']:.3%}",
-              f"{u['rel_l2_self_last_difference']:.3%}", f"{u['rel_l2_full_band_gap']:.3%}",
-              f"{unc['finest_efit_run'][r]['rel_l2']:.3%}", "yes" if u["within_target"] else "NO"]
-             for r, u in ((r, unc[r]) for r in recs)]))
+        section["uncertainty"] = {
+            "phase_tolerance_rad": f"{unc[recs[0]]['phase_tolerance_rad']:g}", "target": f"{unc[recs[0]]['target']:.1%}",
+            "table": _table(
+                ["receiver", "uncertainty", "(a) band gap", "band edge (MHz)", "(b) FEM self", "finest vs extrapolation",
+                 "last level difference", "full-band gap", "finest EFIT run", "within target"],
+                [[r, f"{u['rel_l2']:.3%}", f"{u['rel_l2_crosscheck_band']:.3%}", u["crosscheck_band_hz"] / 1e6,
+                  f"{u['rel_l2_self']:.3%}", None if u["rel_l2_self_finest"] is None else f"{u['rel_l2_self_finest']:.3%}",
+                  f"{u['rel_l2_self_last_difference']:.3%}", f"{u['rel_l2_full_band_gap']:.3%}",
+                  f"{unc['finest_efit_run'][r]['rel_l2']:.3%}", "yes" if u["within_target"] else "NO"]
+                 for r, u in ((r, unc[r]) for r in recs)])}
+    section["diagnostics"] = None
     diag = summary.get("reference_diagnostics")
     if diag:
         p = figures.reference_diagnostics_figure(diag, out_dir / f"{name}_reference_diagnostics.png",
                                                  f"{name}: where the reference uncertainty lies")
-        section += diagnostics_section(diag) + [_img(p)]
+        section["diagnostics"] = diagnostics_section(diag, _img(p))
     results = {k: runs[k] for k in METHODS if k in runs} | {"reference": ref}
     if cross is not None:
         results["crosscheck"] = cross
     p = figures.traces_figure(results, list(ref.receivers), out_dir / f"{name}_traces.png",
                               f"{name}: displacement at the receivers (first column: the seed's Fig. 2)")
-    section.append(_img(p))
+    section["traces_figure"] = _img(p)
     error_rows = [[key, rec, e["rel_l2"], e["rel_l2_abs"], e["peak_rel"], e["shift_s"] * 1e9, e["correlation"],
                    e["envelope_misfit"], e["phase_misfit"], entry["wall_time_s"], entry["n_unknowns"], entry["dt"] * 1e9]
                   for key, entry in summary["runs"].items() for rec, e in entry["errors"].items()]
-    if error_rows:
-        section.append("<h3>Errors against the reference</h3>")
-        section.append(_table(["method", "receiver", "rel-L2 (u)", "rel-L2 |u|", "peak err", "shift (ns)", "corr",
-                               "env. misfit", "phase misfit", "wall (s)", "unknowns", "dt (ns)"], error_rows))
+    section["errors"] = _table(["method", "receiver", "rel-L2 (u)", "rel-L2 |u|", "peak err", "shift (ns)", "corr",
+                                "env. misfit", "phase misfit", "wall (s)", "unknowns", "dt (ns)"],
+                               error_rows) if error_rows else None
+    section["wavefronts"] = None
     if "wavefronts" in summary:
         xs = table["source"]["center"]
-        section.append(_img(figures.group_velocity_figure(material, out_dir / f"{name}_group_velocity.png",
-                                                          f"{name}: group-velocity curves (seed Fig. 1(b))")))
+        w = {"group_velocity_figure": _img(figures.group_velocity_figure(
+            material, out_dir / f"{name}_group_velocity.png", f"{name}: group-velocity curves (seed Fig. 1(b))"))}
         snaps = {k: v for k, v in results.items() if v.snapshots and k in ("mps", "efit", "fem", "reference")}
-        section.append(_img(figures.snapshots_figure(snaps, material, xs, out_dir / f"{name}_snapshots.png",
-                                                     f"{name}: |u| snapshots (seed Fig. 3)")))
+        w["snapshots_figure"] = _img(figures.snapshots_figure(snaps, material, xs, out_dir / f"{name}_snapshots.png",
+                                                              f"{name}: |u| snapshots (seed Fig. 3)"))
+        w["differences_figure"] = None
         if "reference" in snaps and len(snaps) > 1:
-            section.append(_img(figures.difference_figure(snaps, "reference", out_dir / f"{name}_differences.png",
-                                                          f"{name}: difference maps")))
-        section.append("<h3>qP front reach against Christoffel</h3>")
-        section.append(_table(["method", "qP along x1 (rel)", "qP along x3 (rel)"],
-                              [[k, v["qP_x1_rel"], v["qP_x3_rel"]] for k, v in summary["wavefronts"].items()]))
+            w["differences_figure"] = _img(figures.difference_figure(snaps, "reference",
+                                                                     out_dir / f"{name}_differences.png",
+                                                                     f"{name}: difference maps"))
+        w["table"] = _table(["method", "qP along x1 (rel)", "qP along x3 (rel)"],
+                            [[k, v["qP_x1_rel"], v["qP_x3_rel"]] for k, v in summary["wavefronts"].items()])
+        section["wavefronts"] = w
+    section["speed"] = None
     points = summary["speed_vs_error"]
     if points:
         p = figures.speed_error_figure(points, out_dir / f"{name}_speed_vs_error.png",
                                        f"{name}: wall time against error at A")
-        section += ["<h3>Speed against error</h3>", _img(p),
-                    "<p>Every run of this scene whose numerics version is current (the stored reference's levels "
-                    "and the local cache's runs), one point per series and spacing (the fastest). Wall time to "
-                    "reach a rel-L2 error at A, interpolated log-log between the two runs of a series that "
-                    "bracket it (<i>extrapolated</i> from the two finest when no run reaches it, down to "
-                    f"{MAX_EXTRAPOLATION:g}x below the finest run's error; ≤ the coarsest run's time when every "
-                    "run is better):</p>",
-                    _table(["series"] + [f"{t:.1%}" for t in TARGETS],
-                           [[k] + [_tte_cell(v[f"{t:g}"]) for t in TARGETS] for k, v in summary["time_to_error"].items()])]
-    if "mps_variants" in summary:
-        section += variants_section(name, summary["mps_variants"], out_dir)
-    section.append("<h3>Run settings</h3>")
+        section["speed"] = {
+            "figure": _img(p), "max_extrapolation": f"{MAX_EXTRAPOLATION:g}",
+            "table": _table(["series"] + [f"{t:.1%}" for t in TARGETS],
+                            [[k] + [_tte_cell(v[f"{t:g}"]) for t in TARGETS]
+                             for k, v in summary["time_to_error"].items()])}
+    section["mps_variants"] = (variants_section(name, summary["mps_variants"], out_dir)
+                               if "mps_variants" in summary else None)
+    section["left_out"] = summary["left_out"]
     rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]] + ["here"] for k, r in runs.items()]
     for kind, levels in stored.levels.items():
         for i, lv in enumerate(levels):
             p = lv.provenance
             rows.append([f"{kind}_{i}"] + [run_settings(lv.run).get(c) for c in SETTINGS_KEYS[1:]]
                         + [f"stored reference: {p.get('date', '?')}, {p.get('host', '?')}, {p.get('commit', '?')}"])
-    section.append(_table(["run"] + list(SETTINGS_KEYS[1:]) + ["computed"], rows))
+    section["run_settings"] = _table(["run"] + list(SETTINGS_KEYS[1:]) + ["computed"], rows)
     return section
 
 
 def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], progress,
-                strict: bool = False, warnings: list[str] | None = None) -> tuple[dict, list[str], list[str]]:
-    """Collect, analyse and draw one scene: its summary entry, its headline and its section.
+                strict: bool = False, warnings: list[str] | None = None) -> tuple[dict, dict, dict]:
+    """Collect, analyse and draw one scene: its summary entry, its headline and its section (page
+    data for the template's `headline` and `scene_section`; render_part renders one alone).
     `notes` gets what kept a part of the report from being made (the report then exits 1),
     `warnings` what the reader must know about a part that was made (a stale reference)."""
     table = config.scene_table(scene_file)
@@ -522,9 +599,8 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
         stored, stale = reference_build.load(name, strict)
     except ReferenceMissing as e:
         notes.append(str(e))
-        msg = f"<p class='note'>{html.escape(str(e))}</p>"
-        return {"reference": None, "reference_missing": str(e)}, [f"<h3>{html.escape(name)}</h3>", msg], \
-            [f"<h2>{html.escape(name)}</h2>", msg]
+        return {"reference": None, "reference_missing": str(e)}, {"name": name, "reference_missing": str(e)}, \
+            {"name": name, "reference_missing": str(e)}
     if stale and warnings is not None:
         warnings.append(f"{name}: the stored reference is stale ({'; '.join(stale)}); it is used as it is "
                      f"(--strict refuses it); rebuild it with: {build_command(name)}")
@@ -537,23 +613,29 @@ MPS_VARIANTS = ("seed", "corrected", "lsmps", "drp")
 FOURIER_PPW = (6, 8, 10, 15, 20, 30)
 
 
-def fourier_section(res: Path, summary: dict) -> list[str]:
+def fourier_section(res: Path, summary: dict) -> dict | None:
     """The planar Fourier analysis of each MPS variant's interior operator on steel (mps_fourier,
     semi-discrete): worst phase-velocity error over directions at each particles-per-wavelength,
-    and the interior stability limit. Written by build/bin/mps_fourier when not yet in results/."""
+    and the interior stability limit. Written by build/bin/mps_fourier when not yet in results/;
+    none when the tool is not built and results/ has none; a variant without its table is said
+    missing on the page."""
     from verification.runner import build_dir
     tool = build_dir() / "bin" / "mps_fourier"
-    tables = {}
+    tables, missing = {}, []
     for v in MPS_VARIANTS:
         path = res / f"mps_fourier_{v}_steel.json"
+        why = f"{tool} is not built"
         if not path.exists() and tool.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
-            subprocess.run([str(tool), "--variant", v, "--material", "steel", "-o", str(path)],
-                           capture_output=True, text=True)
+            proc = subprocess.run([str(tool), "--variant", v, "--material", "steel", "-o", str(path)],
+                                  capture_output=True, text=True)
+            why = f"mps_fourier exit {proc.returncode}: {proc.stderr.strip()[-300:]}"
         if path.exists():
             tables[v] = json.loads(path.read_text())
-    if not tables:
-        return []
+        else:
+            missing.append(f"missing: the Fourier table of the MPS variant {v} ({why})")
+    if not tables and not tool.exists():
+        return None
     rows, out = [], {}
     for v, d in tables.items():
         by_ppw = {r["ppw"]: r for r in d["rows"]}
@@ -567,20 +649,17 @@ def fourier_section(res: Path, summary: dict) -> list[str]:
                   "interior_limit_dt_cP_over_l0": d.get("interior_limit_dt_cP_over_l0")}
     summary["mps_fourier_steel"] = out
     header = ["variant"] + [f"{b} {n} ppw" for n in FOURIER_PPW for b in ("P", "S")] + ["Δt c_P / l0 limit"]
-    return ["<h2>MPS variants: Fourier analysis (steel, interior, semi-discrete)</h2>",
-            "<p>Worst phase-velocity error over propagation directions, ω_h/ω − 1, at each number of "
-            "particles per wavelength; and the interior stability limit. From <code>mps_fourier</code>.</p>",
-            _table(header, rows)]
+    return {"table": _table(header, rows), "missing": missing}
 
 
-def extra_sections(out_dir: Path, summary: dict) -> list[str]:
-    """What other commands left in results/: convergence studies, benchmarks, stability table."""
+def extra_sections(out_dir: Path, summary: dict) -> dict:
+    """What other commands left in results/ (page data): the MPS variants' Fourier tables,
+    convergence studies, benchmarks, the stability table."""
     from verification.runner import results_dir
     res = results_dir()
-    sections = fourier_section(res, summary)
+    extra: dict = {"fourier": fourier_section(res, summary), "convergence": [], "bench": None, "stability": None}
     conv = sorted(res.glob("convergence_*.json"))
     if conv:
-        sections.append("<h2>Convergence studies</h2>")
         summary["convergence"] = {}
         for c in conv:
             data = json.loads(c.read_text())
@@ -589,48 +668,39 @@ def extra_sections(out_dir: Path, summary: dict) -> list[str]:
                                                                           "wall_time_s", "n_unknowns")}
                                                        for r in data["rows"]]}
             png = c.with_suffix(".png")
-            sections.append(f"<h3>{html.escape(c.stem)}</h3>")
+            figure = None
             if png.exists():
                 target = out_dir / png.name
                 target.write_bytes(png.read_bytes())
-                sections.append(_img(target))
-            sections.append(_table(["series", "spacing (mm)", "rel-L2 A", "peak err A", "shift A (ns)",
-                                    "wall (s)", "unknowns"],
-                                   [[r["series"], r["spacing"] * 1e3, r["errors"]["A"]["rel_l2"],
-                                     r["errors"]["A"]["peak_rel"], r["errors"]["A"]["shift_s"] * 1e9,
-                                     r["wall_time_s"], r["n_unknowns"]] for r in data["rows"]]))
-            sections.append("<p>Observed order at A: " + ", ".join(
-                f"{html.escape(k)}: {v:.2f}" for k, v in data["observed_order_A"].items() if v is not None) + "</p>")
+                figure = _img(target)
+            extra["convergence"].append({
+                "stem": c.stem, "figure": figure,
+                "table": _table(["series", "spacing (mm)", "rel-L2 A", "peak err A", "shift A (ns)",
+                                 "wall (s)", "unknowns"],
+                                [[r["series"], r["spacing"] * 1e3, r["errors"]["A"]["rel_l2"],
+                                  r["errors"]["A"]["peak_rel"], r["errors"]["A"]["shift_s"] * 1e9,
+                                  r["wall_time_s"], r["n_unknowns"]] for r in data["rows"]]),
+                # convergence.py's own words for a series with one spacing
+                "orders": [{"series": k, "order": "needs two spacings" if v is None else f"{v:.2f}"}
+                           for k, v in data["observed_order_A"].items()]})
     bench_file = res / "bench.json"
     if bench_file.exists():
         b = json.loads(bench_file.read_text())
         summary["bench"] = {k: v for k, v in b.items() if k != "raw"}
-        sections.append("<h2>Kernel throughput against the hardware bound</h2>")
-        sections.append(f"<p>Triad bandwidth {_fmt(b.get('bandwidth_GBps'))} GB/s; peak assumed "
-                        f"{_fmt(b.get('peak_gflops'))} GFLOP/s ({html.escape(b.get('peak_assumption', ''))}).</p>")
-        rows = [[k, v.get("updates_per_s"), v.get("bytes_per_update"), v.get("flops_per_update"),
-                 v.get("bound_updates_per_s"), v.get("bound_kind"), v.get("ratio"), v.get("scaling_1_to_2")]
-                for k, v in b["solvers"].items() if "missing" not in v]
-        sections.append(_table(["solver", "updates/s", "bytes/update", "flops/update", "bound", "bound by",
-                                "ratio", "1→2 threads"], rows))
+        extra["bench"] = {
+            "bandwidth_GBps": b.get("bandwidth_GBps"), "peak_gflops": b.get("peak_gflops"),
+            "peak_assumption": b.get("peak_assumption", "missing: the peak's assumption"),
+            "table": _table(["solver", "updates/s", "bytes/update", "flops/update", "bound", "bound by",
+                             "ratio", "1→2 threads"],
+                            [[k, v.get("updates_per_s"), v.get("bytes_per_update"), v.get("flops_per_update"),
+                              v.get("bound_updates_per_s"), v.get("bound_kind"), v.get("ratio"),
+                              v.get("scaling_1_to_2")] for k, v in b["solvers"].items() if "missing" not in v]),
+            "missing": [f"missing: {k}: {v['missing']}" for k, v in b["solvers"].items() if "missing" in v]}
     stab = out_dir / "stability.html"
     if stab.exists():
-        sections.append("<h2>Stability on hard cases</h2>")
-        sections.append(stab.read_text())
-    return sections
-
-
-CSS = """body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em}
-table{border-collapse:collapse;font-size:12px;margin:0.5em 0}td,th{border:1px solid #ccc;padding:2px 6px}
-img{max-width:100%;display:block;margin:0.5em 0}.note{color:#a00}"""
-
-
-# Records on <body> how many figures the browser loaded (read by the headless-Chromium test).
-IMAGE_CHECK = """<script>window.addEventListener('load', () => {
-  const im = Array.from(document.images);
-  document.body.setAttribute('data-images', im.length);
-  document.body.setAttribute('data-images-loaded', im.filter(i => i.complete && i.naturalWidth > 0).length);
-});</script>"""
+        # A fragment stability.py wrote (its cells escaped there): the one pre-built HTML on the page.
+        extra["stability"] = Markup(stab.read_text())
+    return extra
 
 
 def main(args) -> int:
@@ -656,31 +726,20 @@ def main(args) -> int:
 
     summary = {"generated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
                "scenes": {}}
-    headlines, sections = [], []
+    page_scenes = []
     for name, scene_file in scenes.items():
         s, headline, section = build_scene(name, scene_file, out_dir, notes, progress, strict=args.strict,
                                            warnings=warnings)
         summary["scenes"][name] = s
-        headlines += headline
-        sections += section
-    body = ["<h1>Verification report: MPS against EFIT and FEM</h1>",
-            "<h2 id='answer'>The answer</h2>",
-            "<p>Per scene: each method at the scene's resolution against the stored reference (rel-L2 of the "
-            "vector history at each receiver), what it cost, and the wall time to reach 3 % and 1 % at A over "
-            "every current run of the method; the reference's own uncertainty below them. Details follow.</p>",
-            *headlines, *sections]
-    body += extra_sections(out_dir, summary)
+        page_scenes.append({"headline": headline, "section": section})
+    extra = extra_sections(out_dir, summary)
     summary["notes"] = notes
     summary["warnings"] = warnings
     summary["report_wall_time_s"] = time.monotonic() - t0
-    if notes or warnings:
-        body.insert(1, "<ul class='note'>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes + warnings)
-                    + "</ul>")
-    body.append(f"<p>Generated {summary['generated']} in {summary['report_wall_time_s']:.0f} s.</p>")
+    page = {"notes": notes + warnings, "scenes": page_scenes, "extra": extra,
+            "generated": summary["generated"], "wall_time_s": summary["report_wall_time_s"]}
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
-    (out_dir / "index.html").write_text(
-        f"<!doctype html><html><head><meta charset='utf-8'><title>Verification report</title>"
-        f"<style>{CSS}</style>{IMAGE_CHECK}</head><body>{''.join(body)}</body></html>")
+    (out_dir / "index.html").write_text(render_page(page))
     print(f"[report] wrote {out_dir / 'index.html'} and summary.json in "
           f"{summary['report_wall_time_s']:.0f} s", file=sys.stderr)
     for n in notes:

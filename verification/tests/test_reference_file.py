@@ -111,7 +111,7 @@ def test_report_after_a_source_edit_runs_no_reference_level(monkeypatch, tmp_pat
     assert all(s.spacing is None and "--mirror-x1" not in s.extra for s in started)
     assert not (tmp_path / "results" / "levels").exists()
     assert summary["reference"]["stale"] is False and notes == []
-    assert "class='headline'" in "".join(headline)
+    assert '<table class="headline">' in report.render_part("headline", headline)
     # A raised numerics version: the same report marks the reference stale at its top (a warning,
     # not a failure) and still uses it; no level run either, and the scene runs come from the cache.
     monkeypatch.setitem(runner._numerics_versions, "fem", runner.numerics_version("fem") + 1)
@@ -120,7 +120,7 @@ def test_report_after_a_source_edit_runs_no_reference_level(monkeypatch, tmp_pat
     summary, headline, _ = report.build_scene(name, scene_file, tmp_path, notes, progress, warnings=warnings)
     assert summary["reference"]["stale"] is True and summary["reference"]["stale_reasons"][0].startswith("fem")
     assert len(warnings) == 1 and "stale" in warnings[0] and notes == []
-    assert "<b>stale</b>" in "".join(headline)
+    assert "<b>stale</b>" in report.render_part("headline", headline)
     assert not (tmp_path / "results" / "levels").exists()
 
 
