@@ -1,5 +1,8 @@
 """`./suite report`: the three solvers on the built-in scenes against the reference, written as
-report/index.html (self-contained), report/summary.json and the figures as PNG files."""
+report/index.html (self-contained), report/summary.json and the figures as PNG files.
+
+The page's layout is the Jinja2 template verification/templates/report.html.j2 (its parts are
+macros in parts.html.j2); the functions here compute the values and hand it plain data."""
 from __future__ import annotations
 
 import base64
