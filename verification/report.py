@@ -23,7 +23,7 @@ from verification.christoffel import Material, group_velocity
 from verification.metrics import ComparisonError, compare, errors_against, rel_l2_shift_removed
 from verification.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
 from verification.results import RunResults
-from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, run
+from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, run
 
 SETTINGS_KEYS = ("method", "spacing", "dt", "stable_dt", "courant", "n_steps", "n_unknowns",
                  "threads", "wall_time_s", "setup_time_s", "degree", "re_over_l0", "n0", "rotation",
@@ -612,7 +612,6 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
     return summary, headline_section(name, summary), scene_section(name, table, end, runs, stored, stale,
                                                                    summary, out_dir)
 
-MPS_VARIANTS = ("seed", "corrected", "lsmps", "drp")
 FOURIER_PPW = (6, 8, 10, 15, 20, 30)
 
 
@@ -625,7 +624,7 @@ def fourier_section(res: Path, summary: dict) -> dict | None:
     from verification.runner import build_dir
     tool = build_dir() / "bin" / "mps_fourier"
     tables, missing = {}, []
-    for v in MPS_VARIANTS:
+    for v in describe("mps")["choices"]["mps.variant"]:
         path = res / f"mps_fourier_{v}_steel.json"
         why = f"{tool} is not built"
         if not path.exists() and tool.exists():

@@ -127,22 +127,32 @@ def solver_version(method: str) -> str:
 # Where each solver declares its numerics version (the constant the messages point to).
 NUMERICS_VERSION_FILES = {"mps": "mps/include/mps/kernels.hpp", "efit": "efit_reference/include/efit/kernels.hpp",
                           "fem": "fem_reference/include/fem/fem_reference.hpp"}
-_numerics_versions: dict[str, int] = {}
+_descriptions: dict[str, dict] = {}
 
 
-def numerics_version(method: str) -> int:
-    """The solver's declared numerics version, as its executable reports it (`--describe`)."""
-    if method not in _numerics_versions:
+def describe(method: str) -> dict:
+    """What the solver says of itself (`<solver> --describe`, JSON): its numerics version, its
+    spacing key and default, and every choice a scene offers (e.g. choices["mps.variant"]). The
+    harness asks instead of copying the solvers' names and defaults."""
+    if method not in _descriptions:
         exe = build_dir() / "bin" / f"{method}_solver"
         if not exe.exists():
             raise FileNotFoundError(f"{exe} is not built (./suite build)")
         proc = subprocess.run([str(exe), "--describe"], capture_output=True, text=True)
         try:
-            _numerics_versions[method] = int(json.loads(proc.stdout)["numerics_version"])
-        except (ValueError, KeyError, TypeError):
-            raise RuntimeError(f"{exe} --describe: no numerics version in its answer "
-                               f"(exit {proc.returncode}: {proc.stdout.strip() or proc.stderr.strip()})") from None
-    return _numerics_versions[method]
+            d = json.loads(proc.stdout)
+            for key in ("numerics_version", "spacing_key", "default_spacing", "choices"):
+                d[key]  # noqa: B018 (each must be there)
+        except (ValueError, KeyError, TypeError) as e:
+            raise RuntimeError(f"{exe} --describe: not the expected JSON ({e!r}; exit {proc.returncode}: "
+                               f"{proc.stdout.strip() or proc.stderr.strip()})") from None
+        _descriptions[method] = d
+    return _descriptions[method]
+
+
+def numerics_version(method: str) -> int:
+    """The solver's declared numerics version, as its executable reports it (`--describe`)."""
+    return int(describe(method)["numerics_version"])
 
 
 def commit() -> str:
@@ -158,14 +168,13 @@ def commit() -> str:
     return head + ("+dirty" if dirty else "")
 
 
-SPACING_KEYS = {"mps": ("spacing", 0.1e-3), "efit": ("spacing", 0.05e-3), "fem": ("cell_size", 0.5e-3)}
-
-
 def scene_spacing(scene_path: Path, method: str) -> float:
-    """The method's spacing in a scene file (its documented default when the key is absent)."""
-    key, default = SPACING_KEYS[method]
+    """The method's spacing in a scene file (the solver's default when the key is absent; the
+    key and the default as the solver states them, `--describe`)."""
+    d = describe(method)
+    section, key = d["spacing_key"].split(".")
     table = tomllib.loads(Path(scene_path).read_text())
-    return float(table.get(method, {}).get(key, default))
+    return float(table.get(section, {}).get(key, d["default_spacing"]))
 
 
 def cache_key(spec: RunSpec, keyed: str = "sources") -> str:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import functools
 import html
 import json
 import math
@@ -45,7 +46,7 @@ import tomllib
 import numpy as np
 
 from verification.results import RunResults
-from verification.runner import ROOT, RunSpec, SolverFailed, results_dir, run
+from verification.runner import ROOT, RunSpec, SolverFailed, describe, results_dir, run
 
 STEPS = 2000                 # steps of every bisection trial (module docstring)
 LONG_STEPS = 100_000         # the long run
@@ -69,14 +70,16 @@ class Case:
     extra: tuple[str, ...] = ()  # solver arguments of every run of the case (e.g. an MPS variant)
 
 
+def mps_variants() -> tuple[str, ...]:
+    """The MPS variants beside the seed, as mps_solver names them (`--describe`)."""
+    return tuple(v for v in describe("mps")["choices"]["mps.variant"] if v != "seed")
+
+
 # The MPS variants (mps/README.md "Variants") on the hard cases their stencil path
 # supports: not the jittered sets (list path), not re 3.1 / 4.0 for drp (its own fixed stencil).
-MPS_VARIANTS = ("corrected", "drp", "lsmps")
-
-
 def _variant_cases():
     out = []
-    for v in MPS_VARIANTS:
+    for v in mps_variants():
         x = ("--variant", v)
         out += [Case(f"cfrp_{v}", "scenes/hard/cfrp.toml", methods=("mps",), quick=True, grid_share=True, extra=x),
                 Case(f"zinc_{v}", "scenes/hard/zinc.toml", methods=("mps",), quick=True, extra=x),
@@ -91,7 +94,7 @@ def _variant_cases():
     return tuple(out)
 
 
-CASES = (
+_BASE_CASES = (
     Case("cfrp", "scenes/hard/cfrp.toml", quick=True, grid_share=True),
     Case("zinc", "scenes/hard/zinc.toml", quick=True),
     Case("near_fluid", "scenes/hard/near_fluid.toml", quick=True, grid_share=True),
@@ -101,7 +104,13 @@ CASES = (
     Case("mps_re40", "scenes/hard/mps_re40.toml", methods=("mps",)),
     Case("corners", "scenes/hard/corners.toml"),
     Case("long_run", "scenes/hard/long_run.toml", slow=True, long_run=True),
-) + _variant_cases()
+)
+
+
+@functools.cache
+def cases() -> tuple[Case, ...]:
+    """Every case: the three solvers' and each MPS variant's (asked of the built mps_solver)."""
+    return _BASE_CASES + _variant_cases()
 
 
 def growth_per_step(excess: float) -> float:
@@ -311,13 +320,14 @@ def evaluate_one(case: Case, method: str, threads: int = 1, steps: int = STEPS) 
 
 
 def selected_cases(quick: bool, only: list[str] | None = None) -> list[Case]:
-    cases = [c for c in CASES if (c.quick if quick else True)]
+    every = cases()
+    chosen = [c for c in every if (c.quick if quick else True)]
     if only:
-        unknown = set(only) - {c.name for c in CASES}
+        unknown = set(only) - {c.name for c in every}
         if unknown:
-            raise SystemExit(f"stability: --case: unknown {sorted(unknown)}; known: {[c.name for c in CASES]}")
-        cases = [c for c in CASES if c.name in only]
-    return cases
+            raise SystemExit(f"stability: --case: unknown {sorted(unknown)}; known: {[c.name for c in every]}")
+        chosen = [c for c in every if c.name in only]
+    return chosen
 
 
 def evaluate(quick: bool, only: list[str] | None = None, jobs: int = 2, threads: int = 1,

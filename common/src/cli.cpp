@@ -31,6 +31,32 @@ double machine_memory_bytes() {
     return pages > 0 && size > 0 ? static_cast<double>(pages) * static_cast<double>(size) : 8e9;
 }
 
+std::string json_string(const std::string& v) {
+    std::string out = "\"";
+    for (char c : v) out += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+    return out + "\"";
+}
+
+// What the harness asks before it trusts a cached run or a stored reference, and the names it
+// would otherwise copy: the method's spacing key and its default, every choice a scene offers.
+std::string describe(const SolverDescription& solver) {
+    Scene defaults;
+    char number[64];
+    std::snprintf(number, sizeof number, "%.17g", spacing_of(defaults, solver.method));
+    const char* key = solver.method == "mps" ? "mps.spacing" : solver.method == "efit" ? "efit.spacing" : "fem.cell_size";
+    std::string out = "{\"method\": " + json_string(solver.method) +
+                      ", \"numerics_version\": " + std::to_string(solver.numerics_version) +
+                      ", \"version\": " + json_string(suite_version()) + ", \"spacing_key\": " + json_string(key) +
+                      ", \"default_spacing\": " + number + ", \"choices\": {";
+    for (std::size_t i = 0; i < kSceneChoices.size(); ++i) {
+        out += (i ? ", " : "") + json_string(kSceneChoices[i].key) + ": [";
+        const auto& values = *kSceneChoices[i].values;
+        for (std::size_t j = 0; j < values.size(); ++j) out += (j ? ", " : "") + json_string(values[j]);
+        out += "]";
+    }
+    return out + "}}";
+}
+
 }  // namespace
 
 int solver_main(int argc, char** argv, const SolverDescription& solver) {
@@ -42,8 +68,7 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     // --describe stands alone (no scene, no output): what the harness asks before it trusts a
     // cached run or a stored reference.
     if (argc == 2 && std::string(argv[1]) == "--describe") {
-        std::printf("{\"method\": \"%s\", \"numerics_version\": %d, \"version\": \"%s\"}\n",
-                    solver.method.c_str(), solver.numerics_version, suite_version());
+        std::printf("%s\n", describe(solver).c_str());
         return exit_ok;
     }
     CLI::App app{solver.summary, prog};
@@ -62,7 +87,8 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     app.add_flag("--force", force, "Run above the stability limit (courant > 1)");
     bool describe = false;
     app.add_flag("--describe", describe,
-                 "Print the method, numerics version and suite version as JSON and exit (alone)");
+                 "Print the method, numerics version, suite version, spacing key and default and the "
+                 "scene's choices as JSON and exit (alone)");
     if (solver.add_options) solver.add_options(app);
 
     try {

@@ -134,7 +134,7 @@ public:
     }
 
     std::string choice(const toml::table* t, std::string_view section, std::string_view key,
-                       std::string fallback, std::initializer_list<std::string_view> options,
+                       std::string fallback, const std::vector<std::string>& options,
                        bool required = false) const {
         std::string v = fallback;
         if (t) {
@@ -147,7 +147,7 @@ public:
     }
 
     void check_choice(const std::string& key, const std::string& v,
-                      std::initializer_list<std::string_view> options) const {
+                      const std::vector<std::string>& options) const {
         if (std::find(options.begin(), options.end(), v) != options.end()) return;
         std::string list;
         for (auto o : options) list += (list.empty() ? "\"" : ", \"") + std::string(o) + "\"";
@@ -245,15 +245,15 @@ Scene parse_scene_string(const std::string& text, const std::string& label) {
                 {"kind", "center", "width", "time_function", "amplitude", "period", "frequency",
                  "delay", "profile"});
     const std::string kind =
-        r.choice(src, "source", "kind", "", {"displacement", "traction"}, true);
+        r.choice(src, "source", "kind", "", kSourceKinds, true);
     s.source.kind = kind == "traction" ? SourceKind::traction : SourceKind::displacement;
     s.source.center = r.number(*src, "source", "center", true).value();
     s.source.width = r.number(*src, "source", "width", true).value();
-    s.source.profile = r.choice(src, "source", "profile", "uniform", {"uniform", "hann"}) == "hann"
+    s.source.profile = r.choice(src, "source", "profile", "uniform", kSourceProfiles) == "hann"
                            ? SourceProfile::hann
                            : SourceProfile::uniform;
     const std::string tf =
-        r.choice(src, "source", "time_function", "", {"raised_cosine", "ricker"}, true);
+        r.choice(src, "source", "time_function", "", kTimeFunctions, true);
     TimeFunction& f = s.source.time_function;
     f.amplitude = r.number(*src, "source", "amplitude", true).value();
     if (tf == "raised_cosine") {
@@ -330,12 +330,12 @@ Scene parse_scene_string(const std::string& text, const std::string& label) {
                      "variant"});
         s.mps.spacing = r.number_or(m, "mps", "spacing", s.mps.spacing);
         s.mps.re_over_l0 = r.number_or(m, "mps", "re_over_l0", s.mps.re_over_l0);
-        s.mps.n0 = r.choice(m, "mps", "n0", s.mps.n0, {"mean", "interior"});
-        s.mps.rotation = r.choice(m, "mps", "rotation", s.mps.rotation, {"polar", "bond", "none"});
+        s.mps.n0 = r.choice(m, "mps", "n0", s.mps.n0, kMpsN0);
+        s.mps.rotation = r.choice(m, "mps", "rotation", s.mps.rotation, kMpsRotations);
         s.mps.jitter = r.number_or(m, "mps", "jitter", s.mps.jitter);
         s.mps.seed = r.integer(*m, "mps", "seed", false).value_or(s.mps.seed);
         s.mps.neighbours =
-            r.choice(m, "mps", "neighbours", s.mps.neighbours, {"auto", "stencil", "list"});
+            r.choice(m, "mps", "neighbours", s.mps.neighbours, kMpsNeighbours);
         if (auto v = r.string(*m, "mps", "variant", false)) s.mps.variant = *v;
     }
     if (const toml::table* e = r.table(root, "efit", false)) {
@@ -435,6 +435,12 @@ void Scene::validate(bool allow_courant_above_one) const {
     }
     require(fem.degree >= 1 && fem.degree <= 6, L, "fem.degree",
             "must be in 1..6 (got " + std::to_string(fem.degree) + ")");
+}
+
+std::string join_choices(const std::vector<std::string>& values, const char* sep) {
+    std::string out;
+    for (const auto& v : values) out += (out.empty() ? "" : sep) + v;
+    return out;
 }
 
 Scene parse_scene_file(const std::string& path) {

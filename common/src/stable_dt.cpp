@@ -2,6 +2,7 @@
 
 #include "wave/progress.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <random>
@@ -61,6 +62,75 @@ StableDt estimate_stable_dt(std::size_t n, const ApplyOperator& apply,
     }
     StableDt out = stable_dt_from_lambda(lambda, o.safety, it);
     out.rel_change = r.rel_change;
+    return out;
+}
+
+double largest_tridiagonal_eigenvalue(const std::vector<double>& alpha, const std::vector<double>& beta) {
+    const std::size_t m = alpha.size();
+    double lo = alpha[0], hi = alpha[0];
+    for (std::size_t i = 0; i < m; ++i) {
+        const double r = (i > 0 ? std::abs(beta[i - 1]) : 0.0) + (i + 1 < m ? std::abs(beta[i]) : 0.0);
+        lo = std::min(lo, alpha[i] - r);
+        hi = std::max(hi, alpha[i] + r);  // Gershgorin
+    }
+    // The count of eigenvalues below x is the number of negative pivots of T - x I.
+    const auto below = [&](double x) {
+        std::size_t count = 0;
+        double d = 1.0;
+        for (std::size_t i = 0; i < m; ++i) {
+            const double b2 = i > 0 ? beta[i - 1] * beta[i - 1] : 0.0;
+            d = alpha[i] - x - (i > 0 ? b2 / d : 0.0);
+            if (d == 0.0) d = -1e-300 * (1.0 + std::abs(x));
+            if (d < 0.0) ++count;
+        }
+        return count;
+    };
+    for (int it = 0; it < 200 && hi - lo > 1e-15 * std::abs(hi); ++it) {
+        const double mid = 0.5 * (lo + hi);
+        if (below(mid) == m) hi = mid; else lo = mid;
+    }
+    return hi;
+}
+
+StableDt estimate_stable_dt_lanczos(std::vector<double> start, const ApplyOperator& apply,
+                                    const DotProduct& dot, const LanczosOptions& o) {
+    const std::size_t n = start.size();
+    std::vector<double> q = std::move(start), q_prev(n, 0.0), w(n, 0.0);
+    const double norm = 1.0 / std::sqrt(dot(q, q));
+    if (!std::isfinite(norm)) throw std::invalid_argument("estimate_stable_dt_lanczos: zero start vector");
+    for (double& v : q) v *= norm;
+    std::vector<double> alpha, beta, history;
+    double lambda = 0.0, b = 0.0, rel_change = 0.0;
+    int it = 0;
+    for (; it < o.max_iterations; ++it) {
+        check_interrupt();  // set-up of a large run must stop on SIGINT too
+        apply(q, w);
+        const double a = dot(q, w);
+        // w - a q - b q_prev, evaluated left to right (as deal.II's Vector::add(a, V, b, W)).
+        for (std::size_t i = 0; i < n; ++i) w[i] = w[i] + (-a) * q[i] + (-b) * q_prev[i];
+        b = std::sqrt(dot(w, w));
+        alpha.push_back(a);
+        beta.push_back(b);
+        lambda = largest_tridiagonal_eigenvalue(alpha, beta);
+        history.push_back(lambda);
+        if (history.size() > 10) {
+            rel_change = std::abs(lambda - history[history.size() - 11]) / std::abs(lambda);
+            if (rel_change < o.tolerance) {
+                ++it;
+                break;
+            }
+        }
+        if (!(b > 1e-14 * std::abs(lambda))) {  // invariant subspace: T is exact
+            ++it;
+            break;
+        }
+        q_prev.swap(q);
+        const double inv_b = 1.0 / b;
+        for (std::size_t i = 0; i < n; ++i) q[i] = inv_b * w[i];
+    }
+    StableDt out = stable_dt_from_lambda(lambda, o.safety, it);
+    out.rel_change = rel_change;
+    out.method = "lanczos";
     return out;
 }
 

@@ -456,97 +456,34 @@ void ElasticWaveProblem::impose_mirror(Vector& v) const {
     for (const unsigned i : mirror_dofs_) v.local_element(i) = 0.0;
 }
 
-// Largest eigenvalue of the symmetric tridiagonal matrix (alpha on the diagonal, beta beside
-// it) by Sturm-sequence bisection: the count of eigenvalues below x is the number of negative
-// pivots of T - x I.
-double largest_tridiagonal_eigenvalue(const std::vector<double>& alpha, const std::vector<double>& beta) {
-    const std::size_t m = alpha.size();
-    double lo = alpha[0], hi = alpha[0];
-    for (std::size_t i = 0; i < m; ++i) {
-        const double r = (i > 0 ? std::abs(beta[i - 1]) : 0.0) + (i + 1 < m ? std::abs(beta[i]) : 0.0);
-        lo = std::min(lo, alpha[i] - r);
-        hi = std::max(hi, alpha[i] + r);  // Gershgorin
-    }
-    const auto below = [&](double x) {
-        std::size_t count = 0;
-        double d = 1.0;
-        for (std::size_t i = 0; i < m; ++i) {
-            const double b2 = i > 0 ? beta[i - 1] * beta[i - 1] : 0.0;
-            d = alpha[i] - x - (i > 0 ? b2 / d : 0.0);
-            if (d == 0.0) d = -1e-300 * (1.0 + std::abs(x));
-            if (d < 0.0) ++count;
-        }
-        return count;
-    };
-    for (int it = 0; it < 200 && hi - lo > 1e-15 * std::abs(hi); ++it) {
-        const double mid = 0.5 * (lo + hi);
-        if (below(mid) == m) hi = mid; else lo = mid;
-    }
-    return hi;
-}
-
 StableDt ElasticWaveProblem::estimate_stable_dt() const {
     // lambda_max of A = M^-1 K with the patch's u3 DoFs held at zero (the operator the time loop
-    // advances). A is self-adjoint in the M inner product, so the Lanczos recurrence in that inner
-    // product applies; its largest Ritz value approaches lambda_max from below like the power
-    // iteration's Rayleigh quotient, but far faster where the top of the spectrum is dense (the
-    // power iteration of wave::estimate_stable_dt needed more than 3000 iterations for p = 1, and
-    // its std::span interface has no global dot product for distributed vectors). Same result type
-    // and the same safety factor.
-    const PowerIterationOptions o;
-    Vector q, q_prev, w;
-    matrix_free_.initialize_dof_vector(q);
-    matrix_free_.initialize_dof_vector(q_prev);
-    matrix_free_.initialize_dof_vector(w);
-    fill_hashed(q);
-    impose_source(q, 0.0);
-    impose_mirror(q);
-    const auto mdot = [&](const Vector& a, const Vector& b) {
-        const auto m = owned(mass_);
-        const auto pa = owned(a), pb = owned(b);
+    // advances), by the shared Lanczos estimate in the M inner product (A is self-adjoint in it)
+    // over this rank's DoFs: the dot product sums over the ranks, the operator exchanges ghosts.
+    Vector x, y;
+    matrix_free_.initialize_dof_vector(x);
+    matrix_free_.initialize_dof_vector(y);
+    fill_hashed(x);
+    impose_source(x, 0.0);
+    impose_mirror(x);
+    const auto start = owned(x);
+    const ApplyOperator apply = [&](std::span<const double> in, std::span<double> out) {
+        std::copy(in.begin(), in.end(), x.begin());
+        op_->vmult(y, x);
+        y.scale(inv_mass_);
+        impose_source(y, 0.0);
+        const auto py = owned(y);
+        std::copy(py.begin(), py.end(), out.begin());
+    };
+    const auto m = owned(mass_);
+    const DotProduct mdot = [&](std::span<const double> a, std::span<const double> b) {
         double s = 0.0;
-        for (std::size_t i = 0; i < m.size(); ++i) s += m[i] * pa[i] * pb[i];
+        for (std::size_t i = 0; i < m.size(); ++i) s += m[i] * a[i] * b[i];
         return dl::Utilities::MPI::sum(s, comm_);
     };
-    q *= 1.0 / std::sqrt(mdot(q, q));
-    q_prev = 0.0;
-    std::vector<double> alpha, beta, history;
-    StableDt r;
-    double lambda = 0.0, b = 0.0;
-    const int max_iterations = 1000;
-    // Relative growth of the top Ritz value over 10 iterations (it only grows, towards
-    // lambda_max): 1e-8 leaves the estimate far inside the 1 % safety margin.
-    const double tolerance = 1e-8;
-    int it = 0;
-    for (; it < max_iterations; ++it) {
-        op_->vmult(w, q);
-        w.scale(inv_mass_);
-        impose_source(w, 0.0);
-        const double a = mdot(q, w);
-        w.add(-a, q, -b, q_prev);
-        b = std::sqrt(mdot(w, w));
-        alpha.push_back(a);
-        beta.push_back(b);
-        lambda = largest_tridiagonal_eigenvalue(alpha, beta);
-        history.push_back(lambda);
-        if (history.size() > 10) {
-            r.rel_change = std::abs(lambda - history[history.size() - 11]) / std::abs(lambda);
-            if (r.rel_change < tolerance) {
-                ++it;
-                break;
-            }
-        }
-        if (!(b > 1e-14 * std::abs(lambda))) {  // invariant subspace: T is exact
-            ++it;
-            break;
-        }
-        q_prev.swap(q);
-        q.equ(1.0 / b, w);
-    }
-    StableDt out = stable_dt_from_lambda(lambda, o.safety, it);
-    out.rel_change = r.rel_change;
-    out.method = "lanczos";
-    return out;
+    LanczosOptions o;
+    o.safety = PowerIterationOptions{}.safety;  // the same safety factor as the other solvers
+    return estimate_stable_dt_lanczos({start.begin(), start.end()}, apply, mdot, o);
 }
 
 StepSums ElasticWaveProblem::step(double t, double dt) {

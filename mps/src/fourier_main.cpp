@@ -1,17 +1,19 @@
 // mps_fourier: the Fourier table of an MPS variant (mps/include/mps/fourier.hpp) as JSON, e.g.
 //   mps_fourier --variant drp --material steel -o results/mps_fourier_drp.json
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 
+#include <CLI/CLI.hpp>
+
 #include "mps/fourier.hpp"
+#include "wave/scene.hpp"
 
 int main(int argc, char** argv) {
     CLI::App app{"Fourier (plane-wave) table of an MPS variant's interior operator"};
     std::string variant = "seed", material = "steel", out;
     double re = 2.1;
-    app.add_option("--variant", variant, "seed | corrected | drp")->check(CLI::IsMember({"seed", "corrected", "lsmps", "drp"}));
+    app.add_option("--variant", variant, wave::join_choices(wave::kMpsVariants))->check(CLI::IsMember(wave::kMpsVariants));
     app.add_option("--material", material, "steel | cfrp | lambda_mu")->check(CLI::IsMember({"steel", "cfrp", "lambda_mu"}));
     app.add_option("--re", re, "re / l0");
     app.add_option("-o,--output", out, "JSON file (default: stdout)");

@@ -23,13 +23,17 @@ int main(int argc, char** argv) {
     d.summary = "MPS particle method for 2-D orthotropic elastic waves (Noguchi & Saitoh)";
     d.add_options = [](CLI::App& app) {
         app.add_option("--re", opt.re, "Influence radius re / l0 (scene mps.re_over_l0)");
-        app.add_option("--n0", opt.n0, "n0: mean | interior (scene mps.n0)")
-            ->check(CLI::IsMember({"mean", "interior"}));
-        app.add_option("--rotation", opt.rotation, "Rotation removal: polar | bond | none")
-            ->check(CLI::IsMember({"polar", "bond", "none"}));
-        app.add_option("--neighbours", opt.neighbours, "Neighbour path: auto | stencil | list")
-            ->check(CLI::IsMember({"auto", "stencil", "list"}));
-        app.add_option("--variant", opt.variant, "Operator: seed | corrected | lsmps | drp (scene mps.variant)");
+        using wave::join_choices;
+        app.add_option("--n0", opt.n0, "n0: " + join_choices(wave::kMpsN0) + " (scene mps.n0)")
+            ->check(CLI::IsMember(wave::kMpsN0));
+        app.add_option("--rotation", opt.rotation, "Rotation removal: " + join_choices(wave::kMpsRotations) +
+                                                       " (scene mps.rotation)")
+            ->check(CLI::IsMember(wave::kMpsRotations));
+        app.add_option("--neighbours", opt.neighbours, "Neighbour path: " + join_choices(wave::kMpsNeighbours) +
+                                                           " (scene mps.neighbours)")
+            ->check(CLI::IsMember(wave::kMpsNeighbours));
+        app.add_option("--variant", opt.variant, "Operator: " + join_choices(wave::kMpsVariants) +
+                                                     " (scene mps.variant)");
         app.add_flag("--source-at-face", opt.source_at_face,
                      "Variants: impose the displacement source at the face (rows 0, 1 extrapolated)");
         app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");

@@ -64,7 +64,8 @@ def test_unreadable_file_is_one_line_naming_it(tmp_path):
 def test_stale_by_raised_numerics_version(scene, monkeypatch):
     stored, stale = reference_build.load(scene)
     assert stale == [], "the committed CI reference must be current (./suite reference build --ci)"
-    monkeypatch.setitem(runner._numerics_versions, "efit", stored.numerics_versions["efit"] + 1)
+    monkeypatch.setitem(runner._descriptions, "efit", {**runner.describe("efit"),
+                                                       "numerics_version": stored.numerics_versions["efit"] + 1})
     _, stale = reference_build.load(scene)
     assert len(stale) == 1 and stale[0].startswith("efit")
     with pytest.raises(reference_build.ReferenceMissing, match="--strict"):
@@ -83,7 +84,8 @@ def test_level_cache_keys_ignore_sources_and_follow_numerics_version(monkeypatch
     level, scene = runner.cache_key(spec, keyed="numerics"), runner.cache_key(spec)
     monkeypatch.setitem(runner._source_hashes, "fem", "an-edited-comment")
     assert runner.cache_key(spec, keyed="numerics") == level and runner.cache_key(spec) != scene
-    monkeypatch.setitem(runner._numerics_versions, "fem", runner.numerics_version("fem") + 1)
+    monkeypatch.setitem(runner._descriptions, "fem", {**runner.describe("fem"),
+                                                      "numerics_version": runner.numerics_version("fem") + 1})
     assert runner.cache_key(spec, keyed="numerics") != level
 
 
@@ -114,7 +116,8 @@ def test_report_after_a_source_edit_runs_no_reference_level(monkeypatch, tmp_pat
     assert '<table class="headline">' in report.render_part("headline", headline)
     # A raised numerics version: the same report marks the reference stale at its top (a warning,
     # not a failure) and still uses it; no level run either, and the scene runs come from the cache.
-    monkeypatch.setitem(runner._numerics_versions, "fem", runner.numerics_version("fem") + 1)
+    monkeypatch.setitem(runner._descriptions, "fem", {**runner.describe("fem"),
+                                                      "numerics_version": runner.numerics_version("fem") + 1})
     started.clear()
     warnings = []
     summary, headline, _ = report.build_scene(name, scene_file, tmp_path, notes, progress, warnings=warnings)

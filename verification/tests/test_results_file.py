@@ -89,3 +89,52 @@ def test_describe_gives_the_numerics_version_the_results_carry(tmp_path, method)
                            "--end", "1e-7"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert read_results(out).attrs["numerics_version"] == d["numerics_version"]
+
+
+@pytest.mark.parametrize("method", ["mps", "efit", "fem"])
+def test_describe_states_the_spacing_default_the_solver_runs_at(tmp_path, method):
+    """The spacing key and default `--describe` states are what the solver runs at when a scene
+    leaves the key out (the harness's cache keys spell the default out from it)."""
+    import json
+    import re
+    exe = executable(f"{method}_solver")
+    d = json.loads(subprocess.run([str(exe), "--describe"], capture_output=True, text=True, check=True).stdout)
+    section, key = d["spacing_key"].split(".")
+    assert section == method
+    text = (ROOT / "scenes" / "steel_plate_ci.toml").read_text()
+    # The scene's own spacing line for this method, removed: the solver falls back to its default.
+    block = re.search(rf"\[{section}\]\n(.*?)(?=\n\[|\Z)", text, re.S)
+    assert block and re.search(rf"^{key}\s*=", block.group(1), re.M), f"steel_plate_ci sets no {d['spacing_key']}"
+    stripped = text.replace(block.group(0), f"[{section}]\n" + re.sub(rf"^{key}\s*=.*\n?", "", block.group(1),
+                                                                           flags=re.M))
+    scene = tmp_path / "default_spacing.toml"
+    scene.write_text(stripped)
+    out = tmp_path / "r.h5"
+    # One step at the default spacing (the set-up is the cost).
+    proc = subprocess.run([str(exe), str(scene), "-o", str(out), "--quiet", "--end", "1e-9"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert read_results(out).attrs["spacing"] == d["default_spacing"]
+
+
+def test_describe_names_the_choices_the_parser_accepts(tmp_path):
+    """Every scene choice `--describe` lists is what the parser accepts: a value outside the list
+    is refused with that key and exactly that list (through the shared front end)."""
+    import json
+    d = json.loads(subprocess.run([str(executable("mps_solver")), "--describe"], capture_output=True,
+                                  text=True, check=True).stdout)
+    assert "seed" in d["choices"]["mps.variant"] and "polar" in d["choices"]["mps.rotation"]
+    text = (ROOT / "scenes" / "steel_plate_ci.toml").read_text()
+    for full_key, values in d["choices"].items():
+        section, key = full_key.split(".")
+        lines = text.splitlines()
+        head = lines.index(f"[{section}]")
+        body = [ln for ln in lines[head + 1:] if not ln.startswith(f"{key} ")]
+        bad = "\n".join(lines[:head + 1] + [f'{key} = "bogus"'] + body[:]) + "\n"
+        scene = tmp_path / f"{section}_{key}.toml"
+        scene.write_text(bad)
+        proc = subprocess.run([str(executable("wave_frontend_probe")), str(scene), "-o", str(tmp_path / "x.h5")],
+                              capture_output=True, text=True)
+        assert proc.returncode == 2, (full_key, proc.stderr)
+        listed = ", ".join(f'"{v}"' for v in values)
+        assert full_key in proc.stderr and listed in proc.stderr, (full_key, proc.stderr)

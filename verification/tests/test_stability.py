@@ -18,7 +18,7 @@ import pytest
 from verification import stability
 from verification.results import RunResults
 
-CASE = {c.name: c for c in stability.CASES}
+CASE = {c.name: c for c in stability.cases()}
 
 # Known defects, measured by this suite and reported (not loosened): with the seed's default
 # `polar` rotation the MPS operator is not symmetric (|K - K^T| / |K| = 1.9 %, complex eigenvalue
@@ -50,8 +50,8 @@ def stability_failing_checks(case):
     return {"zinc": {"limit", "energy"}, "mps_jitter20": {"energy"}}.get(case, {"limit", "energy"})
 
 
-QUICK = [(c.name, m) for c in stability.CASES if c.quick for m in c.methods]
-FULL_ONLY = [(c.name, m) for c in stability.CASES if not c.quick for m in c.methods]
+QUICK = [(c.name, m) for c in stability.cases() if c.quick for m in c.methods]
+FULL_ONLY = [(c.name, m) for c in stability.cases() if not c.quick for m in c.methods]
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,8 @@
 // The command-line front end shared by the three solvers (scenes_and_contract.md §3):
 //   <solver> SCENE.toml -o RESULT.h5 [--spacing L] [--courant C] [--end T] [--threads N]
 //            [--quiet] [--force] + the solver's own options.
-//   <solver> --describe   prints {"method": ..., "numerics_version": ..., "version": ...} (JSON)
+//   <solver> --describe   prints {"method", "numerics_version", "version", "spacing_key",
+//                         "default_spacing", "choices": {"mps.variant": [...], ...}} (JSON)
 // Exit codes: 0 done, 2 bad input, 3 blew up, 130 interrupted. A run that does not finish
 // leaves no results file.
 #pragma once

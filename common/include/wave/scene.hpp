@@ -59,10 +59,31 @@ struct OutputSettings {
     int receiver_interval = 1; // steps between receiver samples
 };
 
-// MPS operator variants (mps/README.md "Variants"): "seed" is formulation.md §2; "corrected" renormalises the
-// divergence and Laplacian with A_i^-1; "lsmps" is a least-squares (LSMPS-like) operator; "drp" a
-// dispersion-optimised weight. The MPS solver says which of them it implements.
+// The values each string-valued scene key allows, in one place: the parser checks them, the
+// solvers' options offer them, and `<solver> --describe` prints them for the harness.
+// MPS operator variants (mps/README.md "Variants"): "seed" is formulation.md §2; "corrected" and
+// "drp" are variational (a least-squares gradient, drp with a dispersion-optimised stencil);
+// "lsmps" a least-squares fit of order 2.
 inline const std::vector<std::string> kMpsVariants{"seed", "corrected", "lsmps", "drp"};
+inline const std::vector<std::string> kMpsRotations{"polar", "bond", "none"};
+inline const std::vector<std::string> kMpsN0{"mean", "interior"};
+inline const std::vector<std::string> kMpsNeighbours{"auto", "stencil", "list"};
+inline const std::vector<std::string> kSourceKinds{"displacement", "traction"};
+inline const std::vector<std::string> kSourceProfiles{"uniform", "hann"};
+inline const std::vector<std::string> kTimeFunctions{"raised_cosine", "ricker"};
+
+struct SceneChoice {
+    const char* key;  // section.key
+    const std::vector<std::string>* values;
+};
+inline const std::vector<SceneChoice> kSceneChoices{
+    {"source.kind", &kSourceKinds},      {"source.profile", &kSourceProfiles},
+    {"source.time_function", &kTimeFunctions}, {"mps.n0", &kMpsN0},
+    {"mps.rotation", &kMpsRotations},    {"mps.neighbours", &kMpsNeighbours},
+    {"mps.variant", &kMpsVariants}};
+
+// "a | b | c": the values for a --help line.
+[[nodiscard]] std::string join_choices(const std::vector<std::string>& values, const char* sep = " | ");
 
 struct MpsSettings {
     double spacing = 0.1e-3;

@@ -41,9 +41,34 @@ struct StableDt {
 [[nodiscard]] StableDt estimate_stable_dt(std::size_t n, const ApplyOperator& apply,
                                           const PowerIterationOptions& options = {});
 
-// The limits that follow from an eigenvalue estimate lambda_max of M^-1 K (for solvers that
-// estimate it their own way, e.g. Lanczos on distributed vectors). Throws std::runtime_error
-// if lambda is not positive and finite; rel_change is left to the caller.
+// The inner product in which the operator is self-adjoint (e.g. the mass-weighted one), over
+// this process's part of a distributed vector: the hook sums over the processes itself.
+using DotProduct = std::function<double(std::span<const double> a, std::span<const double> b)>;
+
+struct LanczosOptions {
+    int max_iterations = 1000;
+    // Relative growth of the top Ritz value over 10 iterations (it only grows, towards
+    // lambda_max): 1e-8 leaves the estimate far inside the 1 % safety margin.
+    double tolerance = 1e-8;
+    double safety = 0.99;
+};
+
+// lambda_max of A (self-adjoint in `dot`) by the Lanczos recurrence from `start` (this process's
+// part): its largest Ritz value (Sturm bisection on the tridiagonal matrix) approaches lambda_max
+// from below like the power iteration's Rayleigh quotient, but far faster where the top of the
+// spectrum is dense (the FEM's: the power iteration needed more than 3000 iterations for p = 1).
+// Collective in a distributed run (every process calls it; `apply` and `dot` communicate).
+[[nodiscard]] StableDt estimate_stable_dt_lanczos(std::vector<double> start, const ApplyOperator& apply,
+                                                  const DotProduct& dot, const LanczosOptions& options = {});
+
+// Largest eigenvalue of the symmetric tridiagonal matrix with alpha on the diagonal and beta
+// beside it (beta[i] couples i and i + 1; a last extra entry is ignored), by Sturm-sequence
+// bisection to 1e-15 relative.
+[[nodiscard]] double largest_tridiagonal_eigenvalue(const std::vector<double>& alpha,
+                                                    const std::vector<double>& beta);
+
+// The limits that follow from an eigenvalue estimate lambda_max of M^-1 K. Throws
+// std::runtime_error if lambda is not positive and finite; rel_change is left to the caller.
 [[nodiscard]] StableDt stable_dt_from_lambda(double lambda, double safety, int iterations);
 
 // dt = courant * dt_max, rounded down so that the end time and every snapshot time fall on a
