@@ -1,6 +1,6 @@
-# GoogleTest suites. Each test names its tier in its comment or name:
-#   kernel identities (~1e-12), regression against stored results (~1e-3),
-#   cross-method / analytic agreement (~1e-2).
+# GoogleTest suites. Each test names its tier by the constants of tiers.hpp (the same numbers as
+# verification/tiers.py): kernel identities (1e-12), regression against stored results (1e-10),
+# cross-method / analytic agreement (1e-2).
 include(GoogleTest)
 
 # wave_add_gtest(NAME SOURCES src... LIBS lib... [LABELS slow]): one test executable, its tests
