@@ -4,9 +4,20 @@
 #include <cmath>
 #include <numbers>
 
+#include "tiers.hpp"
 #include "wave/material.hpp"
 
 namespace {
+namespace tiers = wave::tiers;
+// The spec quotes the speeds rounded: steel's to 1 m/s, CFRP's within 1 m/s (m/s).
+constexpr double steel_spec_speed_rounding = 0.5;
+constexpr double cfrp_spec_speed_rounding = 1.0;
+// dv/dphi against a central difference at h = 1e-6 rad: truncation ~h^2 |v'''| / 6 and
+// round-off ~eps |v| / h, relative to |dv/dphi| plus an absolute floor in m/s/rad where it is ~0.
+constexpr double fd_derivative_accuracy = 1e-6;
+// ray_group_speed interpolates linearly between 8192 samples of the wave surface: on CFRP's
+// curved qP surface that is this close (m/s) to the axis speed.
+constexpr double ray_speed_sampling_accuracy = 1.0;
 const wave::Material steel{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
 const wave::Material cfrp{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9};
 constexpr double pi = std::numbers::pi;
@@ -14,28 +25,28 @@ constexpr double pi = std::numbers::pi;
 
 // Analytic tier: the spec's rounded speeds; kernel tier: isotropy in every direction.
 TEST(Material, SteelIsIsotropicWithTheSpecSpeeds) {
-    EXPECT_NEAR(steel.phase_velocity(0.0, wave::Mode::qP), 6001.0, 0.5);
-    EXPECT_NEAR(steel.phase_velocity(0.0, wave::Mode::qS), 3208.0, 0.5);
+    EXPECT_NEAR(steel.phase_velocity(0.0, wave::Mode::qP), 6001.0, steel_spec_speed_rounding);
+    EXPECT_NEAR(steel.phase_velocity(0.0, wave::Mode::qS), 3208.0, steel_spec_speed_rounding);
     const double cp = std::sqrt(steel.C11 / steel.rho), cs = std::sqrt(steel.C55 / steel.rho);
     for (int i = 0; i < 36; ++i) {
         const double phi = 2 * pi * i / 36;
-        EXPECT_NEAR(steel.phase_velocity(phi, wave::Mode::qP), cp, 1e-12 * cp) << phi;
-        EXPECT_NEAR(steel.phase_velocity(phi, wave::Mode::qS), cs, 1e-12 * cs) << phi;
+        EXPECT_NEAR(steel.phase_velocity(phi, wave::Mode::qP), cp, tiers::kernel * cp) << phi;
+        EXPECT_NEAR(steel.phase_velocity(phi, wave::Mode::qS), cs, tiers::kernel * cs) << phi;
         const wave::Velocity2 g = steel.group_velocity(phi, wave::Mode::qP);
-        EXPECT_NEAR(std::hypot(g.v1, g.v3), cp, 1e-9 * cp);
+        EXPECT_NEAR(std::hypot(g.v1, g.v3), cp, tiers::kernel * cp);
     }
-    EXPECT_NEAR(steel.c_max(), cp, 1e-12 * cp);
+    EXPECT_NEAR(steel.c_max(), cp, tiers::kernel * cp);
 }
 
 // Analytic tier: CFRP along the axes (spec: 8856 / 3072 / 2016 m/s).
 TEST(Material, CfrpAlongTheAxes) {
-    EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qP), 8856.0, 1.0);
-    EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qP), 3072.0, 1.0);
-    EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qS), 2016.0, 1.0);
-    EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qS), 2016.0, 1.0);
-    EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qP), std::sqrt(cfrp.C11 / cfrp.rho), 1e-9);
-    EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qP), std::sqrt(cfrp.C33 / cfrp.rho), 1e-9);
-    EXPECT_NEAR(cfrp.c_max(), std::sqrt(cfrp.C11 / cfrp.rho), 1e-9);
+    EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qP), 8856.0, cfrp_spec_speed_rounding);
+    EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qP), 3072.0, cfrp_spec_speed_rounding);
+    EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qS), 2016.0, cfrp_spec_speed_rounding);
+    EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qS), 2016.0, cfrp_spec_speed_rounding);
+    EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qP), std::sqrt(cfrp.C11 / cfrp.rho), tiers::kernel * std::sqrt(cfrp.C11 / cfrp.rho));
+    EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qP), std::sqrt(cfrp.C33 / cfrp.rho), tiers::kernel * std::sqrt(cfrp.C33 / cfrp.rho));
+    EXPECT_NEAR(cfrp.c_max(), std::sqrt(cfrp.C11 / cfrp.rho), tiers::kernel * std::sqrt(cfrp.C11 / cfrp.rho));
 }
 
 // Kernel tier: along the axes the group velocity is the phase velocity, along the axis.
@@ -45,21 +56,21 @@ TEST(Material, GroupEqualsPhaseAlongTheAxes) {
             const double v0 = m->phase_velocity(0.0, mode), v90 = m->phase_velocity(pi / 2, mode);
             const wave::Velocity2 g0 = m->group_velocity(0.0, mode);
             const wave::Velocity2 g90 = m->group_velocity(pi / 2, mode);
-            EXPECT_NEAR(g0.v1, v0, 1e-12 * v0);
-            EXPECT_NEAR(g0.v3, 0.0, 1e-9 * v0);
-            EXPECT_NEAR(g90.v1, 0.0, 1e-9 * v90);
-            EXPECT_NEAR(g90.v3, v90, 1e-12 * v90);
+            EXPECT_NEAR(g0.v1, v0, tiers::kernel * v0);
+            EXPECT_NEAR(g0.v3, 0.0, tiers::kernel * v0);
+            EXPECT_NEAR(g90.v1, 0.0, tiers::kernel * v90);
+            EXPECT_NEAR(g90.v3, v90, tiers::kernel * v90);
         }
 }
 
-// Kernel tier (finite-difference accuracy, ~1e-8): the analytic dv/dphi.
+// Finite-difference accuracy (fd_derivative_accuracy): the analytic dv/dphi.
 TEST(Material, PhaseVelocityDerivativeMatchesFiniteDifference) {
     const double h = 1e-6;
     for (int i = 1; i < 40; ++i) {
         const double phi = 0.5 * pi * i / 40;
         for (wave::Mode mode : {wave::Mode::qP, wave::Mode::qS}) {
             const double fd = (cfrp.phase_velocity(phi + h, mode) - cfrp.phase_velocity(phi - h, mode)) / (2 * h);
-            EXPECT_NEAR(cfrp.phase_velocity_derivative(phi, mode), fd, 1e-6 * std::abs(fd) + 1e-6);
+            EXPECT_NEAR(cfrp.phase_velocity_derivative(phi, mode), fd, fd_derivative_accuracy * std::abs(fd) + fd_derivative_accuracy);
         }
     }
 }
@@ -70,7 +81,8 @@ TEST(Material, GroupVelocityProjectsOnPhaseVelocity) {
         const double phi = 2 * pi * i / 90;
         for (wave::Mode mode : {wave::Mode::qP, wave::Mode::qS}) {
             const wave::Velocity2 g = cfrp.group_velocity(phi, mode);
-            EXPECT_NEAR(g.v1 * std::cos(phi) + g.v3 * std::sin(phi), cfrp.phase_velocity(phi, mode), 1e-9);
+            EXPECT_NEAR(g.v1 * std::cos(phi) + g.v3 * std::sin(phi), cfrp.phase_velocity(phi, mode),
+                        tiers::kernel * cfrp.phase_velocity(phi, mode));
         }
     }
 }
@@ -90,6 +102,7 @@ TEST(Material, InvalidMaterialsAreNamed) {
 
 // Analytic tier: along an axis the ray speed is the axis speed.
 TEST(Material, RayGroupSpeedAlongAxes) {
-    EXPECT_NEAR(cfrp.ray_group_speed(pi / 2, wave::Mode::qP), std::sqrt(cfrp.C33 / cfrp.rho), 1.0);
-    EXPECT_NEAR(steel.ray_group_speed(1.0, wave::Mode::qS), std::sqrt(steel.C55 / steel.rho), 1e-6);
+    EXPECT_NEAR(cfrp.ray_group_speed(pi / 2, wave::Mode::qP), std::sqrt(cfrp.C33 / cfrp.rho), ray_speed_sampling_accuracy);
+    EXPECT_NEAR(steel.ray_group_speed(1.0, wave::Mode::qS), std::sqrt(steel.C55 / steel.rho),
+                tiers::kernel * std::sqrt(steel.C55 / steel.rho));
 }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "test_support.hpp"
+#include "tiers.hpp"
 #include "wave/scene.hpp"
 
 namespace fs = std::filesystem;
@@ -86,7 +87,8 @@ x3 = 0.005
     EXPECT_TRUE(s.time.end_auto);
     // auto: qS arrival straight below (5 mm at 2000 m/s = 2.5 us) + support + 4 / f0.
     const double cs = std::sqrt(4e9 / 1000.0);
-    EXPECT_NEAR(s.time.end, 0.005 / cs + s.source.time_function.support_end() + 4 / 2e6, 1e-9);
+    EXPECT_NEAR(s.time.end, 0.005 / cs + s.source.time_function.support_end() + 4 / 2e6,
+                wave::tiers::kernel * s.time.end);
     EXPECT_EQ(s.mps.n0, "mean");
     EXPECT_FALSE(s.output.energy);
 }

@@ -4,7 +4,18 @@
 #include <cmath>
 #include <numbers>
 
+#include "tiers.hpp"
 #include "wave/stable_dt.hpp"
+
+namespace {
+namespace tiers = wave::tiers;
+// The spring chain's top eigenvalues lie close together (spacing ~ 1/n^2 relative), so the
+// power iteration stopped at its 1e-9 tolerance is near omega_max, not at round-off of it.
+constexpr double chain_power_iteration_accuracy = 1e-4;
+// Two power iterations in different inner products (tolerance 1e-12 each) converge to the same
+// lambda_max only to what their stopping tests leave.
+constexpr double weighted_and_plain_agreement = 1e-6;
+}  // namespace
 
 // A chain of n masses m joined by springs k, both ends fixed: lambda_j = (4k/m) sin^2(j pi / (2(n+1))).
 TEST(StableDt, SpringChainKnownOmegaMax) {
@@ -21,9 +32,9 @@ TEST(StableDt, SpringChainKnownOmegaMax) {
     o.tolerance = 1e-9;
     o.max_iterations = 20000;
     const wave::StableDt r = wave::estimate_stable_dt(n, apply, o);
-    EXPECT_NEAR(r.omega_max, omega, 1e-4 * omega);
-    EXPECT_LE(r.omega_max, omega * (1 + 1e-12));  // the Rayleigh quotient never overshoots
-    EXPECT_NEAR(r.dt_limit, 2.0 / r.omega_max, 1e-15);
+    EXPECT_NEAR(r.omega_max, omega, chain_power_iteration_accuracy * omega);
+    EXPECT_LE(r.omega_max, omega * (1 + tiers::kernel));  // the Rayleigh quotient never overshoots
+    EXPECT_NEAR(r.dt_limit, 2.0 / r.omega_max, tiers::kernel * r.dt_limit);
     EXPECT_DOUBLE_EQ(r.dt_max, 0.99 * r.dt_limit);
 }
 
@@ -50,21 +61,21 @@ TEST(StableDt, WeightedInnerProduct) {
     EXPECT_GT(a, 2.5);
     o.weights.clear();
     const double b = wave::estimate_stable_dt(n, apply, o).lambda_max;
-    EXPECT_NEAR(a, b, 1e-6 * a);
+    EXPECT_NEAR(a, b, weighted_and_plain_agreement * a);
 }
 
 TEST(TimePlan, SnapshotsAndEndFallOnSteps) {
     const wave::TimePlan p = wave::plan_time_steps(9.1e-9, 0.5, 20e-6, {2e-6, 4e-6, 6e-6, 8e-6});
     EXPECT_LE(p.dt, 0.5 * 9.1e-9);
     EXPECT_GT(p.dt, 0.45 * 9.1e-9);
-    EXPECT_NEAR(p.n_steps * p.dt, 20e-6, 1e-18);
+    EXPECT_NEAR(p.n_steps * p.dt, 20e-6, tiers::kernel * 20e-6);
     ASSERT_EQ(p.snapshot_steps.size(), 4u);
-    for (int k = 0; k < 4; ++k) EXPECT_NEAR(p.snapshot_steps[k] * p.dt, 2e-6 * (k + 1), 1e-18);
+    for (int k = 0; k < 4; ++k) EXPECT_NEAR(p.snapshot_steps[k] * p.dt, 2e-6 * (k + 1), tiers::kernel * 2e-6 * (k + 1));
 }
 
 TEST(TimePlan, IncommensurateSnapshotTimesTakeTheNearestStep) {
     const wave::TimePlan p = wave::plan_time_steps(1e-8, 1.0, 1e-5, {3.33333333e-6});
     EXPECT_LE(p.dt, 1e-8);
-    EXPECT_NEAR(p.n_steps * p.dt, 1e-5, 1e-18);
+    EXPECT_NEAR(p.n_steps * p.dt, 1e-5, tiers::kernel * 1e-5);
     EXPECT_NEAR(p.snapshot_steps[0] * p.dt, 3.33333333e-6, p.dt);
 }
