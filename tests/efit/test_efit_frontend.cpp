@@ -10,12 +10,27 @@
 #include <vector>
 
 #include "../test_support.hpp"
+#include "../tiers.hpp"
 #include "efit/solver.hpp"
 #include "wave/scene.hpp"
 
 namespace {
 
+namespace tiers = wave::tiers;
 using wave::testing_support::executable;
+
+// Thresholds of single tests, with their reasons:
+// dt is courant x stable_dt rounded down onto the end time: by less than this fraction here.
+constexpr double end_time_rounding = 1e-2;
+// The 0.5 um pulse reaches every receiver of the CI scene within 10 us, with a fraction of its
+// amplitude (m).
+constexpr double ci_peak_min = 1e-9;
+constexpr double ci_peak_max = 1e-6;
+// The predicted limit must hold to 2 %: dt_max = 0.99 dt_limit then stays safe, and a prediction
+// further below the observed threshold would waste steps.
+constexpr double limit_prediction = 0.02;
+// The bisection over courant stops when its bracket is this narrow (in units of dt_max).
+constexpr double bisection_width = 1e-3;
 using wave::testing_support::run_command;
 using wave::testing_support::scene_path;
 
@@ -85,9 +100,9 @@ TEST(EfitFrontend, CiSceneEndToEnd) {
     const double n_steps = read_number_attribute(f, "n_steps");
     const double stable = read_number_attribute(f, "stable_dt");
     EXPECT_DOUBLE_EQ(read_number_attribute(f, "spacing"), 0.25e-3);
-    EXPECT_NEAR(n_steps * dt, 10e-6, 1e-15);
-    EXPECT_LE(dt, 0.5 * stable * (1 + 1e-12));
-    EXPECT_GT(dt, 0.5 * stable * (1 - 1e-2));
+    EXPECT_NEAR(n_steps * dt, 10e-6, tiers::kernel * 10e-6);
+    EXPECT_LE(dt, 0.5 * stable * (1 + tiers::kernel));
+    EXPECT_GT(dt, 0.5 * stable * (1 - end_time_rounding));
     for (const char* name : {"A", "B", "C"}) {
         const std::string g = std::string("/receivers/") + name;
         ASSERT_TRUE(exists(f, g + "/t") && exists(f, g + "/u1") && exists(f, g + "/u3")) << g;
@@ -96,22 +111,21 @@ TEST(EfitFrontend, CiSceneEndToEnd) {
         EXPECT_EQ(u1.size(), t.size());
         EXPECT_EQ(u3.size(), t.size());
         EXPECT_EQ(t.front(), 0.0);
-        EXPECT_NEAR(t.back(), 10e-6, 1e-15);
+        EXPECT_NEAR(t.back(), 10e-6, tiers::kernel * 10e-6);
         double peak = 0.0;
         for (std::size_t i = 0; i < t.size(); ++i) {
             ASSERT_TRUE(std::isfinite(u1[i]) && std::isfinite(u3[i]));
             peak = std::max(peak, std::hypot(u1[i], u3[i]));
         }
-        // The 0.5 um pulse reaches every receiver within 10 us, with a fraction of its amplitude.
-        EXPECT_GT(peak, 1e-9) << name;
-        EXPECT_LT(peak, 1e-6) << name;
+        EXPECT_GT(peak, ci_peak_min) << name;
+        EXPECT_LT(peak, ci_peak_max) << name;
     }
     EXPECT_FALSE(exists(f, "/energy"));  // not asked for
     H5Fclose(f);
     std::filesystem::remove(out);
 }
 
-// Tier: analytic agreement within 2 % (the criterion). The predicted limit dt_limit =
+// Tier: analytic agreement within limit_prediction = 2 %. The predicted limit dt_limit =
 // 2 / omega_max is where the leap-frog must start to blow up. Bisection over courant (dt =
 // courant * dt_max, dt_max = safety * dt_limit) on a small CFRP block, through --force, locates
 // the observed threshold: exit 0 below, exit 3 (blow-up) above.
@@ -139,7 +153,7 @@ TEST(EfitFrontend, StabilityLimitMatchesObservedBlowUp) {
     double lo = 0.9, hi = 1.2;  // in units of dt_max
     ASSERT_FALSE(blows_up(lo));
     ASSERT_TRUE(blows_up(hi));
-    while (hi - lo > 1e-3) {
+    while (hi - lo > bisection_width) {
         const double mid = 0.5 * (lo + hi);
         (blows_up(mid) ? hi : lo) = mid;
     }
@@ -147,7 +161,7 @@ TEST(EfitFrontend, StabilityLimitMatchesObservedBlowUp) {
     std::printf("stability: predicted dt_limit %.6g s, observed blow-up at dt %.6g s (courant %.4f of "
                 "dt_max), observed/predicted - 1 = %.3g\n",
                 st.dt_limit, observed, 0.5 * (lo + hi), observed / st.dt_limit - 1.0);
-    EXPECT_NEAR(observed / st.dt_limit, 1.0, 0.02);
+    EXPECT_NEAR(observed / st.dt_limit, 1.0, limit_prediction);
 }
 
 // Tier: contract (exit codes). A spacing that does not divide the plate is refused before any

@@ -13,12 +13,21 @@
 
 #include "efit/kernels.hpp"
 #include "efit/solver.hpp"
+#include "../tiers.hpp"
 #include "wave/material.hpp"
 
 namespace {
 
+namespace tiers = wave::tiers;
 using efit::Layout;
 using efit::Stiffness;
+
+// The power iteration's stopping test leaves its limit this close (relative) above the bound it
+// approaches from below.
+constexpr double power_iteration_convergence = 1e-3;
+// symbol_dt_limit samples the dispersion relation on a 401 x 401 grid of [0, pi]^2: its maximum
+// can fall short of the true one, and the bound exceed the true limit, by this fraction.
+constexpr double symbol_sampling_slack = 1e-6;
 
 struct Fields {
     explicit Fields(const Layout& g)
@@ -31,7 +40,7 @@ struct Fields {
 const Stiffness cfrp{125.5e9, 8.0e9, 15.1e9, 6.5e9};
 constexpr double rho_cfrp = 1600.0;
 
-// Tier: kernel identity (~1e-12). A linear velocity field v1 = a x1 + b x3, v3 = c x1 + d x3 has
+// Tier: kernel identity (tiers::kernel). A linear velocity field v1 = a x1 + b x3, v3 = c x1 + d x3 has
 // exact centred differences, so one stress update gives T11 = dt (C11 a + C13 d),
 // T33 = dt (C13 a + C33 d) in every cell and T13 = dt C55 (b + c) at every interior corner
 // (zero on the faces: they are stress-free by construction).
@@ -48,18 +57,18 @@ TEST(EfitKernels, LinearVelocityGivesExactStrainRates) {
     const Stiffness s{3.0, 1.0, 2.0, 0.5};
     (void)efit::update_stress(g, s, dt / h, f.v1, f.v3, f.t11, f.t33, f.t13, false);
     for (std::size_t q = 0; q < f.t11.size(); ++q) {
-        EXPECT_NEAR(f.t11[q], dt * (s.C11 * a + s.C13 * d), 1e-12);
-        EXPECT_NEAR(f.t33[q], dt * (s.C13 * a + s.C33 * d), 1e-12);
+        EXPECT_NEAR(f.t11[q], dt * (s.C11 * a + s.C13 * d), tiers::kernel);
+        EXPECT_NEAR(f.t33[q], dt * (s.C13 * a + s.C33 * d), tiers::kernel);
     }
     for (std::int64_t k = 0; k <= g.n3; ++k)
         for (std::int64_t i = 0; i <= g.n1; ++i) {
             const bool face = i == 0 || i == g.n1 || k == 0 || k == g.n3;
             EXPECT_NEAR(f.t13[static_cast<std::size_t>(k * (g.n1 + 1) + i)],
-                        face ? 0.0 : dt * s.C55 * (b + c), 1e-12);
+                        face ? 0.0 : dt * s.C55 * (b + c), tiers::kernel);
         }
 }
 
-// Tier: kernel identity (~1e-12). With all faces free (zero stress outside, T13 = 0 on the
+// Tier: kernel identity (tiers::kernel). With all faces free (zero stress outside, T13 = 0 on the
 // faces) the nodal forces of any stress field telescope to zero: one velocity update from rest
 // conserves total momentum sum(m v) = 0, with m = rho h^2 (half on the faces).
 TEST(EfitKernels, FreeBodyConservesMomentum) {
@@ -89,11 +98,11 @@ TEST(EfitKernels, FreeBodyConservesMomentum) {
             p3 += w * v;
             scale += std::abs(w * v);
         }
-    EXPECT_LT(std::abs(p1) / scale, 1e-12);
-    EXPECT_LT(std::abs(p3) / scale, 1e-12);
+    EXPECT_LT(std::abs(p1) / scale, tiers::kernel);
+    EXPECT_LT(std::abs(p3) / scale, tiers::kernel);
 }
 
-// Tier: kernel identity (~1e-12). An applied normal stress sigma33 = -p on top-face nodes is a
+// Tier: kernel identity (tiers::kernel). An applied normal stress sigma33 = -p on top-face nodes is a
 // force p h per node (per unit thickness) pointing into the body (+x3): from rest and zero
 // stress, one update gives sum(m v3) = dt h sum(p), and nothing else moves.
 TEST(EfitKernels, TractionIsForceIntoTheBody) {
@@ -117,7 +126,7 @@ TEST(EfitKernels, TractionIsForceIntoTheBody) {
     }
     for (std::size_t q = static_cast<std::size_t>(g.n1); q < f.v3.size(); ++q) EXPECT_EQ(f.v3[q], 0.0);
     for (double v : f.v1) EXPECT_EQ(v, 0.0);
-    EXPECT_NEAR(momentum / (dt * h * 6e5), 1.0, 1e-12);
+    EXPECT_NEAR(momentum / (dt * h * 6e5), 1.0, tiers::kernel);
 }
 
 // Tier: kernel identity. Hard-source nodes take the prescribed velocity whatever the stress.
@@ -170,9 +179,9 @@ TEST(EfitKernels, FusedStepEqualsTwoKernels) {
                 EXPECT_EQ(a.t13, b.t13);
                 EXPECT_EQ(a.v1, b.v1);
                 EXPECT_EQ(a.v3, b.v3);
-                EXPECT_NEAR(sb.strain / ea, 1.0, 1e-12);
-                EXPECT_NEAR(sb.velocity.old_dot_new / va.old_dot_new, 1.0, 1e-12);
-                EXPECT_NEAR(sb.velocity.new_sq / va.new_sq, 1.0, 1e-12);
+                EXPECT_NEAR(sb.strain / ea, 1.0, tiers::kernel);
+                EXPECT_NEAR(sb.velocity.old_dot_new / va.old_dot_new, 1.0, tiers::kernel);
+                EXPECT_NEAR(sb.velocity.new_sq / va.new_sq, 1.0, tiers::kernel);
             }
         }
     }
@@ -198,7 +207,7 @@ double symbol_dt_limit(const Stiffness& c, double rho, double h) {
     return 2.0 / std::sqrt(w2);
 }
 
-// Tier: analytic (~1e-3, the power iteration's convergence). Isotropic steel: the classical
+// Tier: power_iteration_convergence (1e-3). Isotropic steel: the classical
 // limit dt = h / (c_P sqrt 2); power iteration approaches lambda_max from below, so the estimate
 // may only exceed the bound, never fall short of it.
 TEST(EfitStableDt, SteelMatchesClassicalLimit) {
@@ -208,20 +217,20 @@ TEST(EfitStableDt, SteelMatchesClassicalLimit) {
     const double bound = h / (std::sqrt(steel.C11 / rho) * std::sqrt(2.0));
     std::printf("steel: dt_limit %.8g s, h/(c_P sqrt 2) %.8g s, ratio - 1 = %.3g, %d iterations\n",
                 s.dt_limit, bound, s.dt_limit / bound - 1.0, s.iterations);
-    EXPECT_GE(s.dt_limit / bound, 1.0 - 1e-9);
-    EXPECT_LT(s.dt_limit / bound - 1.0, 1e-3);
-    EXPECT_NEAR(s.dt_max, s.safety * s.dt_limit, 1e-18);
+    EXPECT_GE(s.dt_limit / bound, 1.0 - tiers::kernel);
+    EXPECT_LT(s.dt_limit / bound - 1.0, power_iteration_convergence);
+    EXPECT_NEAR(s.dt_max, s.safety * s.dt_limit, tiers::kernel * s.dt_max);
 }
 
-// Tier: analytic (~1e-3). Orthotropic CFRP: the limit from the dispersion relation's maximum.
+// Tier: power_iteration_convergence (1e-3). Orthotropic CFRP: the limit from the dispersion relation's maximum.
 TEST(EfitStableDt, CfrpMatchesDispersionRelation) {
     const double h = 0.25e-3;
     const wave::StableDt s = efit::estimate_efit_stable_dt(Layout{100, 70}, cfrp, rho_cfrp, h);
     const double bound = symbol_dt_limit(cfrp, rho_cfrp, h);
     std::printf("cfrp: dt_limit %.8g s, dispersion relation %.8g s, ratio - 1 = %.3g, %d iterations\n",
                 s.dt_limit, bound, s.dt_limit / bound - 1.0, s.iterations);
-    EXPECT_GE(s.dt_limit / bound, 1.0 - 1e-6);
-    EXPECT_LT(s.dt_limit / bound - 1.0, 1e-3);
+    EXPECT_GE(s.dt_limit / bound, 1.0 - symbol_sampling_slack);
+    EXPECT_LT(s.dt_limit / bound - 1.0, power_iteration_convergence);
 }
 
 // Tier: kernel identity. The face stencil reproduces linear fields exactly, also in the half cell
@@ -234,7 +243,7 @@ TEST(EfitSampling, FaceStencilIsExactForLinearFields) {
     for (double x3 : {0.0, 0.2, 1.7, 3.9, 4.0})
         for (double x1 : {0.0, 2.4, 5.0}) {
             const wave::BilinearStencil s = efit::face_stencil(grid, x1, x3);
-            EXPECT_NEAR(s.apply(f), 2.0 + 0.3 * x1 - 0.7 * x3, 1e-12) << x1 << " " << x3;
+            EXPECT_NEAR(s.apply(f), 2.0 + 0.3 * x1 - 0.7 * x3, tiers::kernel) << x1 << " " << x3;
         }
 }
 

@@ -6,13 +6,24 @@
 #include <cmath>
 #include <cstdio>
 
+#include "../tiers.hpp"
 #include "efit_test_util.hpp"
 
 namespace {
 
+namespace tiers = wave::tiers;
 using namespace efit::testing;
 
-// Tier: kernel identity (~1e-12). The steel plate is symmetric about x1 = 50 mm and the grid
+// Energy after the pulse, no work done: the acceptance bounds of a conserving scheme, 0.1 % range
+// and 0.01 % trend over the run; the leap-frog invariant itself is exact, and what 10 000 steps of
+// round-off accumulate stays below round_off_over_10k_steps.
+constexpr double energy_range_criterion = 1e-3;
+constexpr double energy_trend_criterion = 1e-4;
+constexpr double round_off_over_10k_steps = 1e-10;
+// The kinetic part must swing by at least this fraction of E (the test is not trivially constant).
+constexpr double kinetic_exchange_min = 0.05;
+
+// Tier: kernel identity (tiers::kernel). The steel plate is symmetric about x1 = 50 mm and the grid
 // mirrors onto itself, so u1 is odd and u3 even about the axis: at mirror receiver pairs (inside,
 // near a corner, on the top face) and over the whole snapshot grid, relative to max |u|.
 TEST(EfitProperties, SteelPlateIsMirrorSymmetric) {
@@ -36,8 +47,8 @@ TEST(EfitProperties, SteelPlateIsMirrorSymmetric) {
             }
             ASSERT_GT(scale, 0.0);
             worst = std::max({worst, odd / scale, even / scale});
-            EXPECT_LT(odd / scale, 1e-12) << kind << " " << a;
-            EXPECT_LT(even / scale, 1e-12) << kind << " " << a;
+            EXPECT_LT(odd / scale, tiers::kernel) << kind << " " << a;
+            EXPECT_LT(even / scale, tiers::kernel) << kind << " " << a;
         }
         const std::size_t n1 = r.snapshot_x1.size(), n3 = r.snapshot_x3.size();
         ASSERT_EQ(r.snapshots.size(), 2u);
@@ -51,13 +62,13 @@ TEST(EfitProperties, SteelPlateIsMirrorSymmetric) {
                 }
             ASSERT_GT(scale, 0.0);
             worst = std::max(worst, err / scale);
-            EXPECT_LT(err / scale, 1e-12) << kind << " snapshot t = " << snap.t;
+            EXPECT_LT(err / scale, tiers::kernel) << kind << " snapshot t = " << snap.t;
         }
         std::printf("%s source: worst mirror asymmetry %.3g (relative to max |u|)\n", kind, worst);
     }
 }
 
-// Tier: kernel identity (~1e-12). --mirror-x1 computes only x1 >= W/2 with a mirror plane at W/2;
+// Tier: kernel identity (tiers::kernel). --mirror-x1 computes only x1 >= W/2 with a mirror plane at W/2;
 // every node of the half is updated as in the whole plate, so the receivers (both sides, read
 // through the mirror on the left), the snapshots and the energy equal the whole plate's up to
 // round-off in the sampling weights (the node coordinates are offset by W/2). And a scene whose
@@ -76,7 +87,7 @@ TEST(EfitProperties, MirrorHalfEqualsWholePlate) {
         const wave::Results half = efit::run_efit(s, ctx, efit::EfitOptions{true});
         EXPECT_EQ(attribute(half, "cells_x1") * 2, attribute(whole, "cells_x1"));
         ASSERT_EQ(attribute(half, "dt"), attribute(whole, "dt"));
-        const auto d = wave::testing_support::expect_same_results(whole, half, 1e-12, kind);
+        const auto d = wave::testing_support::expect_same_results(whole, half, tiers::kernel, kind);
         std::printf("%s source: mirror half against the whole plate, worst %.3g (relative to max |u|), "
                     "energy %.3g\n", kind, std::max(d.receivers, d.snapshots), d.energy);
     }
@@ -92,8 +103,8 @@ TEST(EfitProperties, MirrorHalfEqualsWholePlate) {
     }
 }
 
-// Tier: regression (< 1e-3, the criterion), plus the kernel-identity tier for the
-// leap-frog invariant itself. After the pulse the patch is clamped (v3 = 0 there, no work is
+// Tier: the energy criterion (energy_range_criterion, energy_trend_criterion), plus round-off
+// accumulated over the run (round_off_over_10k_steps) for the leap-frog invariant itself. After the pulse the patch is clamped (v3 = 0 there, no work is
 // done), so E = (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n must stay constant over the
 // ~10 000 remaining steps of the small block: no drift (relative range) and no trend (the slope
 // of a straight-line fit times the duration).
@@ -133,13 +144,13 @@ TEST(EfitProperties, EnergyConstantAfterThePulse) {
         const double trend = std::abs(ste / stt) * (t.back() - t.front()) / e0;
         std::printf("%s source: %.0f steps after the pulse, energy range %.3g, trend %.3g (relative)\n",
                     kind, steps, range, trend);
-        EXPECT_LT(range, 1e-3);
-        EXPECT_LT(trend, 1e-4);
-        EXPECT_LT(range, 1e-10);  // the invariant is exact up to round-off
+        EXPECT_LT(range, energy_range_criterion);
+        EXPECT_LT(trend, energy_trend_criterion);
+        EXPECT_LT(range, round_off_over_10k_steps);  // the invariant is exact up to round-off
         // The kinetic and strain parts exchange energy (the test is not trivially constant).
         const auto [klo, khi] = std::minmax_element(r.energy.kinetic.begin() + static_cast<std::ptrdiff_t>(r.energy.t.size() - t.size()),
                                                     r.energy.kinetic.end());
-        EXPECT_GT((*khi - *klo) / e0, 0.05);
+        EXPECT_GT((*khi - *klo) / e0, kinetic_exchange_min);
     }
 }
 

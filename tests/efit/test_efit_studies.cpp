@@ -7,14 +7,23 @@
 #include <string>
 #include <vector>
 
+#include "../tiers.hpp"
 #include "efit_test_util.hpp"
 #include "wave/material.hpp"
 
 namespace {
 
+namespace tiers = wave::tiers;
 using namespace efit::testing;
 
-// Tier: analytic (~1e-2). The P arrival at A, 25 mm below the patch centre (the nearest patch
+// The arrival is the first crossing of this fraction of the peak of |u|.
+constexpr double onset_fraction = 0.01;
+// A second-order scheme's observed order on three consecutive grids, within the spread that the
+// pre-asymptotic terms still leave at these h.
+constexpr double order_min = 1.8;
+constexpr double order_max = 2.2;
+
+// Tier: cross-method (analytic, tiers::cross_method). The P arrival at A, 25 mm below the patch centre (the nearest patch
 // point), first crossing of 1 % of the peak of |u|, within 1 % of 25 mm / c_P. The block is the
 // steel plate's neighbourhood of the source and A (no face echo arrives before 5 us), on the
 // scene grid of steel_plate (0.05 mm).
@@ -23,13 +32,13 @@ TEST(EfitStudies, SteelPArrivalAtA) {
     const wave::Results r = run_scene(s);
     const double c_p = std::sqrt(s.material.C11 / s.material.rho);
     const double expected = 0.025 / c_p;
-    const double measured = onset(trace(r, "A"), 0.01);
+    const double measured = onset(trace(r, "A"), onset_fraction);
     std::printf("steel P at A: onset %.5g s, 25 mm / c_P = %.5g s, relative %.3g\n", measured, expected,
                 measured / expected - 1.0);
-    EXPECT_NEAR(measured / expected, 1.0, 0.01);
+    EXPECT_NEAR(measured / expected, 1.0, tiers::cross_method);
 }
 
-// Tier: analytic (~1e-2). CFRP, fibres along x1: the qP front reaches x1 = 50 +- 30 mm (2.5 mm
+// Tier: cross-method (analytic, tiers::cross_method). CFRP, fibres along x1: the qP front reaches x1 = 50 +- 30 mm (2.5 mm
 // below the top face) at the Christoffel time, distance / (qP group speed along that ray); a
 // narrow patch makes the source point-like to well within 1 %.
 TEST(EfitStudies, CfrpQpFrontAlongTheFibres) {
@@ -44,10 +53,10 @@ TEST(EfitStudies, CfrpQpFrontAlongTheFibres) {
         const double d1 = rc->x1 - s.source.center, d3 = rc->x3;
         const double psi = std::atan2(d3, std::abs(d1));
         const double expected = std::hypot(d1, d3) / s.material.ray_group_speed(psi, wave::Mode::qP);
-        const double measured = onset(tr, 0.01);
+        const double measured = onset(tr, onset_fraction);
         std::printf("cfrp qP at %s (x1 = %.0f mm): onset %.5g s, Christoffel %.5g s, relative %.3g\n", name,
                     rc->x1 * 1e3, measured, expected, measured / expected - 1.0);
-        EXPECT_NEAR(measured / expected, 1.0, 0.01) << name;
+        EXPECT_NEAR(measured / expected, 1.0, tiers::cross_method) << name;
     }
 }
 
@@ -78,13 +87,13 @@ double rel_l2(const wave::ReceiverTrace& a, const wave::ReceiverTrace& b) {
     return std::sqrt(num / den);
 }
 
-// Tier: convergence order (the 1.8-2.2). A smooth variant (Ricker 1 MHz, Hann-tapered
+// Tier: convergence order (order_min 1.8 to order_max 2.2 for a second-order scheme). A smooth variant (Ricker 1 MHz, Hann-tapered
 // patch) on a small steel block at h = 0.2, 0.1, 0.05 and 0.025 mm. The observed order of each
 // three consecutive grids is log2(|u_h - u_h/2| / |u_h/2 - u_h/4|) (rel L2 on (u1, u3) at A and C):
 // it needs no reference. The errors against the finest run are printed too; their slope is biased
 // high at the finest grid, whose error against a reference only twice finer is (1 - 1/4) of its
-// true error for a second-order scheme. The assertion is at A (the criterion, an interior
-// point); C, 3 mm below the free top face, sees the Rayleigh wave, and its order is reported only:
+// true error for a second-order scheme. The assertion is at A (an interior point, where the
+// scheme's formal second order holds); C, 3 mm below the free top face, sees the Rayleigh wave, and its order is reported only:
 // the half-cell velocity nodes on a free face have a first-order local truncation error, which
 // shows there as an order drifting below 2 (1.91, then 1.80 on the finest triple when measured).
 TEST(EfitStudies, SecondOrderConvergenceOnSmoothSource) {
@@ -109,8 +118,8 @@ TEST(EfitStudies, SecondOrderConvergenceOnSmoothSource) {
             std::printf("receiver %s: observed order on h = %.3g, %.3g, %.3g mm: %.3f\n", name, hs[k] * 1e3,
                         hs[k + 1] * 1e3, hs[k + 2] * 1e3, order);
             if (std::string(name) == "A") {
-                EXPECT_GE(order, 1.8) << name;
-                EXPECT_LE(order, 2.2) << name;
+                EXPECT_GE(order, order_min) << name;
+                EXPECT_LE(order, order_max) << name;
             }
         }
     }
