@@ -3,15 +3,18 @@
 
 #include <hdf5.h>
 
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace wave::fem_test {
 
-// Reads a float64 dataset or a numeric root attribute of a results file.
+// Reads a float64 dataset or a numeric root attribute of a results file. A root attribute that is
+// missing or unreadable throws std::runtime_error naming it and the file (a test failure: gtest
+// reports the exception), never a value that a comparison could mistake for data.
 struct ResultsFile {
     explicit ResultsFile(const std::string& path)
-        : id(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT)) {}
+        : id(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT)), file(path) {}
     ~ResultsFile() {
         if (id >= 0) H5Fclose(id);
     }
@@ -31,14 +34,18 @@ struct ResultsFile {
         return v;
     }
     [[nodiscard]] double attribute(const std::string& name) const {
-        double v = -1.0;
+        if (id < 0) throw std::runtime_error("cannot open results file " + file + " to read attribute " + name);
+        if (H5Aexists(id, name.c_str()) <= 0)
+            throw std::runtime_error("results file " + file + " has no root attribute " + name);
+        double v = 0.0;
         const hid_t a = H5Aopen(id, name.c_str(), H5P_DEFAULT);
-        if (a < 0) return v;
-        H5Aread(a, H5T_NATIVE_DOUBLE, &v);
-        H5Aclose(a);
+        const herr_t status = a < 0 ? -1 : H5Aread(a, H5T_NATIVE_DOUBLE, &v);
+        if (a >= 0) H5Aclose(a);
+        if (status < 0) throw std::runtime_error("results file " + file + ": cannot read attribute " + name + " as a number");
         return v;
     }
     hid_t id;
+    std::string file;
 };
 
 }  // namespace wave::fem_test

@@ -9,11 +9,29 @@
 #include <vector>
 
 #include "../test_support.hpp"
+#include "../tiers.hpp"
 #include "fem_test_util.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+namespace tiers = wave::tiers;
+
+// Thresholds of single tests, with their reasons:
+// A (25 mm deep) has seen the P pulse by 6 us: its peak is of the order of u0 = 0.5 um (m).
+constexpr double ci_peak_at_a_min = 0.05e-6;
+constexpr double ci_peak_at_a_max = 2e-6;
+// The discrete energy after the pulse is constant up to the O((omega dt)^2) oscillation of its
+// time-centred kinetic part, at courant 0.1 below this fraction.
+constexpr double energy_oscillation_bound = 1e-3;
+// The P arrival is the first time |u| exceeds this fraction of its peak (the raised cosine
+// crosses it 0.036 T = 18 ns after its start, well inside the 1 % window).
+constexpr double arrival_fraction = 0.05;
+// The stability test runs 2 % below and 2 % above the predicted limit; rounding dt down onto the
+// end time keeps the run below the limit by less than the further 0.5 %.
+constexpr double below_limit = 0.98;
+constexpr double above_limit = 1.02;
+constexpr double end_time_rounding = 0.005;
 using wave::fem_test::ResultsFile;
 using wave::testing_support::executable;
 using wave::testing_support::run_command;
@@ -46,10 +64,17 @@ TEST(FemCli, SteelCiSceneEndToEnd) {
     ASSERT_TRUE(f.ok());
     const double n_steps = f.attribute("n_steps");
     EXPECT_GT(n_steps, 10);
-    EXPECT_NEAR(f.attribute("dt") * n_steps, 6e-6, 1e-15);
+    EXPECT_NEAR(f.attribute("dt") * n_steps, 6e-6, tiers::kernel * 6e-6);
     EXPECT_EQ(f.attribute("degree"), 2.0);
     EXPECT_GT(f.attribute("n_unknowns"), 0.0);
-    EXPECT_LE(f.attribute("dt"), f.attribute("stable_dt") * 0.5 * (1 + 1e-12));
+    EXPECT_LE(f.attribute("dt"), f.attribute("stable_dt") * 0.5 * (1 + tiers::kernel));
+    // A missing attribute is an error naming it, not a value.
+    try {
+        (void)f.attribute("no_such_attribute");
+        ADD_FAILURE() << "a missing attribute was read as a value";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("no_such_attribute"), std::string::npos) << e.what();
+    }
     for (const char* name : {"A", "B", "C"}) {
         const auto t = f.dataset(std::string("/receivers/") + name + "/t");
         const auto u3 = f.dataset(std::string("/receivers/") + name + "/u3");
@@ -57,10 +82,9 @@ TEST(FemCli, SteelCiSceneEndToEnd) {
         ASSERT_EQ(u3.size(), t.size()) << name;
         for (double v : u3) ASSERT_TRUE(std::isfinite(v)) << name;
     }
-    // A (25 mm deep) has seen the P pulse by 6 us: of the order of u0 = 0.5 um.
     const double a = max_abs(f.dataset("/receivers/A/u3"));
-    EXPECT_GT(a, 0.05e-6);
-    EXPECT_LT(a, 2e-6);
+    EXPECT_GT(a, ci_peak_at_a_min);
+    EXPECT_LT(a, ci_peak_at_a_max);
     fs::remove(out);
 }
 
@@ -74,7 +98,7 @@ TEST(FemCli, BadCellSizeIsRefused) {
     EXPECT_FALSE(fs::exists(out));
 }
 
-// Tier: kernel identity (~1e-12 of the peak). The plate, the patch and the mesh are symmetric
+// Tier: kernel identity (tiers::kernel of the peak). The plate, the patch and the mesh are symmetric
 // about x1 = 50 mm: u1 is odd and u3 even there, so mirrored receivers agree up to the sign of
 // u1 and u1 vanishes on the axis (A), to round-off.
 TEST(FemCli, SymmetricAboutTheCentre) {
@@ -94,14 +118,14 @@ TEST(FemCli, SymmetricAboutTheCentre) {
             odd = std::max(odd, std::abs(u1a[i] + u1b[i]));
             even = std::max(even, std::abs(u3a[i] - u3b[i]));
         }
-        EXPECT_LT(odd / peak, 1e-12) << a;
-        EXPECT_LT(even / peak, 1e-12) << a;
+        EXPECT_LT(odd / peak, tiers::kernel) << a;
+        EXPECT_LT(even / peak, tiers::kernel) << a;
     }
-    EXPECT_LT(max_abs(f.dataset("/receivers/A/u1")), 1e-12 * max_abs(f.dataset("/receivers/A/u3")));
+    EXPECT_LT(max_abs(f.dataset("/receivers/A/u1")), tiers::kernel * max_abs(f.dataset("/receivers/A/u3")));
     fs::remove(out);
 }
 
-// Tier: regression (~1e-3). After the pulse (t > T) the patch is clamped at s = 0 and every face
+// Physical bound (energy_oscillation_bound). After the pulse (t > T) the patch is clamped at s = 0 and every face
 // is free: no work is done, and the discrete energy 1/2 v.Mv + 1/2 u.Ku is constant up to the
 // O((omega dt)^2) oscillation of its time-centred kinetic part, here (courant 0.1) below 1e-3.
 TEST(FemCli, EnergyConstantAfterThePulse) {
@@ -117,11 +141,11 @@ TEST(FemCli, EnergyConstantAfterThePulse) {
     for (std::size_t i = 0; i < t.size(); ++i)
         if (t[i] > 0.5e-6) lo = std::min(lo, k[i] + s[i]), hi = std::max(hi, k[i] + s[i]);
     ASSERT_GT(lo, 0.0);
-    EXPECT_LT((hi - lo) / lo, 1e-3) << "min " << lo << " max " << hi;
+    EXPECT_LT((hi - lo) / lo, energy_oscillation_bound) << "min " << lo << " max " << hi;
     fs::remove(out);
 }
 
-// Tier: analytic (~1e-2). The direct P wave reaches A (25 mm below the patch centre, the nearest
+// Tier: cross-method (analytic, tiers::cross_method). The direct P wave reaches A (25 mm below the patch centre, the nearest
 // patch point) at 25 mm / c_P = 4.166 us. Arrival = first time |u| exceeds 5 % of its peak before
 // the S wave (the raised cosine itself crosses 5 % of its peak 0.036 T = 18 ns after its start,
 // well inside the 1 % = 42 ns window).
@@ -140,32 +164,32 @@ TEST(FemCli, PArrivalAtA) {
         peak = std::max(peak, u[i]);
     }
     std::size_t i = 0;
-    while (i < u.size() && u[i] < 0.05 * peak) ++i;
+    while (i < u.size() && u[i] < arrival_fraction * peak) ++i;
     ASSERT_LT(i, u.size());
     const double expected = 0.025 / 6001.0;
-    EXPECT_NEAR(t[i] / expected, 1.0, 0.01) << "arrival " << t[i] << " s";
+    EXPECT_NEAR(t[i] / expected, 1.0, tiers::cross_method) << "arrival " << t[i] << " s";
     fs::remove(out);
 }
 
-// Tier: cross-method (~1e-2). The predicted limit dt_limit = 2 / omega_max is where the run turns
+// Tier: cross-method (tiers::cross_method). The predicted limit dt_limit = 2 / omega_max is where the run turns
 // unstable: 2 % below it the run finishes, 2 % above it blows up (exit 3, no file). dt_max is
 // 0.99 dt_limit, so courant c runs at dt = 0.99 c dt_limit (rounded down onto the end time).
 TEST(FemCli, PredictedLimitMatchesObservedBlowUp) {
     const std::string below = out_path("below"), above = out_path("above");
-    const auto ok = fem("test/fem_stability.toml", below, "--force --courant " + std::to_string(0.98 / 0.99));
+    const auto ok = fem("test/fem_stability.toml", below, "--force --courant " + std::to_string(below_limit / 0.99));
     ASSERT_EQ(ok.code, 0) << ok.output;
     ResultsFile f(below);
     const double ratio = f.attribute("dt") / f.attribute("stable_dt_limit");
-    EXPECT_GT(ratio, 0.975);
-    EXPECT_LE(ratio, 0.98 + 1e-9);
-    const auto bad = fem("test/fem_stability.toml", above, "--force --courant " + std::to_string(1.02 / 0.99));
+    EXPECT_GT(ratio, below_limit - end_time_rounding);
+    EXPECT_LE(ratio, below_limit * (1 + tiers::kernel));
+    const auto bad = fem("test/fem_stability.toml", above, "--force --courant " + std::to_string(above_limit / 0.99));
     EXPECT_EQ(bad.code, 3) << bad.output;
     EXPECT_NE(bad.output.find("blew up"), std::string::npos) << bad.output;
     EXPECT_FALSE(fs::exists(above));
     fs::remove(below);
 }
 
-// Tier: kernel identity (1e-10). Two MPI ranks (a parallel::distributed mesh split in two) give
+// Tier: regression (tiers::regression). Two MPI ranks (a parallel::distributed mesh split in two) give
 // the receiver histories of one rank: the same operator, the same stability estimate (its start
 // vector depends on DoF positions, not numbers), sums in a different order only.
 TEST(FemCli, OneRankEqualsTwoRanks) {
@@ -179,7 +203,7 @@ TEST(FemCli, OneRankEqualsTwoRanks) {
     ResultsFile a(one), b(two);
     EXPECT_EQ(b.attribute("mpi_ranks"), 2.0);
     EXPECT_EQ(a.attribute("n_steps"), b.attribute("n_steps"));
-    EXPECT_NEAR(a.attribute("dt") / b.attribute("dt"), 1.0, 1e-12);
+    EXPECT_NEAR(a.attribute("dt") / b.attribute("dt"), 1.0, tiers::kernel);
     for (const char* name : {"A", "B", "C"}) {
         for (const char* c : {"u1", "u3"}) {
             const auto x = a.dataset(std::string("/receivers/") + name + "/" + c);
@@ -189,14 +213,14 @@ TEST(FemCli, OneRankEqualsTwoRanks) {
                                          max_abs(a.dataset(std::string("/receivers/") + name + "/u3")));
             double diff = 0.0;
             for (std::size_t i = 0; i < x.size(); ++i) diff = std::max(diff, std::abs(x[i] - y[i]));
-            EXPECT_LT(diff / peak, 1e-10) << name << " " << c;
+            EXPECT_LT(diff / peak, tiers::regression) << name << " " << c;
         }
     }
     fs::remove(one);
     fs::remove(two);
 }
 
-// Tier: kernel identity (~1e-12). The report's reference levels run on the mirror half under
+// Tier: kernel identity (tiers::kernel). The report's reference levels run on the mirror half under
 // mpirun -np 2 (fem_solver --mirror-x1): the mirror plane's u1 DoFs are held on whichever rank
 // owns them, so two ranks on the half give the whole plate's histories (both sides of the plane,
 // and on it) and energy, as one rank does.
@@ -220,7 +244,7 @@ TEST(FemCli, MirrorHalfOnTwoRanksEqualsWholePlate) {
             ASSERT_EQ(x.size(), y.size());
             double diff = 0.0;
             for (std::size_t i = 0; i < x.size(); ++i) diff = std::max(diff, std::abs(x[i] - y[i]));
-            EXPECT_LT(diff / peak, 1e-12) << name << " " << c;
+            EXPECT_LT(diff / peak, tiers::kernel) << name << " " << c;
         }
     }
     const auto ka = a.dataset("/energy/kinetic"), sa = a.dataset("/energy/strain");
@@ -232,7 +256,7 @@ TEST(FemCli, MirrorHalfOnTwoRanksEqualsWholePlate) {
         eerr = std::max(eerr, std::abs(ka[i] + sa[i] - kb[i] - sb[i]));
     }
     ASSERT_GT(emax, 0.0);
-    EXPECT_LT(eerr / emax, 1e-12);
+    EXPECT_LT(eerr / emax, tiers::kernel);
     fs::remove(whole);
     fs::remove(half);
 }

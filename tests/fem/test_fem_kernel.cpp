@@ -8,6 +8,7 @@
 
 #include "../results_support.hpp"
 #include "../test_support.hpp"
+#include "../tiers.hpp"
 #include "fem/fem_reference.hpp"
 #include "mpi_environment.hpp"
 #include "wave/cli.hpp"
@@ -16,7 +17,12 @@
 
 namespace {
 
+namespace tiers = wave::tiers;
 using wave::testing_support::scene_path;
+
+// Halving h halves the Lanczos stability limit up to what the finer mesh's extra near-degenerate
+// modes add at the top of the spectrum: this fraction of the ratio 0.5.
+constexpr double limit_scaling_with_h = 0.005;
 
 wave::Scene small_scene(int degree) {
     wave::Scene s = wave::parse_scene_file(scene_path("test/fem_stability.toml").string());
@@ -24,7 +30,7 @@ wave::Scene small_scene(int degree) {
     return s;
 }
 
-// Tier: kernel identity (~1e-12). The matrix-free stiffness (sum factorisation on the
+// Tier: kernel identity (tiers::kernel). The matrix-free stiffness (sum factorisation on the
 // Gauss-Lobatto points) and a sparse matrix assembled with FEValues on the same points apply the
 // same bilinear form, so K u agrees to round-off on a random vector, for every degree; and K is
 // symmetric (x.Ky = y.Kx), which the central difference's energy conservation rests on.
@@ -35,14 +41,14 @@ TEST(FemKernel, MatrixFreeEqualsSparseAndIsSymmetric) {
         EXPECT_GT(c.max_abs_value, 0.0);
         std::printf("p = %d  n_dofs = %zu  |K_mf u - K_sparse u|/|K u| = %.3e  asymmetry = %.3e\n", p,
                     c.n_dofs, c.relative, c.asymmetry);
-        EXPECT_LT(c.relative, 1e-12) << "p = " << p;
-        EXPECT_LT(c.asymmetry, 1e-12) << "p = " << p;
+        EXPECT_LT(c.relative, tiers::kernel) << "p = " << p;
+        EXPECT_LT(c.asymmetry, tiers::kernel) << "p = " << p;
     }
 }
 
-// Tier: cross-method (~1e-2). The stability limit from the Lanczos estimate follows the mesh:
+// Tier: limit_scaling_with_h (a 0.5 % bound). The stability limit from the Lanczos estimate follows the mesh:
 // on a similar uniform mesh the spectrum of M^-1 K scales as 1/h^2 except for what the larger
-// cell count adds at the top (near-degenerate modes), so halving h halves the limit to ~1 %.
+// cell count adds at the top (near-degenerate modes), so halving h halves the limit to 0.5 %.
 TEST(FemKernel, StableDtScalesWithCellSize) {
     wave::Scene a = small_scene(2);
     wave::Scene b = a;
@@ -50,7 +56,7 @@ TEST(FemKernel, StableDtScalesWithCellSize) {
     const wave::StableDt da = wave::fem::stable_dt(a);
     const wave::StableDt db = wave::fem::stable_dt(b);
     ASSERT_GT(da.lambda_max, 0.0);
-    EXPECT_NEAR(db.dt_limit / da.dt_limit, 0.5, 0.005);
+    EXPECT_NEAR(db.dt_limit / da.dt_limit, 0.5, limit_scaling_with_h);
     EXPECT_DOUBLE_EQ(da.dt_max, 0.99 * da.dt_limit);
 }
 
@@ -72,7 +78,7 @@ TEST(FemKernel, CellSizeMustAlignWithThePatch) {
 
 using wave::testing_support::attribute;
 
-// Tier: kernel identity (~1e-12). RunOptions::mirror_x1 computes only x1 >= W/2 with u1 = 0 on the
+// Tier: kernel identity (tiers::kernel). RunOptions::mirror_x1 computes only x1 >= W/2 with u1 = 0 on the
 // plane x1 = W/2. The whole plate's solution is symmetric (u1 odd, u3 even), so its u1 DoFs on the
 // plane are zero and every other DoF of the half moves as in the whole plate: the receivers (on the
 // plane, right of it, and left of it read through the mirror), the snapshots and the energy equal
@@ -95,13 +101,13 @@ TEST(FemKernel, MirrorHalfEqualsWholePlate) {
         wave::fem::RunOptions o;
         o.mirror_x1 = true;
         const wave::Results natural = wave::fem::run(s, ctx, o);
-        EXPECT_LE(attribute(natural, "stable_dt"), attribute(whole, "stable_dt") * (1.0 + 1e-12)) << kind;
+        EXPECT_LE(attribute(natural, "stable_dt"), attribute(whole, "stable_dt") * (1.0 + tiers::kernel)) << kind;
         o.dt_override = attribute(whole, "dt");
         const wave::Results half = wave::fem::run(s, ctx, o);
         EXPECT_EQ(attribute(half, "n_cells") * 2, attribute(whole, "n_cells"));
         ASSERT_EQ(attribute(half, "n_steps"), attribute(whole, "n_steps"));
         ASSERT_EQ(whole.snapshot_x1, half.snapshot_x1);
-        const auto d = wave::testing_support::expect_same_results(whole, half, 1e-12, kind);
+        const auto d = wave::testing_support::expect_same_results(whole, half, tiers::kernel, kind);
         std::printf("%s source: mirror half against the whole plate, worst %.3g (relative to max |u|), "
                     "energy %.3g; stable dt half / whole = %.9f\n", kind, std::max(d.receivers, d.snapshots),
                     d.energy, attribute(natural, "stable_dt") / attribute(whole, "stable_dt"));

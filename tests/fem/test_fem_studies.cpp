@@ -15,6 +15,10 @@ namespace {
 
 using wave::testing_support::scene_path;
 
+// The observed order between the two finest meshes lies within this of the formal p + 1 (the
+// pre-asymptotic and reference errors that remain at these h).
+constexpr double order_band = 0.3;
+
 struct Trace {
     std::vector<double> u1, u3;
 };
@@ -41,7 +45,7 @@ double rel_l2(const Trace& a, const Trace& ref) {
     return std::sqrt(num / den);
 }
 
-// Tier: analytic order (observed within +-0.3 of p + 1). The smooth variant (Ricker, Hann patch,
+// Tier: analytic order (observed within order_band = 0.3 of p + 1). The smooth variant (Ricker, Hann patch,
 // as a normal traction: see the scene for why not the displacement patch)
 // at A, a point off the nodes, against a p = 6 run on h = 0.4 mm (node spacing 0.067 mm, order 7).
 // Every run takes the same time step (courant 0.25 of the reference's limit), so the central
@@ -69,7 +73,7 @@ TEST(FemStudies, SpatialConvergenceOrderIsPPlusOne) {
                         std::log(err[i - 1] / err[i]) / std::log(c.h[i - 1] / c.h[i]), c.h[i - 1] * 1e3,
                         c.h[i] * 1e3);
         const double order = std::log(err[1] / err[2]) / std::log(c.h[1] / c.h[2]);
-        EXPECT_NEAR(order, c.p + 1.0, 0.3) << "p = " << c.p;
+        EXPECT_NEAR(order, c.p + 1.0, order_band) << "p = " << c.p;
     }
 }
 
