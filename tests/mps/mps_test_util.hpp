@@ -18,6 +18,10 @@
 
 namespace wave::mps::testing {
 
+// The stable-dt prediction must hold to 2 %: dt_max = 0.99 dt_limit then stays safe, and a
+// prediction further below the observed blow-up would waste steps.
+inline constexpr double limit_prediction = 0.02;
+
 // The long in-process loops run on one thread: this machine's 2 cores are shared, and a
 // descheduled OpenMP thread stalls every barrier. The threaded kernels are exercised by
 // StencilAndListAgree and by the executable's tests.
@@ -80,7 +84,7 @@ inline ObservedBlowUp observed_blow_up(Operator& op, double predicted) {
 }
 
 // The stable-dt power iteration against the observed blow-up on the lattice of `s`: the bracket
-// holds and the observed limit is within 2 % of the predicted one (the seed's and the variants'
+// holds and the observed limit is within limit_prediction (2 %) of the predicted one (the seed's and the variants'
 // PowerIterationMatchesObservedBlowUp).
 inline void expect_predicted_limit_observed(const ModelSettings& s, const std::string& label) {
     const StableDtResult pred = stable_dt(s, 0);
@@ -94,7 +98,7 @@ inline void expect_predicted_limit_observed(const ModelSettings& s, const std::s
                 label.c_str(), static_cast<long long>(s.n1), static_cast<long long>(s.n3),
                 pred.dt.dt_limit * cP / s.l0, pred.dt.iterations, observed * cP / s.l0,
                 observed / pred.dt.dt_limit);
-    EXPECT_NEAR(observed / pred.dt.dt_limit, 1.0, 0.02);
+    EXPECT_NEAR(observed / pred.dt.dt_limit, 1.0, limit_prediction);
 }
 
 }  // namespace wave::mps::testing

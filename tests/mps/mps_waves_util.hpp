@@ -1,5 +1,5 @@
 #pragma once
-// Helper for the wave-speed tests: wave speeds of the time-stepped MPS (tier: analytic, ~1e-2): plane P and S pulses run through
+// Helper for the wave-speed tests: wave speeds of the time-stepped MPS (tier: cross-method, analytic, tiers::cross_method): plane P and S pulses run through
 // the real kernels and symplectic Euler on a wide steel lattice, the arrival measured where the
 // pulse peak passes a depth 100 l0 below its start on the centre column (before the disturbance
 // from the side faces, which travels at c_P, reaches it).

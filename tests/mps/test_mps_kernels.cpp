@@ -1,4 +1,4 @@
-// Kernel identities of the MPS operator (tier: kernel identities, ~1e-12) and conservation of
+// Kernel identities of the MPS operator (tier: tiers::kernel) and conservation of
 // linear momentum through a run of the real kernels.
 #include <gtest/gtest.h>
 
@@ -7,12 +7,19 @@
 
 #include "mps/model.hpp"
 #include "mps/solver.hpp"
+#include "../tiers.hpp"
 #include "mps_test_util.hpp"
 
 using namespace wave::mps;
 using namespace wave::mps::testing;
 
 namespace {
+
+namespace tiers = wave::tiers;
+
+// n0 on the stencil and the list path is the same sum of the same weights in another order: equal
+// to a few ulp, tighter than the kernel tier.
+constexpr double same_sum_other_order = 1e-14;
 
 // Particles at least `margin` lattice steps from every face (full support through `margin`
 // chained neighbour passes).
@@ -54,8 +61,8 @@ TEST(MpsKernels, StrainOfLinearFieldExactInterior) {
         int checked = 0;
         for (std::size_t p = 0; p < n; ++p) {
             if (!interior(s, static_cast<std::int64_t>(p), 1)) continue;
-            EXPECT_NEAR(p1[p], g11, 1e-12 * std::abs(g11));
-            EXPECT_NEAR(q3[p], g33, 1e-12 * std::abs(g33));
+            EXPECT_NEAR(p1[p], g11, tiers::kernel * std::abs(g11));
+            EXPECT_NEAR(q3[p], g33, tiers::kernel * std::abs(g33));
             ++checked;
         }
         EXPECT_GT(checked, 100);
@@ -88,8 +95,8 @@ TEST(MpsKernels, MidpointDivergenceOfLinearStressExactInterior) {
         const double rho = s.material.rho;
         for (std::size_t p = 0; p < n; ++p) {
             if (!interior(s, static_cast<std::int64_t>(p), 1)) continue;
-            EXPECT_NEAR(rho * a1[p], b1, 1e-12 * std::abs(b1));
-            EXPECT_NEAR(rho * a3[p], b3, 1e-12 * std::abs(b3));
+            EXPECT_NEAR(rho * a1[p], b1, tiers::kernel * std::abs(b1));
+            EXPECT_NEAR(rho * a3[p], b3, tiers::kernel * std::abs(b3));
         }
     }
 }
@@ -113,8 +120,8 @@ TEST(MpsKernels, LaplacianOfQuadraticFieldExactInterior) {
         const double g = 2.0 * s.material.C55 / s.material.rho;
         for (std::size_t p = 0; p < n; ++p) {
             if (!interior(s, static_cast<std::int64_t>(p), 1)) continue;
-            EXPECT_NEAR(a1[p], g * 4.0, 1e-11 * g * 4.0);
-            EXPECT_NEAR(a3[p], g * 12.0, 1e-11 * g * 12.0);
+            EXPECT_NEAR(a1[p], g * 4.0, tiers::kernel * g * 4.0);
+            EXPECT_NEAR(a3[p], g * 12.0, tiers::kernel * g * 12.0);
         }
     }
 }
@@ -144,10 +151,10 @@ TEST(MpsKernels, RigidMotionGivesZeroAccelerationEverywhere) {
             }
             op.acceleration(u1, u3, a1, a3);
             const double scale = s.material.C11 / (s.material.rho * s.l0);
-            EXPECT_LT(max_abs(a1) / scale, 1e-12) << to_string(rot) << " jitter " << cs.jitter;
-            EXPECT_LT(max_abs(a3) / scale, 1e-12) << to_string(rot) << " jitter " << cs.jitter;
+            EXPECT_LT(max_abs(a1) / scale, tiers::kernel) << to_string(rot) << " jitter " << cs.jitter;
+            EXPECT_LT(max_abs(a3) / scale, tiers::kernel) << to_string(rot) << " jitter " << cs.jitter;
             // The rotation the kernel found is the imposed one, on every particle.
-            for (std::size_t p = 0; p < n; ++p) ASSERT_NEAR(op.sn()[p], sn, 1e-13);
+            for (std::size_t p = 0; p < n; ++p) ASSERT_NEAR(op.sn()[p], sn, tiers::kernel * sn);
             for (double& v : u1) v = t1;
             for (double& v : u3) v = t3;
             op.acceleration(u1, u3, a1, a3);
@@ -164,7 +171,7 @@ TEST(MpsKernels, StencilAndListAgree) {
         Operator st(lattice(31, 23, NeighbourPath::stencil, rot));
         Operator nl(lattice(31, 23, NeighbourPath::list, rot));
         ASSERT_EQ(st.n_pairs(), nl.n_pairs());
-        EXPECT_NEAR(st.n0(), nl.n0(), 1e-14 * st.n0());
+        EXPECT_NEAR(st.n0(), nl.n0(), same_sum_other_order * st.n0());
         const auto n = static_cast<std::size_t>(st.size());
         std::vector<double> u1(n), u3(n), a1(n), a3(n), b1(n), b3(n);
         random_field(u1, 1e-8, 1), random_field(u3, 1e-8, 2);
@@ -174,14 +181,14 @@ TEST(MpsKernels, StencilAndListAgree) {
         double diff = 0.0;
         for (std::size_t p = 0; p < n; ++p)
             diff = std::max({diff, std::abs(a1[p] - b1[p]), std::abs(a3[p] - b3[p])});
-        EXPECT_LT(diff / scale, 1e-12) << to_string(rot);
+        EXPECT_LT(diff / scale, tiers::kernel) << to_string(rot);
         std::printf("[ info ] %s: stencil vs list max |da| / max |a| = %.2e\n", to_string(rot), diff / scale);
     }
 }
 
 // Both pair terms are antisymmetric in (i, j) and every particle has the same mass: total linear
-// momentum keeps its initial value through a run with no source (tier: kernel, 1e-12 relative to
-// the momentum scale m sum |v|).
+// momentum keeps its initial value through a run with no source (tier: kernel, tiers::kernel relative
+// to the momentum scale m sum |v|).
 TEST(MpsKernels, LinearMomentumConserved) {
     one_thread();
     for (auto path : {NeighbourPath::stencil, NeighbourPath::list}) {
@@ -204,8 +211,8 @@ TEST(MpsKernels, LinearMomentumConserved) {
         }
         double m1, m3, sc;
         momentum(m1, m3, sc);
-        EXPECT_LT(std::abs(m1 - m1_0) / sc, 1e-12);
-        EXPECT_LT(std::abs(m3 - m3_0) / sc, 1e-12);
+        EXPECT_LT(std::abs(m1 - m1_0) / sc, tiers::kernel);
+        EXPECT_LT(std::abs(m3 - m3_0) / sc, tiers::kernel);
         std::printf("[ info ] momentum drift after 1000 steps: %.2e, %.2e (relative to sum |v|)\n",
                     std::abs(m1 - m1_0) / sc, std::abs(m3 - m3_0) / sc);
     }

@@ -9,10 +9,36 @@
 #include <vector>
 
 #include "../test_support.hpp"
+#include "../tiers.hpp"
 
 namespace ts = wave::testing_support;
 
 namespace {
+
+namespace tiers = wave::tiers;
+
+// Thresholds of single tests, with their reasons:
+// The 0.5 um source, 25 mm away: a few percent of u0 arrives at A (m).
+constexpr double ci_peak_min = 1e-8;
+// The onset printed for the CI scene is the first pass of this fraction of the peak; the P peak
+// lies within one pulse length T = 0.5 us after the analytic front (s).
+constexpr double onset_fraction = 0.02;
+constexpr double pulse_length = 0.5e-6;
+// Mirrored receivers of a symmetric scene: the mirrored neighbour sums round differently, and the
+// run carries that round-off through its steps (polar's flutter amplifies it): u1 on the axis of
+// the 2-thread CI run, and the 1-thread symmetric scene's pairs, stay below these fractions of
+// the peak.
+constexpr double mirror_round_off_ci = 1e-9;
+constexpr double mirror_round_off_symmetric = 1e-10;
+// The polar seed's energy after the pulse: the kinetic energy lives half a step off the strain
+// energy and polar loses 1.5 % over the run (mps/README.md): within 2 % of its value at 1 us.
+constexpr double polar_energy_band = 0.02;
+// bond and none conserve the leap-frog energy up to its O((omega dt)^2) oscillation: below this
+// over 11 us.
+constexpr double symmetric_energy_change = 1e-4;
+// The stability runs go 2 % below and 2 % above the predicted limit.
+constexpr double below_limit = 0.98;
+constexpr double above_limit = 1.02;
 
 std::vector<double> read_dataset(const std::string& file, const std::string& name) {
     std::vector<double> out;
@@ -72,7 +98,7 @@ std::string tmp(const std::string& name) {
 
 // CI: the coarse steel scene through the real executable (2 threads). Checks the contract (exit 0,
 // the attributes, the receivers) and that the P pulse peaks at A inside the analytic P window
-// [t_front, t_front + T], t_front = (25 mm - l0/2) / c_P from the patch's particle row (tier ~1e-2).
+// [t_front, t_front + T], t_front = (25 mm - l0/2) / c_P from the patch's particle row.
 // Measured, not asserted: a precursor ~5 l0 ahead of the front (|u3| passes 2 % of its peak at
 // 3.72 us at l0 = 0.5 mm and 3.95 us at 0.25 mm against fronts of 4.12 and 4.15 us).
 TEST(MpsSolver, SteelCiSceneEndToEnd) {
@@ -88,36 +114,35 @@ TEST(MpsSolver, SteelCiSceneEndToEnd) {
     EXPECT_DOUBLE_EQ(read_number(out, "re_over_l0"), 2.1);
     const double l0 = read_number(out, "spacing"), dt = read_number(out, "dt");
     EXPECT_DOUBLE_EQ(l0, 0.5e-3);
-    EXPECT_LE(dt, 0.5 * read_number(out, "stable_dt") * (1 + 1e-12));
+    EXPECT_LE(dt, 0.5 * read_number(out, "stable_dt") * (1 + tiers::kernel));
     const auto t = read_dataset(out, "/receivers/A/t");
     const auto u1 = read_dataset(out, "/receivers/A/u1");
     const auto u3 = read_dataset(out, "/receivers/A/u3");
     ASSERT_EQ(t.size(), u3.size());
     ASSERT_GT(t.size(), 100u);
-    EXPECT_NEAR(t.back(), 10e-6, 1e-12);
+    EXPECT_NEAR(t.back(), 10e-6, tiers::kernel * 10e-6);
     const double cP = std::sqrt(282.7e9 / 7850.0);
     const double peak = max_abs(u3);
     ASSERT_TRUE(std::isfinite(peak));
-    EXPECT_GT(peak, 1e-8);  // 0.5 um source, 25 mm away: a few percent of u0 arrives
+    EXPECT_GT(peak, ci_peak_min);
     std::size_t onset = 0, ipk = 0;
-    while (onset < u3.size() && std::abs(u3[onset]) < 0.02 * peak) ++onset;
+    while (onset < u3.size() && std::abs(u3[onset]) < onset_fraction * peak) ++onset;
     for (std::size_t k = 0; k < u3.size() && t[k] < 6e-6; ++k)
         if (std::abs(u3[k]) > std::abs(u3[ipk])) ipk = k;
     const double t_front = (0.025 - 0.5 * l0) / cP;
     std::printf("[ info ] CI scene: |u3| at A passes 2 %% of its peak at %.3f us, P peak at %.3f us; P front "
                 "%.3f us\n", t[onset] * 1e6, t[ipk] * 1e6, t_front * 1e6);
     EXPECT_GT(t[ipk], t_front);
-    EXPECT_LT(t[ipk], t_front + 0.5e-6);
-    // u1 vanishes on the symmetry axis (tier: kernel, round-off of the mirrored sums).
-    EXPECT_LT(max_abs(u1), 1e-9 * peak);
+    EXPECT_LT(t[ipk], t_front + pulse_length);
+    // u1 vanishes on the symmetry axis (round-off of the mirrored sums, mirror_round_off_ci).
+    EXPECT_LT(max_abs(u1), mirror_round_off_ci * peak);
     std::filesystem::remove(out);
 }
 
-// Symmetry of the symmetric steel scene (tier: kernel identity, round-off): u1 odd and u3 even
+// Symmetry of the symmetric steel scene (round-off, mirror_round_off_symmetric): u1 odd and u3 even
 // about x1 = 50 mm at mirrored receivers, through 12 us (reflections included). Also the energy
 // history: after the pulse the scene is closed (patch clamped, faces free), so kinetic + strain
-// stays near its value at the pulse's end (tier ~1e-2: the kinetic energy lives half a step
-// off the strain energy).
+// stays near its value at the pulse's end (polar_energy_band).
 TEST(MpsSolver, SymmetricSteelScene) {
     const std::string out = tmp("sym");
     const auto r = ts::run_command(ts::executable("mps_solver") + " " +
@@ -137,8 +162,8 @@ TEST(MpsSolver, SymmetricSteelScene) {
         }
         std::printf("[ info ] %s/%s: max |u1(L) + u1(R)| = %.2e, max |u3(L) - u3(R)| = %.2e (peak %.2e)\n", L, R,
                     odd, even, scale);
-        EXPECT_LT(odd, 1e-10 * scale);
-        EXPECT_LT(even, 1e-10 * scale);
+        EXPECT_LT(odd, mirror_round_off_symmetric * scale);
+        EXPECT_LT(even, mirror_round_off_symmetric * scale);
     }
     // Snapshot: u1 odd, u3 even across the grid's centre column.
     const auto x1 = read_dataset(out, "/snapshots/x1");
@@ -153,7 +178,7 @@ TEST(MpsSolver, SymmetricSteelScene) {
             const std::size_t a = k * n1 + i, b = k * n1 + (n1 - 1 - i);
             worst = std::max({worst, std::abs(s1[a] + s1[b]), std::abs(s3[a] - s3[b])});
         }
-    EXPECT_LT(worst, 1e-10 * std::max(max_abs(s1), max_abs(s3)));
+    EXPECT_LT(worst, mirror_round_off_symmetric * std::max(max_abs(s1), max_abs(s3)));
 
     const auto et = read_dataset(out, "/energy/t");
     const auto ek = read_dataset(out, "/energy/kinetic");
@@ -168,8 +193,8 @@ TEST(MpsSolver, SymmetricSteelScene) {
         lo = std::min(lo, e), hi = std::max(hi, e);
     }
     std::printf("[ info ] energy after the pulse: min %.4f, max %.4f of its value at 1 us\n", lo / e_ref, hi / e_ref);
-    EXPECT_GT(lo / e_ref, 0.98);
-    EXPECT_LT(hi / e_ref, 1.02);
+    EXPECT_GT(lo / e_ref, 1.0 - polar_energy_band);
+    EXPECT_LT(hi / e_ref, 1.0 + polar_energy_band);
     std::filesystem::remove(out);
     std::filesystem::remove(std::filesystem::path(out).replace_extension(".xdmf"));
 }
@@ -196,7 +221,7 @@ TEST(MpsSolver, JitteredSetUsesNeighbourList) {
     EXPECT_FALSE(std::filesystem::exists(out));
 }
 
-// The two neighbour paths through the whole executable agree to round-off (tier: kernel).
+// The two neighbour paths through the whole executable agree to round-off (tiers::kernel).
 TEST(MpsSolver, StencilAndListRunsAgree) {
     const std::string a = tmp("st"), b = tmp("nl");
     const std::string base = ts::executable("mps_solver") + " " + ts::scene_path("test/mps_symmetry.toml").string() +
@@ -213,7 +238,7 @@ TEST(MpsSolver, StencilAndListRunsAgree) {
             ASSERT_EQ(x.size(), y.size());
             double d = 0.0;
             for (std::size_t k = 0; k < x.size(); ++k) d = std::max(d, std::abs(x[k] - y[k]));
-            EXPECT_LE(d, 1e-12 * scale) << rc << " " << c;
+            EXPECT_LE(d, tiers::kernel * scale) << rc << " " << c;
         }
     }
     for (const auto& f : {a, b}) {
@@ -224,7 +249,7 @@ TEST(MpsSolver, StencilAndListRunsAgree) {
 
 // With rotation bond or none the linearised operator is symmetric (test_mps_dispersion,
 // LinearisedSpectrum) and the leap-frog energy (kinetic 1/2 m v^{n-1/2}.v^{n+1/2} + strain) of the
-// closed plate after the pulse is conserved (tier: regression, 1e-4 over 11 us). Polar's
+// closed plate after the pulse is conserved (symmetric_energy_change, 1e-4 over 11 us). Polar's
 // non-symmetric operator loses 1.5 % over the same time at l0 = 0.5 mm (SymmetricSteelScene
 // prints it): a finding, not asserted here.
 TEST(MpsSolver, EnergyConservedForSymmetricOperators) {
@@ -246,7 +271,7 @@ TEST(MpsSolver, EnergyConservedForSymmetricOperators) {
             worst = std::max(worst, std::abs(e / e_ref - 1.0));
         }
         std::printf("[ info ] %s: max relative energy change after the pulse %.2e\n", rot, worst);
-        EXPECT_LT(worst, 1e-4);
+        EXPECT_LT(worst, symmetric_energy_change);
         std::filesystem::remove(out);
         std::filesystem::remove(std::filesystem::path(out).replace_extension(".xdmf"));
     }
@@ -268,19 +293,19 @@ TEST(MpsSolver, AboveTheLimitBlowsUpWithExit3) {
 
 // Predicted against observed stability on the CI scene's own 200 x 100 lattice through the
 // executable (the prediction comes from the 96 x 96 capped lattice): dt = 0.98 dt_limit runs the
-// 10 us through, dt = 1.02 dt_limit blows up (dt = courant x 0.99 x dt_limit). Tier ~1e-2.
+// 10 us through, dt = 1.02 dt_limit blows up (dt = courant x 0.99 x dt_limit).
 TEST(MpsSolver, StabilityLimitWithinTwoPercentOnTheScene) {
     const std::string out = tmp("limit");
     const std::string cmd = ts::executable("mps_solver") + " " + ts::scene_path("steel_plate_ci.toml").string() +
                             " -o " + out + " --quiet --threads 1 --force --courant ";
-    const auto below = ts::run_command(cmd + std::to_string(0.98 / 0.99));
+    const auto below = ts::run_command(cmd + std::to_string(below_limit / 0.99));
     EXPECT_EQ(below.code, 0) << below.output;
-    const auto above = ts::run_command(cmd + std::to_string(1.02 / 0.99));
+    const auto above = ts::run_command(cmd + std::to_string(above_limit / 0.99));
     EXPECT_EQ(above.code, 3) << above.output;
     std::filesystem::remove(out);
 }
 
-// Issue 9: --variant through the executable: the CI scene runs with each implemented variant and
+// The operator variants (--variant seed | corrected | lsmps | drp) through the executable: the CI scene runs with each implemented variant and
 // writes the attribute; unsupported combinations are refused with exit 2, a message naming the
 // key and no results file.
 TEST(MpsSolver, VariantsRunAndBadCombinationsRefused) {

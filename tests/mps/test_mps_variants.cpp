@@ -1,7 +1,8 @@
-// The issue-9 variants (corrected, drp): kernel identities (tier ~1e-12), the Fourier table read
-// off the real kernels against the closed-form symbol derived independently (tier ~1e-6: the
-// probe's 1e-5 l0 amplitude), the linearised spectrum, and the predicted stability limit against
-// the observed blow-up (tier ~1e-2).
+// The variational operator variants (corrected, drp, lsmps; mps/README.md "Variants"): kernel
+// identities (tiers::kernel), the Fourier table read off the real kernels against the closed-form
+// symbol derived independently (closed_form_table_rel: the probe's 1e-5 l0 amplitude and the
+// table's four digits), the linearised spectrum, and the predicted stability limit against the
+// observed blow-up (limit_prediction, 2 %).
 //
 // Closed form of the interior symbol (mps/README.md "Variants"): with the pair weights W_o,
 // m2 = sum_o W_o dx_o^2, the gradient symbol g(k) = (1/m2) sum_o W_o sin(k.r_o) r_o and the
@@ -19,12 +20,32 @@
 #include "mps/fourier.hpp"
 #include "mps/model.hpp"
 #include "mps/solver.hpp"
+#include "../tiers.hpp"
 #include "mps_test_util.hpp"
 
 using namespace wave::mps;
 using namespace wave::mps::testing;
 
 namespace {
+
+namespace tiers = wave::tiers;
+
+// Thresholds of single tests, with their reasons:
+// The pair terms cancel in sum_p a_p to a few ulp of sum |a|, tighter than the kernel tier.
+constexpr double pair_terms_cancel = 1e-13;
+// The exact divergence is taken by central-difference quotients of the polynomials at h = 1e-5 m,
+// whose own round-off is ~1e-7 of the value.
+constexpr double d2_quotient_round_off = 1e-6;
+// The Fourier table against the closed form: relative to the value (the probe's 1e-5 l0 amplitude
+// leaves its geometric non-linearity), plus an absolute floor in percent for values near zero (the
+// table's four digits).
+constexpr double closed_form_table_rel = 2e-3;
+constexpr double closed_form_table_abs_percent = 1e-4;
+// The interior limit sampled on 24 x 24 wavevectors against the closed form's four digits.
+constexpr double interior_limit_closed_form = 2e-3;
+// Eigenvalues of the dense linearised operator below this fraction of the top one are zero to the
+// difference quotient's round-off (the rigid motions).
+constexpr double zero_eigenvalue = 1e-9;
 
 ModelSettings variant_lattice(Variant v, std::int64_t n1, std::int64_t n3, wave::Material m = steel()) {
     ModelSettings s = lattice(n1, n3, NeighbourPath::stencil, Rotation::polar, m);
@@ -57,7 +78,7 @@ Eigen::MatrixXd dense_operator(Operator& op) {
 
 // Rigid motions give zero force at every particle, surface and corners included: a translation,
 // and a finite rotation of 0.3 rad about an arbitrary point (G = R - I exactly, Green-Lagrange
-// E = 0, P = 0, Y = -2c (R - I): every pair term cancels). Tier 1e-12 of C11 / (rho l0), the
+// E = 0, P = 0, Y = -2c (R - I): every pair term cancels). Tier tiers::kernel of C11 / (rho l0), the
 // acceleration of a unit strain change over one spacing (as the seed's MpsKernels test).
 TEST(MpsVariants, RigidMotionGivesZeroForce) {
     for (Variant v : kVariants) {
@@ -79,7 +100,7 @@ TEST(MpsVariants, RigidMotionGivesZeroForce) {
             if (motion == 0) {
                 EXPECT_EQ(worst, 0.0);
             } else {
-                EXPECT_LT(worst, 1e-12 * scale);
+                EXPECT_LT(worst, tiers::kernel * scale);
             }
         }
     }
@@ -97,8 +118,8 @@ TEST(MpsVariants, ForcesSumToZero) {
         double s1 = 0, s3 = 0, sa = 0;
         for (std::size_t p = 0; p < n; ++p) s1 += a1[p], s3 += a3[p], sa += std::abs(a1[p]) + std::abs(a3[p]);
         std::printf("[ info ] %s: |sum a| / sum |a| = %.2e, %.2e\n", to_string(v), std::abs(s1) / sa, std::abs(s3) / sa);
-        EXPECT_LT(std::abs(s1), 1e-13 * sa);
-        EXPECT_LT(std::abs(s3), 1e-13 * sa);
+        EXPECT_LT(std::abs(s1), pair_terms_cancel * sa);
+        EXPECT_LT(std::abs(s3), pair_terms_cancel * sa);
     }
 }
 
@@ -123,15 +144,15 @@ TEST(MpsVariants, GradientExactForLinearFieldsEverywhere) {
                               std::abs(y33[p] - g33)});
         std::printf("[ info ] %s: max gradient error of a linear field over all %zu particles %.2e\n", to_string(v), n,
                     worst);
-        EXPECT_LT(worst, 1e-12 * 5e-4);
+        EXPECT_LT(worst, tiers::kernel * 5e-4);  // relative to the largest gradient
     }
 }
 
 // Interior exactness of the linearised force: for a quadratic field (corrected, drp) and a cubic
 // one (drp: its axis stencil's gradient is the fourth-order central difference) rho a equals the
 // exact divergence of C : grad u at every particle with full support through both passes.
-// The symmetric difference removes the Green-Lagrange term; tier 1e-9 relative (round-off of the
-// difference quotients).
+// The symmetric difference removes the Green-Lagrange term; d2_quotient_round_off relative
+// (round-off of the difference quotients).
 TEST(MpsVariants, InteriorForceExactForPolynomials) {
     for (Variant v : kVariants) {
         for (int degree : {2, 3}) {
@@ -183,14 +204,14 @@ TEST(MpsVariants, InteriorForceExactForPolynomials) {
             std::printf("[ info ] %s, degree %d: max |rho a - div(C:grad u)| / max = %.2e over %d interior particles\n",
                         to_string(v), degree, worst / scale, checked);
             EXPECT_GT(checked, 50);
-            EXPECT_LT(worst, 1e-6 * scale);  // the d2 quotients' own round-off ~1e-7 relative at h = 1e-5 m
+            EXPECT_LT(worst, d2_quotient_round_off * scale);
         }
     }
 }
 
 // Fourier table of the interior operator (isotropic lambda = mu, the spec's case) read off the
 // kernels, against the closed-form symbol (mps/tools/drp_design.py; numbers in %, along x1 and
-// at 45 degrees, S then P). Tier ~1e-3 of the value (the probe's geometric non-linearity 1e-5).
+// at 45 degrees, S then P). closed_form_table_rel of the value.
 TEST(MpsVariants, FourierTableMatchesClosedForm) {
     struct Row {
         Variant v;
@@ -214,11 +235,11 @@ TEST(MpsVariants, FourierTableMatchesClosedForm) {
         const auto a = sym.phase_error(r.ppw, 0.0), d = sym.phase_error(r.ppw, std::numbers::pi / 4);
         std::printf("[ info ] %-9s %2.0f ppw: S %+.4f %% / %+.4f %% (x1 / 45 deg), P %+.4f %% / %+.4f %%\n",
                     to_string(r.v), r.ppw, 100 * a[0], 100 * d[0], 100 * a[1], 100 * d[1]);
-        const double tol = 2e-3;  // relative, plus 1e-4 % absolute for values near zero
-        EXPECT_NEAR(100 * a[0], r.s0, tol * std::abs(r.s0) + 1e-4);
-        EXPECT_NEAR(100 * a[1], r.p0, tol * std::abs(r.p0) + 1e-4);
-        EXPECT_NEAR(100 * d[0], r.s45, tol * std::abs(r.s45) + 1e-4);
-        EXPECT_NEAR(100 * d[1], r.p45, tol * std::abs(r.p45) + 1e-4);
+        const double tol = closed_form_table_rel, floor = closed_form_table_abs_percent;
+        EXPECT_NEAR(100 * a[0], r.s0, tol * std::abs(r.s0) + floor);
+        EXPECT_NEAR(100 * a[1], r.p0, tol * std::abs(r.p0) + floor);
+        EXPECT_NEAR(100 * d[0], r.s45, tol * std::abs(r.s45) + floor);
+        EXPECT_NEAR(100 * d[1], r.p45, tol * std::abs(r.p45) + floor);
     }
 }
 
@@ -229,7 +250,7 @@ TEST(MpsVariants, InteriorStabilityLimit) {
         PlaneWaveSymbol sym(variant_lattice(v, 17, 17, lambda_equals_mu()));
         const double lim = sym.interior_limit(24);
         std::printf("[ info ] %s: interior dt_max = %.4f l0 / c_P (lambda = mu)\n", to_string(v), lim);
-        EXPECT_NEAR(lim, expect, 2e-3 * expect);
+        EXPECT_NEAR(lim, expect, interior_limit_closed_form * expect);
     }
 }
 
@@ -248,7 +269,7 @@ TEST(MpsVariants, LinearisedOperatorSymmetricPositive) {
             const Eigen::VectorXd ev = es.eigenvalues();
             const double wmax = std::sqrt(ev(ev.size() - 1));
             int zero = 0;
-            for (int i = 0; i < ev.size(); ++i) zero += std::abs(ev(i)) < 1e-9 * ev(ev.size() - 1);
+            for (int i = 0; i < ev.size(); ++i) zero += std::abs(ev(i)) < zero_eigenvalue * ev(ev.size() - 1);
             const double cP = std::sqrt(m.C11 / m.rho);
             // Where the top mode lives: its largest component's particle.
             Eigen::Index arg = 0;
@@ -258,8 +279,8 @@ TEST(MpsVariants, LinearisedOperatorSymmetricPositive) {
                         "modes, dt_limit = %.4f l0/c_P, top mode at particle (%lld, %lld)\n",
                         to_string(v), m.C11 / m.C55, asym, ev(0) / ev(ev.size() - 1), zero, 2.0 / wmax * cP / op.settings().l0,
                         static_cast<long long>(pidx % 20), static_cast<long long>(pidx / 20));
-            EXPECT_LT(asym, 1e-9);
-            EXPECT_GT(ev(0), -1e-9 * ev(ev.size() - 1));
+            EXPECT_LT(asym, tiers::kernel);
+            EXPECT_GT(ev(0), -zero_eigenvalue * ev(ev.size() - 1));
             EXPECT_EQ(zero, 3);
         }
     }
@@ -315,5 +336,5 @@ TEST(MpsVariants, LsmpsFitExactForQuadraticsEverywhere) {
     }
     std::printf("[ info ] lsmps: max error of the second-order fit of a quadratic field over all %zu particles %.2e "
                 "(field gradients ~%.0e)\n", n, worst, e);
-    EXPECT_LT(worst, 1e-12 * e);
+    EXPECT_LT(worst, tiers::kernel * e);
 }
