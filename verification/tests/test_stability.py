@@ -1,13 +1,14 @@
-"""Stability on the hard cases of scenes/hard/ (issue 7), driving the three real solvers.
+"""Stability on the hard cases of scenes/hard/ (strong anisotropy, a near-fluid material, jittered
+particle sets, wider MPS support, corners, a 100 000-step run), driving the three real solvers.
 
 CI (not slow): the quick mode of `./suite stability --quick`, one evaluation shared by the tests.
-  * dt limit: |observed/predicted - 1| <= 2e-2 and courant 1 finite -- cross-method/analytic
-    tier (~1e-2): the observed limit is a bisection of the real executable, the prediction the
+  * dt limit: |observed/predicted - 1| <= stability.AGREEMENT_TOL (2e-2) and courant 1 finite --
+    cross-method/analytic tier (tiers.CROSS_METHOD): the observed limit is a bisection of the real executable, the prediction the
     solver's own power iteration / Lanczos estimate. Unsafe predictions fail, never loosened.
   * at courant 0.5: finite traces and energy (exact), energy growth over the last half of the
-    run <= 1e-2 (same tier).
+    run <= stability.DRIFT_TOL (tiers.CROSS_METHOD).
 Slow: the same assertions on every other case (jitter 5 %, re 3.1 / 4.0, corners, the 100 000-step
-long run). Helper identities (growth factor, FFT share) are kernel-identity tier (~1e-12).
+long run). Helper identities (growth factor, FFT share) are kernel-identity tier (tiers.KERNEL).
 """
 import math
 from pathlib import Path
@@ -15,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from verification import stability
+from verification import stability, tiers
 from verification.results import RunResults
 
 CASE = {c.name: c for c in stability.CASES}
@@ -116,7 +117,7 @@ def test_grid_scale_share_of_smooth_and_checkerboard_fields():
     # the Gaussian's own spectrum above pi/(2h) is ~1e-27; what remains is the window's leakage
     # of its 1e-7 edge values (~2e-10)
     assert stability.grid_scale_share(smooth, smooth, h) < 1e-8
-    assert stability.grid_scale_share(board, 0 * board, h) > 1 - 1e-12
+    assert stability.grid_scale_share(board, 0 * board, h) > 1 - tiers.KERNEL
 
 
 def test_energy_drift_sees_growth_and_not_a_bounded_oscillation():
@@ -153,11 +154,24 @@ def test_quick_each_method_agrees_on_two_hard_cases(quick_rows):
         assert len(good) >= 2, f"{method}: the dt limit agrees within 2 % only on {good}"
 
 
+GRID_SHARE_CASES = ("cfrp", "near_fluid")
+
+
 def test_quick_mps_grid_scale_share_is_measured(quick_rows):
-    for case in ("cfrp", "near_fluid"):
-        if CASE[case].quick:
-            share = quick_rows[(case, "mps")].get("grid_share")
-            assert share and all(0 <= v <= 1 for v in share.values()), f"{case}: {share}"
+    """The MPS grid-scale share is measured on cfrp and near_fluid in quick mode: each case must be
+    a quick case that asks for it and must have a row with a share in [0, 1] for every snapshot, so
+    the test fails (rather than passing vacuously) when a case drops out of the quick set, stops
+    measuring or writes no snapshots."""
+    checked = []
+    for case in GRID_SHARE_CASES:
+        assert case in CASE, f"{case}: not a stability case"
+        assert CASE[case].quick and CASE[case].grid_share, f"{case}: not measured in quick mode"
+        assert (case, "mps") in quick_rows, f"{case}/mps: no row in the quick evaluation"
+        share = quick_rows[(case, "mps")].get("grid_share")
+        assert share, f"{case}: no grid-scale share measured ({share!r})"
+        assert all(0 <= v <= 1 for v in share.values()), f"{case}: {share}"
+        checked.append(case)
+    assert checked == list(GRID_SHARE_CASES)
 
 
 # ---------------------------------------------------------------- the other cases (slow)
