@@ -1,4 +1,5 @@
-"""Bad input through all three real executables (issue 7): every file in scenes/bad/, bad and
+"""Bad input through all three real executables (no bad input may crash a solver or leave a
+partial results file): every file in scenes/bad/, bad and
 conflicting arguments, an unwritable output path, a missing scene, an absurd spacing, a forced
 blow-up and SIGINT. Each: the right exit code, one line naming the key or argument, and no results
 file (nor a temporary) left behind."""

@@ -1,4 +1,5 @@
-"""The convergence study's output naming (issue 9): a --variant study writes its own files."""
+"""The convergence study's output naming: a --variant study (MPS operator variants) writes its own
+files, so that it never overwrites the default study's."""
 from verification.convergence import output_stem, parse_variants
 
 

@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from verification import tiers
 from verification.christoffel import Material, phase_velocity
 from verification.dispersion import discrete_wavenumber, efit_phase_errors, phase_error
 
@@ -19,7 +20,7 @@ def test_magic_step_is_exact_along_x3(mode, c):
     v = math.sqrt(c / CFRP.rho)
     for f in (1e6, 5e6, 20e6):
         kh = discrete_wavenumber(CFRP, f, math.pi / 2, h, h / v, mode)
-        assert kh == pytest.approx(2 * math.pi * f / v, rel=1e-12)
+        assert kh == pytest.approx(2 * math.pi * f / v, rel=tiers.KERNEL)
 
 
 @pytest.mark.parametrize("phi_deg", [90.0, 0.0, 30.0])

@@ -1,7 +1,8 @@
-"""The comparison function on analytic signals (analytic tier, ~1e-2, unless named)."""
+"""The comparison function on analytic signals (cross-method tier, tiers.CROSS_METHOD, unless named)."""
 import numpy as np
 import pytest
 
+from verification import tiers
 from verification.metrics import (ComparisonError, Errors, compare, first_arrival,
                                   observed_order)
 from verification.results import Trace
@@ -23,8 +24,8 @@ def test_identical_traces_have_zero_error():  # kernel tier
     b = trace(0.3 * pulse(T, 4e-6), pulse(T, 4e-6))
     e = compare(b, b, 10e-6)
     assert e.rel_l2 == 0 and e.rel_l2_abs == 0 and e.peak_rel == 0
-    assert abs(e.shift_s) < 1e-15 and e.envelope_misfit == 0 and e.phase_misfit < 1e-12
-    assert e.correlation == pytest.approx(1.0, abs=1e-12)
+    assert abs(e.shift_s) < 1e-15 and e.envelope_misfit == 0 and e.phase_misfit < tiers.KERNEL
+    assert e.correlation == pytest.approx(1.0, abs=tiers.KERNEL)
 
 
 def test_shifted_pulse_gives_the_known_shift():
@@ -46,7 +47,7 @@ def test_scaled_pulse_has_the_known_envelope_misfit_and_no_phase_misfit():
     a = trace(1.1 * b.u1, 1.1 * b.u3)
     e = compare(a, b, 10e-6)
     assert e.envelope_misfit == pytest.approx(0.1, rel=1e-9)  # exact: |W(1.1 b)| = 1.1 |W(b)|
-    assert e.phase_misfit == pytest.approx(0.0, abs=1e-12)
+    assert e.phase_misfit == pytest.approx(0.0, abs=tiers.KERNEL)
     assert e.rel_l2 == pytest.approx(0.1, rel=1e-9)
     assert e.peak_rel == pytest.approx(0.1, rel=1e-9)
     assert abs(e.shift_s) < 1e-12
@@ -61,7 +62,7 @@ def test_window_not_covered_is_an_error():
 
 def test_observed_order_of_an_exact_power_law():  # kernel tier
     h = np.array([0.4, 0.2, 0.1, 0.05])
-    assert observed_order(h, 3.0 * h ** 2) == pytest.approx(2.0, abs=1e-12)
+    assert observed_order(h, 3.0 * h ** 2) == pytest.approx(2.0, abs=tiers.KERNEL)
 
 
 def test_first_arrival_interpolates():

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from verification import tiers
 from verification.reference import richardson, solve_order
 from verification.results import RunResults, Trace
 
@@ -76,7 +77,7 @@ def _trace(t, u1, u3):
 
 
 def test_band_split_is_parseval_of_rel_l2_and_puts_a_tone_in_its_band():
-    """Kernel tier: the band shares' squares add up to compare's rel_l2² (1e-12), and a difference
+    """Kernel tier: the band shares' squares add up to compare's rel_l2² (tiers.KERNEL), and a difference
     that is a 5 MHz tone lies in the 4-6 MHz band only."""
     t = np.arange(0.0, 10e-6 + 0.5e-9, 1e-9)
     pulse = np.exp(-((t - 4e-6) / 0.4e-6) ** 2)
@@ -84,8 +85,8 @@ def test_band_split_is_parseval_of_rel_l2_and_puts_a_tone_in_its_band():
     a, b = _trace(t, pulse + tone, -pulse), _trace(t, pulse, -pulse)
     bands = band_split(a, b, 10e-6)
     total = np.sqrt(sum(x["difference"] ** 2 for x in bands))
-    assert total == pytest.approx(compare(a, b, 10e-6).rel_l2, rel=1e-12)
-    assert np.sqrt(sum(x["signal"] ** 2 for x in bands)) == pytest.approx(1.0, rel=1e-12)
+    assert total == pytest.approx(compare(a, b, 10e-6).rel_l2, rel=tiers.KERNEL)
+    assert np.sqrt(sum(x["signal"] ** 2 for x in bands)) == pytest.approx(1.0, rel=tiers.KERNEL)
     inside = [x for x in bands if x["f_lo_hz"] == 4e6][0]["difference"]
     assert inside / total > 0.999
     wobbly = _trace(t, pulse * (1 + 1e-3 * np.cos(2 * np.pi * 30e6 * t)), -pulse)
@@ -98,7 +99,7 @@ def test_scalar_limit_recovers_order_and_limit_and_refuses_a_sign_change():
     for p, c in ((1.0, 3.0), (2.0, -5e3)):
         q = tuple(7.0 + c * x ** p for x in h)
         r = scalar_limit(h, q)
-        assert r["order"] == pytest.approx(p, rel=1e-9) and r["limit"] == pytest.approx(7.0, rel=1e-12)
+        assert r["order"] == pytest.approx(p, rel=1e-9) and r["limit"] == pytest.approx(7.0, rel=tiers.KERNEL)
     r = scalar_limit(h, (7.1, 6.9, 7.05))
     assert r["order"] is None and r["limit"] is None
 
@@ -142,7 +143,7 @@ def test_reference_diagnostics_finds_common_limits_of_opposite_first_order_ampli
             t = common_axis(c.receivers["A"], f.receivers["A"], 10e-6)
             vec = lambda r: np.concatenate(resample(r.receivers["A"], t))  # noqa: E731
             expect = np.linalg.norm(vec(c) - vec(f)) / np.linalg.norm(vec(fem[-1]))
-            assert total == pytest.approx(expect, rel=1e-12), method
+            assert total == pytest.approx(expect, rel=tiers.KERNEL), method
     assert abs(gap["centroid_direct_s"]["limits_s"]) < 1e-13 < abs(gap["centroid_direct_s"]["finest_s"])
 
 

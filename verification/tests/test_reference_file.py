@@ -147,7 +147,7 @@ def test_uncertainty_is_the_larger_of_the_two_figures(scene):
         assert u["rel_l2"] == max(u["rel_l2_crosscheck_band"], u["rel_l2_self"])
         assert u["rel_l2_self"] == max(u["rel_l2_self_last_difference"], u["rel_l2_self_finest"] or 0.0)
         # the band's part of the gap is a part of the full-band gap (Parseval)
-        assert u["rel_l2_crosscheck_band"] <= u["rel_l2_full_band_gap"] * (1 + 1e-12)
+        assert u["rel_l2_crosscheck_band"] <= u["rel_l2_full_band_gap"] * (1 + tiers.KERNEL)
         assert 0 < u["crosscheck_band_hz"] < 100e6
 
 

@@ -6,6 +6,7 @@ import h5py
 import numpy as np
 import pytest
 
+from verification import tiers
 from verification.results import REQUIRED_ATTRIBUTES, read_results
 from verification.tests.conftest import ROOT, executable
 
@@ -33,11 +34,11 @@ def test_layout_read_back_by_h5py(tmp_path):
     a = r.receivers["A"]
     # The probe records s(t - d/c_max) at A (d = 25 mm straight below the patch centre, c_max =
     # sqrt(C11/rho)): the reader must return exactly those samples.
-    assert a.t[0] == 0.0 and a.t[-1] == pytest.approx(10e-6, rel=1e-12)
+    assert a.t[0] == 0.0 and a.t[-1] == pytest.approx(10e-6, rel=tiers.KERNEL)
     c = np.sqrt(282.7e9 / 7850.0)
     tau = a.t - 0.025 / c
     s = np.where((tau >= 0) & (tau <= 0.5e-6), 0.5e-6 * (1 - np.cos(2 * np.pi * tau / 0.5e-6)), 0)
-    assert np.max(np.abs(a.u3 - s)) < 1e-12 * 1e-6
+    assert np.max(np.abs(a.u3 - s)) < tiers.KERNEL * 1e-6
     assert np.all(a.u1 == 0) and a.u3.max() > 0.5e-6
 
 
@@ -45,7 +46,7 @@ def test_snapshots_and_xdmf(tmp_path):
     proc, out = run_probe(tmp_path, scene="cfrp_plate.toml")
     assert proc.returncode == 0, proc.stderr
     r = read_results(out)
-    assert [s.t for s in r.snapshots] == pytest.approx([2e-6, 4e-6, 6e-6, 8e-6], rel=1e-12)
+    assert [s.t for s in r.snapshots] == pytest.approx([2e-6, 4e-6, 6e-6, 8e-6], rel=tiers.KERNEL)
     assert r.snapshots[0].u1.shape == (len(r.snapshot_x3), len(r.snapshot_x1))
     assert r.snapshot_x1[-1] == pytest.approx(0.1) and r.snapshot_x3[-1] == pytest.approx(0.05)
     xdmf = out.with_suffix(".xdmf").read_text()
