@@ -8,6 +8,7 @@
 #include <variant>
 
 #include "test_support.hpp"
+#include "tiers.hpp"
 #include "wave/monitor.hpp"
 #include "wave/scene.hpp"
 #include "wave/standard_attributes.hpp"
@@ -15,7 +16,7 @@
 
 namespace {
 
-constexpr double kernel_tier = 1e-12;
+constexpr double kernel_tier = wave::tiers::kernel;
 
 class CountingSolver final : public wave::SteppedSolver {
 public:
