@@ -1,6 +1,7 @@
 # The MPS solver (formulation.md §2): a library with the kernels, model and solver class, the
 # mps_solver executable, and the bench_mps benchmark.
-add_library(mps_core STATIC src/kernels.cpp src/model.cpp src/solver.cpp src/fourier.cpp)
+add_library(mps_core STATIC src/kernels.cpp src/seed_kernels.cpp src/variational_kernels.cpp
+            src/lsmps_kernels.cpp src/model.cpp src/solver.cpp src/fourier.cpp)
 target_include_directories(mps_core PUBLIC include)
 target_link_libraries(mps_core PUBLIC wave::common OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen wave::warnings
                       wave::native)
@@ -20,4 +21,5 @@ if(WAVE_WITH_BENCHMARKS)
 endif()
 
 # sqrt without errno (nothing here reads errno) lets the rotation pass's row loop vectorise.
-set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+set_source_files_properties(src/kernels.cpp src/seed_kernels.cpp src/variational_kernels.cpp src/lsmps_kernels.cpp
+                            PROPERTIES COMPILE_OPTIONS -fno-math-errno)

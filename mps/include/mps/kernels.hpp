@@ -30,7 +30,7 @@ struct Offset {
     double dz = 0.0;
     double w = 0.0;
     double wl = 0.0;
-    // Variational variants only (issue 9): the pair carries weight only for particles of the
+    // Variational variants only (drp's long offsets): the pair carries weight only for particles of the
     // interior class (Geometry::cls = 1); see VariationalParams.
     bool banded = false;
 };
@@ -76,21 +76,12 @@ struct RotationView {
     std::span<double> sn;
 };
 
-// Rotation-removed relative displacement u_ij = r_ij - 1/2 (R_i + R_j) r0_ij (S6 with the sign
-// misprint corrected), written with du = u_j - u_i, cs = (cos_i - 1) + (cos_j - 1),
-// ss = sin_i + sin_j, so that no large position enters the difference.
-inline void relative_displacement(double du1, double du3, double dx, double dz, double cs, double ss,
-                                  double& q1, double& q3) {
-    q1 = du1 - 0.5 * (cs * dx - ss * dz);
-    q3 = du3 - 0.5 * (cs * dz + ss * dx);
-}
-
 // Pass 1, (S6-S7) with formulation.md's three options: theta_i from the current displacements.
 // polar: F_i = I + [sum_j w du (x) r0] A_i^-1, theta = atan2(F31 - F13, F11 + F33);
 // bond:  theta = atan2(sum_j wl r0 x r, sum_j wl r0 . r); none: theta = 0.
 // cos and sin are the normalised atan2 arguments (no trigonometry).
 // The stencil passes sum each particle's pairs in registers, one vectorised loop per row over the
-// particles whose whole stencil exists (mps/src/kernels.cpp).
+// particles whose whole stencil exists (mps/src/seed_kernels.cpp, pair terms in pair_terms.hpp).
 void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
                       std::span<const double> u3, RotationView out);
 void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std::span<const double> u1,
@@ -117,7 +108,9 @@ void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span
                        std::span<const double> p3, std::span<double> a1, std::span<double> a3);
 
 // ---------------------------------------------------------------------------------------------
-// Variational variants (issue 9: corrected, drp). One energy, its exact gradient as the force:
+// Variational variants (corrected, drp: an operator whose force is the gradient of one energy, so
+// that the linearised operator is symmetric and rigid motions give no force, which the seed's
+// rotation removal does not guarantee). One energy, its exact gradient as the force:
 //   G_i   = [sum_j W_ij (u_j - u_i) (x) r0_ij] B_i,  B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1   (V1)
 //           the weighted least-squares gradient, exact for every linear field at every particle;
 //   F_i = I + G_i, E_i = 1/2 (F_i^T F_i - I) (Green-Lagrange), S_i = C : E_i, P_i = F_i S_i   (V2)
@@ -141,7 +134,7 @@ struct VariationalParams {
 };
 
 // Pass 1 of a variational variant: G_i (V1), then Y_i / rho (V2, V5) into y11, y13, y31, y33.
-// Both passes sum each particle's pairs in registers, like the seed's (mps/src/kernels.cpp).
+// Both passes sum each particle's pairs in registers, like the seed's (mps/src/variational_kernels.cpp).
 void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
                                   std::span<const double> u1, std::span<const double> u3,
                                   std::span<double> y11, std::span<double> y13, std::span<double> y31,
@@ -153,7 +146,7 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
                                std::span<const double> y31, std::span<const double> y33,
                                std::span<double> a1, std::span<double> a3);
 
-// lsmps (issue 9; least-squares MPS in the manner of Tamai & Koshizuka 2014): the same energy
+// lsmps (least-squares MPS in the manner of Tamai & Koshizuka 2014; mps/src/lsmps_kernels.cpp): the same energy
 // (V2, V4) with the fit of order 2. Per particle the weighted least-squares Taylor fit
 //   u_j - u_i ~ C_i phi(r0_ij),  phi(r) = (x, z, x^2/2, x z, z^2/2) / (1, 1, l0, l0, l0),
 //   C_i = [sum_j W_ij (u_j - u_i) (x) phi_ij] M_i^-1,  M_i = sum_j W_ij phi_ij (x) phi_ij      (L1)

@@ -16,7 +16,7 @@ namespace wave::mps {
 
 enum class NeighbourPath { stencil, list };
 
-// The operator (issue 9): seed = formulation.md §2; corrected and drp are the variational
+// The operator: seed = formulation.md §2; corrected and drp are the variational
 // operator (V1-V5, kernels.hpp) with the seed's stencil and weights (corrected) or a dispersion-
 // optimised axis stencil (drp); lsmps the same with a second-order least-squares fit.
 enum class Variant { seed, corrected, lsmps, drp };

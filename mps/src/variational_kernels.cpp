@@ -1,0 +1,190 @@
+// The variational variants' two passes, corrected and drp (V1-V5, kernels.hpp): the least-squares
+// gradient and Y (pass 1), the force (pass 2), in the manner of the seed's: each particle's pairs
+// summed in registers, one vectorised loop per row over the full-stencil columns, the edges with
+// each offset checked for existence. A banded offset carries W_o cls_i: its terms are multiplied by
+// the class of the particle (and, in the force, of its neighbour) exactly as (V1, V5) are written.
+#include "mps/kernels.hpp"
+#include "pair_terms.hpp"
+#include "stencil_plan.hpp"
+
+namespace wave::mps {
+
+namespace {
+
+using namespace detail;
+
+// A pair's class factor: cls of the particle for a banded pair, One for an ordinary one.
+template <class C>
+[[gnu::always_inline]] inline auto class_factor(C, double cls) {
+    if constexpr (C::banded) return cls;
+    else return One{};
+}
+
+// The full-stencil rows [pb, pe) for a stencil of shape S (kVariationalShapes; Shape{}: the counts
+// from the plan).
+template <Shape S>
+[[gnu::always_inline]] inline void vgrad_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe,
+                                               const double* __restrict U1, const double* __restrict U3,
+                                               const double* __restrict CL, const double* __restrict B11,
+                                               const double* __restrict B13, const double* __restrict B33,
+                                               double* __restrict Y11, double* __restrict Y13,
+                                               double* __restrict Y31, double* __restrict Y33, const double* wdx_,
+                                               const double* wdz_, VariationalParams vp) {
+    const int nall = S.fixed() ? S.nx + S.nz + S.nd : pl.size();
+    const bool banded = any_banded<S>(pl);
+    std::int64_t off[Plan::kMax];
+    double wdx[Plan::kMax], wdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o) off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o];
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p];
+        const double sc = banded ? CL[p] : 1.0;
+        double m11 = 0.0, m13 = 0.0, m31 = 0.0, m33 = 0.0;
+        for_each_offset<S>(pl, [&](int o, auto kind, auto cls) __attribute__((always_inline)) {
+            gradient_pair(class_factor(cls, sc), U1[p + off[o]] - u1c, U3[p + off[o]] - u3c, x_part(kind, wdx[o]),
+                          z_part(kind, wdz[o]), m11, m13, m31, m33);
+        });
+        variational_y(vp, m11, m13, m31, m33, B11[p], B13[p], B33[p], Y11[p], Y13[p], Y31[p], Y33[p]);
+    }
+}
+
+template <Shape S>
+[[gnu::always_inline]] inline void vforce_row_t(const Plan& pl, std::int64_t pb, std::int64_t pe,
+                                                const double* __restrict U1, const double* __restrict U3,
+                                                const double* __restrict CL, const double* __restrict Y11,
+                                                const double* __restrict Y13, const double* __restrict Y31,
+                                                const double* __restrict Y33, double* __restrict A1,
+                                                double* __restrict A3, const double* wdx_, const double* wdz_,
+                                                const double* wc_) {
+    const int nall = S.fixed() ? S.nx + S.nz + S.nd : pl.size();
+    const bool banded = any_banded<S>(pl);
+    std::int64_t off[Plan::kMax];
+    double wdx[Plan::kMax], wdz[Plan::kMax], wc[Plan::kMax];
+    for (int o = 0; o < nall; ++o) off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o], wc[o] = wc_[o];
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u1c = U1[p], u3c = U3[p];
+        const double a11 = Y11[p], a13 = Y13[p], a31 = Y31[p], a33 = Y33[p];
+        const double sk = banded ? CL[p] : 1.0;
+        double f1 = 0.0, f3 = 0.0;
+        for_each_offset<S>(pl, [&](int o, auto kind, auto cls) __attribute__((always_inline)) {
+            const std::int64_t j = p + off[o];
+            variational_force_pair(class_factor(cls, sk), class_factor(cls, CL[j]), U1[j] - u1c, U3[j] - u3c,
+                                   x_part(kind, wdx[o]), z_part(kind, wdz[o]), wc[o], a11, a13, a31, a33, Y11[j],
+                                   Y13[j], Y31[j], Y33[j], f1, f3);
+        });
+        A1[p] = f1;
+        A3[p] = f3;
+    }
+}
+
+WAVE_MPS_CLONES void vgrad_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1, const double* U3,
+                               const double* CL, const double* B11, const double* B13, const double* B33,
+                               double* Y11, double* Y13, double* Y31, double* Y33, const double* wdx,
+                               const double* wdz, VariationalParams vp) {
+    with_shape<kVariationalShapes>(pl, [&]<Shape S>() __attribute__((always_inline)) {
+        vgrad_row_t<S>(pl, pb, pe, U1, U3, CL, B11, B13, B33, Y11, Y13, Y31, Y33, wdx, wdz, vp);
+    });
+}
+WAVE_MPS_CLONES void vforce_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
+                                const double* U3, const double* CL, const double* Y11, const double* Y13,
+                                const double* Y31, const double* Y33, double* A1, double* A3, const double* wdx,
+                                const double* wdz, const double* wc) {
+    with_shape<kVariationalShapes>(pl, [&]<Shape S>() __attribute__((always_inline)) {
+        vforce_row_t<S>(pl, pb, pe, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc);
+    });
+}
+
+}  // namespace
+
+void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+                                  std::span<const double> u1, std::span<const double> u3,
+                                  std::span<double> y11, std::span<double> y13, std::span<double> y31,
+                                  std::span<double> y33) {
+    const std::int64_t n1 = st.n1;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    const double* __restrict CL = g.cls.data();
+    const double* __restrict B11 = g.binv11.data();
+    const double* __restrict B13 = g.binv13.data();
+    const double* __restrict B33 = g.binv33.data();
+    double* __restrict Y11 = y11.data();
+    double* __restrict Y13 = y13.data();
+    double* __restrict Y31 = y31.data();
+    double* __restrict Y33 = y33.data();
+    double wdx[Plan::kMax], wdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o) wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o];
+    const VariationalParams v = vp;
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+        const bool full = rp == &pl;  // the rows next to the top and bottom faces: per particle
+        const std::int64_t row = k * n1;
+        if (!full) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double m11 = 0.0, m13 = 0.0, m31 = 0.0, m33 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
+                    const double du1 = U1[j] - U1[p], du3 = U3[j] - U3[p];
+                    if (pl.banded[o]) gradient_pair(CL[p], du1, du3, wdx[o], wdz[o], m11, m13, m31, m33);
+                    else gradient_pair(One{}, du1, du3, wdx[o], wdz[o], m11, m13, m31, m33);
+                }
+                variational_y(v, m11, m13, m31, m33, B11[p], B13[p], B33[p], Y11[p], Y13[p], Y31[p], Y33[p]);
+            }
+            return;
+        }
+        vgrad_row(pl, row + ib, row + ie, U1, U3, CL, B11, B13, B33, Y11, Y13, Y31, Y33, wdx, wdz, v);
+    });
+}
+
+void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+                               std::span<const double> u1, std::span<const double> u3,
+                               std::span<const double> y11, std::span<const double> y13,
+                               std::span<const double> y31, std::span<const double> y33,
+                               std::span<double> a1, std::span<double> a3) {
+    const std::int64_t n1 = st.n1;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    const double* __restrict U1 = u1.data();
+    const double* __restrict U3 = u3.data();
+    const double* __restrict CL = g.cls.data();
+    const double* __restrict Y11 = y11.data();
+    const double* __restrict Y13 = y13.data();
+    const double* __restrict Y31 = y31.data();
+    const double* __restrict Y33 = y33.data();
+    double* __restrict A1 = a1.data();
+    double* __restrict A3 = a3.data();
+    const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho
+    double wdx[Plan::kMax], wdz[Plan::kMax], wc[Plan::kMax];
+    for (int o = 0; o < nall; ++o)
+        wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], wc[o] = pl.wl[o] * c2;
+    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+        const bool full = rp == &pl;  // the rows next to the top and bottom faces: per particle
+        const std::int64_t row = k * n1;
+        if (!full) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double f1 = 0.0, f3 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
+                    const double du1 = U1[j] - U1[p], du3 = U3[j] - U3[p];
+                    if (pl.banded[o])
+                        variational_force_pair(CL[p], CL[j], du1, du3, wdx[o], wdz[o], wc[o], Y11[p], Y13[p], Y31[p],
+                                               Y33[p], Y11[j], Y13[j], Y31[j], Y33[j], f1, f3);
+                    else
+                        variational_force_pair(One{}, One{}, du1, du3, wdx[o], wdz[o], wc[o], Y11[p], Y13[p], Y31[p],
+                                               Y33[p], Y11[j], Y13[j], Y31[j], Y33[j], f1, f3);
+                }
+                A1[p] = f1;
+                A3[p] = f3;
+            }
+            return;
+        }
+        vforce_row(pl, row + ib, row + ie, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc);
+    });
+}
+
+}  // namespace wave::mps
