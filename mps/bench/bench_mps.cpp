@@ -16,7 +16,7 @@
 //    finalisations (polar arguments, sqrt, 3 divisions, scaling, update + sums)     ~  47
 //    = 495 (the list path executes the general pair formula on all 12: ~647).
 //
-// The issue-9 variants (stencil path; kernels.hpp V1-V5, L1-L2), counted the same way:
+// The variational variants (stencil path; kernels.hpp V1-V5, L1-L2), counted the same way:
 //  corrected (12 offsets, two passes, each particle's pairs summed in registers like the seed's):
 //    bytes  pass 1 read u1 u3 B (3) write Y (4) 72 + pass 2 read u1 u3 Y (4) write a1 a3 64
 //           + update 80                                                               = 216 B
@@ -54,7 +54,7 @@ constexpr double bytes_stencil = 248.0;
 constexpr double flops_stencil = 495.0;
 constexpr double flops_list = 647.0;
 // Assumed peak per core at the 2.1 GHz nominal clock, by the instruction set the seed's stencil
-// kernels run on this CPU (they are compiled for three and picked at run time, mps/src/kernels.cpp):
+// kernels run on this CPU (they are compiled for three and picked at run time, mps/src/stencil_plan.hpp):
 // AVX-512 with two FMA units 32 double flop/cycle, AVX2 + FMA 16, the SSE2 baseline 8 (2 lanes x
 // (2 multiply + 2 add pipes)). The variants' stencil passes are compiled the same way; the list
 // path's kernels are baseline code; the harness (verification/bench.py) states both peaks.

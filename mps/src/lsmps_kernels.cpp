@@ -202,4 +202,55 @@ void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const L
     });
 }
 
+// phi(r0) = (dx, dz, dx^2 / 2 l0, dx dz / l0, dz^2 / 2 l0) of list entry e (L2).
+namespace {
+inline void basis(const NeighbourList& nl, std::int64_t e, double il, double (&phi)[5]) {
+    const double dx = nl.dx[e], dz = nl.dz[e];
+    phi[0] = dx, phi[1] = dz, phi[2] = 0.5 * dx * dx * il, phi[3] = dx * dz * il, phi[4] = 0.5 * dz * dz * il;
+}
+}  // namespace
+
+void lsmps_fit_list(const NeighbourList& nl, const VariationalParams& vp, const LsmpsGeometry& lg,
+                    std::span<const double> u1, std::span<const double> u3, std::span<double> y) {
+    const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
+    const double il = 1.0 / lg.l0;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        FitSums r;
+        for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
+            const std::int32_t j = nl.index[e];
+            const double wl = nl.wl[e], dx = nl.dx[e], dz = nl.dz[e];  // W phi(r0), as the stencil's
+            fit_pair(u1[j] - u1[p], u3[j] - u3[p], wl * dx, wl * dz, wl * 0.5 * dx * dx * il, wl * dx * dz * il,
+                     wl * 0.5 * dz * dz * il, r);
+        }
+        lsmps_y(vp, lg.minv.data() + 25 * static_cast<std::size_t>(lg.type[p]), r, y.data(), n, p);
+    }
+}
+
+void lsmps_force_list(const NeighbourList& nl, const VariationalParams& vp, const LsmpsGeometry& lg,
+                      std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
+                      std::span<double> a1, std::span<double> a3) {
+    const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
+    const double c4 = 2.0 * vp.two_c * vp.inv_rho, il = 1.0 / lg.l0;
+    auto ys = [&](std::int64_t q, double (&v)[10]) {
+        for (int b = 0; b < 10; ++b) v[b] = y[b * n + q];
+    };
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        double yk[10], yj[10];
+        ys(p, yk);
+        double f1 = 0.0, f3 = 0.0;
+        for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
+            const std::int32_t j = nl.index[e];
+            ys(j, yj);
+            double phi[5];
+            basis(nl, e, il, phi);
+            lsmps_force_pair(nl.wl[e], phi[0], phi[1], phi[2], phi[3], phi[4], c4, u1[j] - u1[p], u3[j] - u3[p], yk, yj,
+                             f1, f3);
+        }
+        a1[p] = f1;
+        a3[p] = f3;
+    }
+}
+
 }  // namespace wave::mps

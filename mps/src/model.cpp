@@ -4,9 +4,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 #include <numeric>
 #include <random>
 #include <stdexcept>
+#include <utility>
 
 #include "wave/cli.hpp"
 #include "wave/sampling.hpp"
@@ -150,6 +152,145 @@ NeighbourList build_neighbour_list(std::span<const double> x1, std::span<const d
     return nl;
 }
 
+NeighbourList stencil_neighbour_list(const Stencil& st) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, n = n1 * n3;
+    // The offsets by j = p + dk n1 + di, which for existing neighbours is the order of (dk, di).
+    std::vector<Offset> by_j = st.offsets;
+    std::sort(by_j.begin(), by_j.end(),
+              [](const Offset& a, const Offset& b) { return a.dk != b.dk ? a.dk < b.dk : a.di < b.di; });
+    bool any_banded = false;
+    for (const Offset& o : by_j) any_banded = any_banded || o.banded;
+    NeighbourList nl;
+    nl.start.assign(n + 1, 0);
+    for (std::int64_t p = 0; p < n; ++p) {
+        const std::int64_t i = p % n1, k = p / n1;
+        for (const Offset& o : by_j) {
+            const std::int64_t ii = i + o.di, kk = k + o.dk;
+            if (ii < 0 || ii >= n1 || kk < 0 || kk >= n3) continue;
+            nl.index.push_back(static_cast<std::int32_t>(kk * n1 + ii));
+            nl.dx.push_back(o.dx), nl.dz.push_back(o.dz), nl.w.push_back(o.w), nl.wl.push_back(o.wl);
+            if (any_banded) nl.banded.push_back(o.banded ? 1 : 0);
+        }
+        nl.start[p + 1] = static_cast<std::int64_t>(nl.index.size());
+    }
+    return nl;
+}
+
+SeedOperator::SeedOperator(NeighbourPath path, Rotation rotation, Stencil st, NeighbourList nl, Geometry g,
+                           Coefficients c)
+    : path_(path), rotation_(rotation), st_(std::move(st)), nl_(std::move(nl)), g_(std::move(g)), c_(c) {
+    const std::size_t n = g_.n.size();
+    cm1_.assign(n, 0.0), sn_.assign(n, 0.0), p1_.assign(n, 0.0), p3_.assign(n, 0.0);
+}
+
+void SeedOperator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                                std::span<double> a3) {
+    const RotationView rv{cm1_, sn_};
+    if (path_ == NeighbourPath::stencil) {
+        rotation_stencil(st_, rotation_, g_, u1, u3, rv);
+        stress_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_);
+        acceleration_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_, a1, a3);
+    } else {
+        rotation_list(nl_, rotation_, g_, u1, u3, rv);
+        stress_list(nl_, c_, u1, u3, cm1_, sn_, p1_, p3_);
+        acceleration_list(nl_, c_, u1, u3, cm1_, sn_, p1_, p3_, a1, a3);
+    }
+}
+
+VariationalOperator::VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp)
+    : st_(std::move(st)), g_(std::move(g)), vp_(vp) {
+    const std::size_t n = g_.cls.size();
+    y11_.assign(n, 0.0), y13_.assign(n, 0.0), y31_.assign(n, 0.0), y33_.assign(n, 0.0);
+}
+
+void VariationalOperator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                                       std::span<double> a3) {
+    variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_);
+    variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
+}
+
+LsmpsOperator::LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp)
+    : st_(std::move(st)), lg_(std::move(lg)), vp_(vp) {
+    y_.assign(10 * lg_.type.size(), 0.0);
+}
+
+void LsmpsOperator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                                 std::span<double> a3) {
+    lsmps_fit_stencil(st_, vp_, lg_, u1, u3, y_);
+    lsmps_force_stencil(st_, vp_, lg_, u1, u3, y_, a1, a3);
+}
+
+namespace {
+
+// (V1) B_i = (sum_j W_ij r0 (x) r0)^-1 with the particle's class, and the class itself:
+// interior = every offset of the stencil present (the drp's long offsets act there only).
+VariationalGeometry make_variational_geometry(const ModelSettings& s, const std::vector<Offset>& vo, int R) {
+    const std::int64_t n = s.n1 * s.n3;
+    VariationalGeometry g;
+    g.binv11.assign(n, 0.0), g.binv13.assign(n, 0.0), g.binv33.assign(n, 0.0), g.cls.assign(n, 0.0);
+    bool vsingular = false;
+#pragma omp parallel for schedule(static) reduction(|| : vsingular)
+    for (std::int64_t p = 0; p < n; ++p) {
+        const std::int64_t i = p % s.n1, k = p / s.n1;
+        const bool inner = i >= R && i < s.n1 - R && k >= R && k < s.n3 - R;
+        double a11 = 0.0, a13 = 0.0, a33 = 0.0;
+        for (const Offset& o : vo) {
+            const std::int64_t ii = i + o.di, kk = k + o.dk;
+            if (ii < 0 || ii >= s.n1 || kk < 0 || kk >= s.n3 || (o.banded && !inner)) continue;
+            a11 += o.wl * o.dx * o.dx, a13 += o.wl * o.dx * o.dz, a33 += o.wl * o.dz * o.dz;
+        }
+        const double det = a11 * a33 - a13 * a13;
+        if (!(det > 1e-12 * (a11 + a33) * (a11 + a33)) || !(a11 > 0.0)) vsingular = true;
+        g.binv11[p] = a33 / det, g.binv13[p] = -a13 / det, g.binv33[p] = a11 / det;
+        g.cls[p] = inner ? 1.0 : 0.0;
+    }
+    if (vsingular) throw BadInput("mps.variant: a particle's least-squares moment matrix is singular");
+    return g;
+}
+
+// (L1) M^-1 per neighbourhood type: the distances to the four faces clamped at R.
+LsmpsGeometry make_lsmps_geometry(const ModelSettings& s, const std::vector<Offset>& vo, int R) {
+    const std::int64_t n = s.n1 * s.n3;
+    const double l0 = s.l0;
+    const std::int64_t T = R + 1;
+    LsmpsGeometry lg;
+    lg.l0 = l0;
+    lg.type.assign(n, 0);
+    lg.minv.assign(static_cast<std::size_t>(25 * T * T * T * T), 0.0);
+    bool lsingular = false;
+    for (std::int64_t t = 0; t < T * T * T * T; ++t) {
+        const std::int64_t cl = t / (T * T * T), cr = (t / (T * T)) % T, ct = (t / T) % T, cb = t % T;
+        Eigen::Matrix<double, 5, 5> M = Eigen::Matrix<double, 5, 5>::Zero();
+        for (const Offset& o : vo) {
+            if (o.di < -cl || o.di > cr || o.dk < -ct || o.dk > cb) continue;
+            Eigen::Matrix<double, 5, 1> phi;
+            phi << o.dx, o.dz, 0.5 * o.dx * o.dx / l0, o.dx * o.dz / l0, 0.5 * o.dz * o.dz / l0;
+            M += o.wl * phi * phi.transpose();
+        }
+        Eigen::JacobiSVD<Eigen::Matrix<double, 5, 5>> svd(M);
+        const auto sv = svd.singularValues();
+        if (!(sv(4) > 1e-10 * sv(0))) continue;  // left zero: refused below if a particle has it
+        const Eigen::Matrix<double, 5, 5> Mi = M.inverse();
+        for (int a = 0; a < 5; ++a)
+            for (int b = 0; b < 5; ++b) lg.minv[static_cast<std::size_t>(25 * t + 5 * a + b)] = Mi(a, b);
+    }
+    for (std::int64_t p = 0; p < n; ++p) {
+        const std::int64_t i = p % s.n1, k = p / s.n1;
+        const std::int64_t cl = std::min<std::int64_t>(i, R), cr = std::min<std::int64_t>(s.n1 - 1 - i, R);
+        const std::int64_t ct = std::min<std::int64_t>(k, R), cb = std::min<std::int64_t>(s.n3 - 1 - k, R);
+        const std::int64_t t = ((cl * T + cr) * T + ct) * T + cb;
+        lg.type[p] = static_cast<std::int32_t>(t);
+        const double* mt = lg.minv.data() + 25 * t;
+        if (mt[0] == 0.0 && mt[6] == 0.0) lsingular = true;
+    }
+    if (lsingular)
+        throw BadInput("mps.re_over_l0: a particle's second-order least-squares matrix is singular (lsmps "
+                       "needs re >= 2 l0 with faces at least 3 particles apart)");
+    return lg;
+}
+
+}  // namespace
+
 Operator::Operator(const ModelSettings& s) : s_(s) {
     if (s.n1 < 2 || s.n3 < 2) throw BadInput("mps.spacing: fewer than 2 particles along a side");
     const std::int64_t n = size();
@@ -176,11 +317,14 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     const std::vector<Offset> offsets = lattice_offsets(l0, s.re_over_l0);
     n0_interior_ = 0.0;
     for (const Offset& o : offsets) n0_interior_ += o.w;
-    st_ = Stencil{s.n1, s.n3, offsets};
-    if (s.path == NeighbourPath::list) nl_ = build_neighbour_list(x1_, x3_, re);
+    Stencil st{s.n1, s.n3, offsets};
+    NeighbourList nl;
+    if (s.path == NeighbourPath::list) nl = build_neighbour_list(x1_, x3_, re);
 
-    // (S2) n_i and A_i on the initial configuration, from whichever structure the step uses.
-    g_.n.assign(n, 0.0), g_.ainv11.assign(n, 0.0), g_.ainv13.assign(n, 0.0), g_.ainv33.assign(n, 0.0);
+    // (S2) n_i and A_i on the initial configuration, from whichever structure the step uses (every
+    // variant: n0 is reported for all).
+    Geometry g;
+    g.n.assign(n, 0.0), g.ainv11.assign(n, 0.0), g.ainv13.assign(n, 0.0), g.ainv33.assign(n, 0.0);
     bool singular = false;
 #pragma omp parallel for schedule(static) reduction(|| : singular)
     for (std::int64_t p = 0; p < n; ++p) {
@@ -189,7 +333,7 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
             sw += w, a11 += w * dx * dx, a13 += w * dx * dz, a33 += w * dz * dz;
         };
         if (s.path == NeighbourPath::list) {
-            for (std::int64_t e = nl_.start[p]; e < nl_.start[p + 1]; ++e) add(nl_.dx[e], nl_.dz[e], nl_.w[e]);
+            for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) add(nl.dx[e], nl.dz[e], nl.w[e]);
         } else {
             const std::int64_t i = p % s.n1, k = p / s.n1;
             for (const Offset& o : offsets) {
@@ -199,125 +343,72 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
         }
         const double det = a11 * a33 - a13 * a13;
         if (!(det > 1e-12 * (a11 + a33) * (a11 + a33))) singular = true;
-        g_.n[p] = sw;
-        g_.ainv11[p] = a33 / det, g_.ainv13[p] = -a13 / det, g_.ainv33[p] = a11 / det;
+        g.n[p] = sw;
+        g.ainv11[p] = a33 / det, g.ainv13[p] = -a13 / det, g.ainv33[p] = a11 / det;
     }
     if (singular && s.rotation == Rotation::polar)
         throw BadInput("mps.re_over_l0: a particle's neighbourhood does not span the plane (A_i singular)");
-    if (s.variant != Variant::seed) {
-        // (V1) B_i = (sum_j W_ij r0 (x) r0)^-1 with the particle's class, and the class itself:
-        // interior = every offset of the stencil present (the drp's long offsets act there only).
-        const std::vector<Offset> vo = variant_offsets(s);
-        int R = 0;
-        for (const Offset& o : vo) R = std::max({R, std::abs(o.di), std::abs(o.dk)});
-        g_.binv11.assign(n, 0.0), g_.binv13.assign(n, 0.0), g_.binv33.assign(n, 0.0), g_.cls.assign(n, 0.0);
-        bool vsingular = false;
-#pragma omp parallel for schedule(static) reduction(|| : vsingular)
-        for (std::int64_t p = 0; p < n; ++p) {
-            const std::int64_t i = p % s.n1, k = p / s.n1;
-            const bool inner = i >= R && i < s.n1 - R && k >= R && k < s.n3 - R;
-            double a11 = 0.0, a13 = 0.0, a33 = 0.0;
-            for (const Offset& o : vo) {
-                const std::int64_t ii = i + o.di, kk = k + o.dk;
-                if (ii < 0 || ii >= s.n1 || kk < 0 || kk >= s.n3 || (o.banded && !inner)) continue;
-                a11 += o.wl * o.dx * o.dx, a13 += o.wl * o.dx * o.dz, a33 += o.wl * o.dz * o.dz;
-            }
-            const double det = a11 * a33 - a13 * a13;
-            if (!(det > 1e-12 * (a11 + a33) * (a11 + a33)) || !(a11 > 0.0)) vsingular = true;
-            g_.binv11[p] = a33 / det, g_.binv13[p] = -a13 / det, g_.binv33[p] = a11 / det;
-            g_.cls[p] = inner ? 1.0 : 0.0;
-        }
-        if (vsingular) throw BadInput("mps.variant: a particle's least-squares moment matrix is singular");
-        double m2 = 0.0;  // (V4) m2 = sum_o W_o dx_o^2 of the interior stencil
-        for (const Offset& o : vo) m2 += o.wl * o.dx * o.dx;
-        const Material& m = s.material;
-        vp_.C11 = m.C11, vp_.C13 = m.C13, vp_.C33 = m.C33, vp_.C55 = m.C55;
-        vp_.inv_rho = 1.0 / m.rho;
-        vp_.two_c = variant_kappa(s) / m2;  // 2c = kappa / m2 (V4, V5)
-        st_.offsets = vo;
-        if (s.variant == Variant::lsmps) {
-            // (L1) M^-1 per neighbourhood type: the distances to the four faces clamped at R.
-            const std::int64_t T = R + 1;
-            lg_.l0 = l0;
-            lg_.type.assign(n, 0);
-            lg_.minv.assign(static_cast<std::size_t>(25 * T * T * T * T), 0.0);
-            bool lsingular = false;
-            for (std::int64_t t = 0; t < T * T * T * T; ++t) {
-                const std::int64_t cl = t / (T * T * T), cr = (t / (T * T)) % T, ct = (t / T) % T, cb = t % T;
-                Eigen::Matrix<double, 5, 5> M = Eigen::Matrix<double, 5, 5>::Zero();
-                for (const Offset& o : vo) {
-                    if (o.di < -cl || o.di > cr || o.dk < -ct || o.dk > cb) continue;
-                    Eigen::Matrix<double, 5, 1> phi;
-                    phi << o.dx, o.dz, 0.5 * o.dx * o.dx / l0, o.dx * o.dz / l0, 0.5 * o.dz * o.dz / l0;
-                    M += o.wl * phi * phi.transpose();
-                }
-                Eigen::JacobiSVD<Eigen::Matrix<double, 5, 5>> svd(M);
-                const auto sv = svd.singularValues();
-                if (!(sv(4) > 1e-10 * sv(0))) continue;  // left zero: refused below if a particle has it
-                const Eigen::Matrix<double, 5, 5> Mi = M.inverse();
-                for (int a = 0; a < 5; ++a)
-                    for (int b = 0; b < 5; ++b) lg_.minv[static_cast<std::size_t>(25 * t + 5 * a + b)] = Mi(a, b);
-            }
-            for (std::int64_t p = 0; p < n; ++p) {
-                const std::int64_t i = p % s.n1, k = p / s.n1;
-                const std::int64_t cl = std::min<std::int64_t>(i, R), cr = std::min<std::int64_t>(s.n1 - 1 - i, R);
-                const std::int64_t ct = std::min<std::int64_t>(k, R), cb = std::min<std::int64_t>(s.n3 - 1 - k, R);
-                const std::int64_t t = ((cl * T + cr) * T + ct) * T + cb;
-                lg_.type[p] = static_cast<std::int32_t>(t);
-                const double* mt = lg_.minv.data() + 25 * t;
-                if (mt[0] == 0.0 && mt[6] == 0.0) lsingular = true;
-            }
-            if (lsingular)
-                throw BadInput("mps.re_over_l0: a particle's second-order least-squares matrix is singular (lsmps "
-                               "needs re >= 2 l0 with faces at least 3 particles apart)");
-            ly_.assign(static_cast<std::size_t>(10 * n), 0.0);
-        }
-        y11_.assign(n, 0.0), y13_.assign(n, 0.0), y31_.assign(n, 0.0), y33_.assign(n, 0.0);
-    }
-    n0_mean_ = std::accumulate(g_.n.begin(), g_.n.end(), 0.0) / static_cast<double>(n);
+    n0_mean_ = std::accumulate(g.n.begin(), g.n.end(), 0.0) / static_cast<double>(n);
     n0_ = s.n0_interior ? n0_interior_ : n0_mean_;
 
     const Material& m = s.material;
-    c_.div_scale = 2.0 / n0_;
-    c_.acc_scale = 4.0 / (n0_ * m.rho);
-    c_.q11 = m.C11 - 2.0 * m.C55;
-    c_.q13 = m.C13;
-    c_.q33 = m.C33 - 2.0 * m.C55;
-    c_.c55x2 = 2.0 * m.C55;
-    c_.rotation = s.rotation;
-
-    cm1_.assign(n, 0.0), sn_.assign(n, 0.0), p1_.assign(n, 0.0), p3_.assign(n, 0.0);
+    if (s.variant == Variant::seed) {
+        Coefficients c;
+        c.div_scale = 2.0 / n0_;
+        c.acc_scale = 4.0 / (n0_ * m.rho);
+        c.q11 = m.C11 - 2.0 * m.C55;
+        c.q13 = m.C13;
+        c.q33 = m.C33 - 2.0 * m.C55;
+        c.c55x2 = 2.0 * m.C55;
+        c.rotation = s.rotation;
+        op_ = std::make_unique<SeedOperator>(s.path, s.rotation, std::move(st), std::move(nl), std::move(g), c);
+        return;
+    }
+    const std::vector<Offset> vo = variant_offsets(s);
+    int R = 0;
+    for (const Offset& o : vo) R = std::max({R, std::abs(o.di), std::abs(o.dk)});
+    VariationalGeometry vg = make_variational_geometry(s, vo, R);  // lsmps: the check only
+    double m2 = 0.0;  // (V4) m2 = sum_o W_o dx_o^2 of the interior stencil
+    for (const Offset& o : vo) m2 += o.wl * o.dx * o.dx;
+    VariationalParams vp;
+    vp.C11 = m.C11, vp.C13 = m.C13, vp.C33 = m.C33, vp.C55 = m.C55;
+    vp.inv_rho = 1.0 / m.rho;
+    vp.two_c = variant_kappa(s) / m2;  // 2c = kappa / m2 (V4, V5)
+    st.offsets = vo;
+    if (s.variant == Variant::lsmps)
+        op_ = std::make_unique<LsmpsOperator>(std::move(st), make_lsmps_geometry(s, vo, R), vp);
+    else
+        op_ = std::make_unique<VariationalOperator>(std::move(st), std::move(vg), vp);
 }
 
 std::int64_t Operator::n_pairs() const {
-    if (s_.path == NeighbourPath::list) return nl_.start.back();
+    if (s_.path == NeighbourPath::list) return list().start.back();
     std::int64_t c = 0;
-    for (const Offset& o : st_.offsets) c += (s_.n1 - std::abs(o.di)) * (s_.n3 - std::abs(o.dk));
+    for (const Offset& o : stencil().offsets) c += (s_.n1 - std::abs(o.di)) * (s_.n3 - std::abs(o.dk));
     return c;
 }
 
-void Operator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
-                            std::span<double> a3) {
-    const RotationView rv{cm1_, sn_};
-    if (s_.variant == Variant::lsmps) {
-        lsmps_fit_stencil(st_, vp_, lg_, u1, u3, ly_);
-        lsmps_force_stencil(st_, vp_, lg_, u1, u3, ly_, a1, a3);
-        return;
-    }
-    if (is_variational()) {
-        variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_);
-        variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
-        return;
-    }
-    if (s_.path == NeighbourPath::stencil) {
-        rotation_stencil(st_, s_.rotation, g_, u1, u3, rv);
-        stress_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_);
-        acceleration_stencil(st_, c_, u1, u3, cm1_, sn_, p1_, p3_, a1, a3);
-    } else {
-        rotation_list(nl_, s_.rotation, g_, u1, u3, rv);
-        stress_list(nl_, c_, u1, u3, cm1_, sn_, p1_, p3_);
-        acceleration_list(nl_, c_, u1, u3, cm1_, sn_, p1_, p3_, a1, a3);
-    }
+namespace {
+template <class T>
+const T& variant_as(const VariantOperator& op, const char* what) {
+    if (const auto* t = dynamic_cast<const T*>(&op)) return *t;
+    throw std::logic_error(std::string("mps: ") + what + " of an operator of another variant");
+}
+}  // namespace
+
+const SeedOperator& Operator::seed() const { return variant_as<SeedOperator>(*op_, "the seed's state"); }
+
+const VariationalParams& Operator::variational() const {
+    if (const auto* l = dynamic_cast<const LsmpsOperator*>(op_.get())) return l->params();
+    return variant_as<VariationalOperator>(*op_, "variational parameters").params();
+}
+
+const VariationalGeometry& Operator::variational_geometry() const {
+    return variant_as<VariationalOperator>(*op_, "the variational geometry").geometry();
+}
+
+const LsmpsGeometry& Operator::lsmps_geometry() const {
+    return variant_as<LsmpsOperator>(*op_, "the lsmps geometry").geometry();
 }
 
 double bytes_per_particle(const ModelSettings& s) {

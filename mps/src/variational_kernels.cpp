@@ -97,7 +97,7 @@ WAVE_MPS_CLONES void vforce_row(const Plan& pl, std::int64_t pb, std::int64_t pe
 
 }  // namespace
 
-void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
                                   std::span<const double> u1, std::span<const double> u3,
                                   std::span<double> y11, std::span<double> y13, std::span<double> y31,
                                   std::span<double> y33) {
@@ -139,7 +139,7 @@ void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp
     });
 }
 
-void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
                                std::span<const double> u1, std::span<const double> u3,
                                std::span<const double> y11, std::span<const double> y13,
                                std::span<const double> y31, std::span<const double> y33,
@@ -185,6 +185,51 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
         }
         vforce_row(pl, row + ib, row + ie, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc);
     });
+}
+
+void variational_gradient_list(const NeighbourList& nl, const VariationalParams& vp, const VariationalGeometry& g,
+                               std::span<const double> u1, std::span<const double> u3, std::span<double> y11,
+                               std::span<double> y13, std::span<double> y31, std::span<double> y33) {
+    const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
+    const bool any_banded = !nl.banded.empty();
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        double m11 = 0.0, m13 = 0.0, m31 = 0.0, m33 = 0.0;
+        for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
+            const std::int32_t j = nl.index[e];
+            const double du1 = u1[j] - u1[p], du3 = u3[j] - u3[p];
+            const double wx = nl.wl[e] * nl.dx[e], wz = nl.wl[e] * nl.dz[e];
+            if (any_banded && nl.banded[e]) gradient_pair(g.cls[p], du1, du3, wx, wz, m11, m13, m31, m33);
+            else gradient_pair(One{}, du1, du3, wx, wz, m11, m13, m31, m33);
+        }
+        variational_y(vp, m11, m13, m31, m33, g.binv11[p], g.binv13[p], g.binv33[p], y11[p], y13[p], y31[p], y33[p]);
+    }
+}
+
+void variational_force_list(const NeighbourList& nl, const VariationalParams& vp, const VariationalGeometry& g,
+                            std::span<const double> u1, std::span<const double> u3, std::span<const double> y11,
+                            std::span<const double> y13, std::span<const double> y31, std::span<const double> y33,
+                            std::span<double> a1, std::span<double> a3) {
+    const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
+    const bool any_banded = !nl.banded.empty();
+    const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho
+#pragma omp parallel for schedule(static)
+    for (std::int64_t p = 0; p < n; ++p) {
+        double f1 = 0.0, f3 = 0.0;
+        for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
+            const std::int32_t j = nl.index[e];
+            const double du1 = u1[j] - u1[p], du3 = u3[j] - u3[p];
+            const double wx = nl.wl[e] * nl.dx[e], wz = nl.wl[e] * nl.dz[e], wc = nl.wl[e] * c2;
+            if (any_banded && nl.banded[e])
+                variational_force_pair(g.cls[p], g.cls[j], du1, du3, wx, wz, wc, y11[p], y13[p], y31[p], y33[p], y11[j],
+                                       y13[j], y31[j], y33[j], f1, f3);
+            else
+                variational_force_pair(One{}, One{}, du1, du3, wx, wz, wc, y11[p], y13[p], y31[p], y33[p], y11[j],
+                                       y13[j], y31[j], y33[j], f1, f3);
+        }
+        a1[p] = f1;
+        a3[p] = f3;
+    }
 }
 
 }  // namespace wave::mps

@@ -1,5 +1,6 @@
-// The issue-9 variants (corrected, drp): kernel identities (tier ~1e-12), the Fourier table read
-// off the real kernels against the closed-form symbol derived independently (tier ~1e-6: the
+// The variational variants (corrected, drp, lsmps: the force is the gradient of one energy): kernel
+// identities (tier ~1e-12), the Fourier table read off the real kernels against the closed-form
+// symbol derived independently (tier ~1e-6: the
 // probe's 1e-5 l0 amplitude), the linearised spectrum, and the predicted stability limit against
 // the observed blow-up (tier ~1e-2).
 //
@@ -103,9 +104,10 @@ TEST(MpsVariants, ForcesSumToZero) {
 }
 
 // (V1): the least-squares gradient is exact for every linear field at every particle, the faces
-// and corners included (read through the kernel with C = 0, 2c = -rho: then Y = G).
+// and corners included (read through the kernel with C = 0, 2c = -rho: then Y = G). The variants
+// whose operator holds B (lsmps's fit, of order 2, is LsmpsFitExactForQuadraticsEverywhere).
 TEST(MpsVariants, GradientExactForLinearFieldsEverywhere) {
-    for (Variant v : kVariants) {
+    for (Variant v : {Variant::corrected, Variant::drp}) {
         Operator op(variant_lattice(v, 20, 13));
         const auto n = static_cast<std::size_t>(op.size());
         const double g11 = 3e-4, g13 = -2e-4, g31 = 1.5e-4, g33 = -5e-4;
@@ -116,7 +118,7 @@ TEST(MpsVariants, GradientExactForLinearFieldsEverywhere) {
         }
         VariationalParams vp;
         vp.inv_rho = 1.0, vp.two_c = -1.0;
-        variational_gradient_stencil(op.stencil(), vp, op.geometry(), u1, u3, y11, y13, y31, y33);
+        variational_gradient_stencil(op.stencil(), vp, op.variational_geometry(), u1, u3, y11, y13, y31, y33);
         double worst = 0.0;
         for (std::size_t p = 0; p < n; ++p)
             worst = std::max({worst, std::abs(y11[p] - g11), std::abs(y13[p] - g13), std::abs(y31[p] - g31),

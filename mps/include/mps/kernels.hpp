@@ -31,7 +31,7 @@ struct Offset {
     double w = 0.0;
     double wl = 0.0;
     // Variational variants only (drp's long offsets): the pair carries weight only for particles of the
-    // interior class (Geometry::cls = 1); see VariationalParams.
+    // interior class (VariationalGeometry::cls = 1); see VariationalParams.
     bool banded = false;
 };
 
@@ -47,14 +47,24 @@ struct NeighbourList {
     std::vector<std::int64_t> start;  // n + 1
     std::vector<std::int32_t> index;
     std::vector<double> dx, dz, w, wl;
+    std::vector<std::uint8_t> banded;  // per entry, the Offset's `banded` (empty: none banded)
 };
 
-// Per-particle constants of the initial configuration.
+// The stencil's pairs as a CSR list (every existing offset of every particle, sorted by j, with
+// the offsets' constants): the list path of the variational variants, used to check their stencil
+// passes against a plain loop over pairs.
+[[nodiscard]] NeighbourList stencil_neighbour_list(const Stencil& st);
+
+// Per-particle constants of the initial configuration (the seed).
 struct Geometry {
     std::vector<double> n;                       // (S2) initial number density n_i
     std::vector<double> ainv11, ainv13, ainv33;  // A_i^-1, A_i = sum_j w_ij r0_ij (x) r0_ij
-    // Variational variants: B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1 with the variant's pair weight W
-    // (the particle's own class), and the class cls_i (1: interior, 0: boundary band).
+};
+
+// Per-particle constants of a variational variant: B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1 with the
+// variant's pair weight W (the particle's own class), and the class cls_i (1: interior, 0: boundary
+// band).
+struct VariationalGeometry {
     std::vector<double> binv11, binv13, binv33, cls;
 };
 
@@ -135,16 +145,26 @@ struct VariationalParams {
 
 // Pass 1 of a variational variant: G_i (V1), then Y_i / rho (V2, V5) into y11, y13, y31, y33.
 // Both passes sum each particle's pairs in registers, like the seed's (mps/src/variational_kernels.cpp).
-void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
                                   std::span<const double> u1, std::span<const double> u3,
                                   std::span<double> y11, std::span<double> y13, std::span<double> y31,
                                   std::span<double> y33);
 // Pass 2: a_k = sum_j [ (W_kj Y_k + W_jk Y_j) r0_kj + 2c (W_kj + W_jk)(u_j - u_k) ] / rho (V5).
-void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
                                std::span<const double> u1, std::span<const double> u3,
                                std::span<const double> y11, std::span<const double> y13,
                                std::span<const double> y31, std::span<const double> y33,
                                std::span<double> a1, std::span<double> a3);
+
+// The same two passes on a neighbour list (stencil_neighbour_list of the variant's stencil: the
+// entries' `banded` flags and the class array as on the stencil).
+void variational_gradient_list(const NeighbourList& nl, const VariationalParams& vp, const VariationalGeometry& g,
+                               std::span<const double> u1, std::span<const double> u3, std::span<double> y11,
+                               std::span<double> y13, std::span<double> y31, std::span<double> y33);
+void variational_force_list(const NeighbourList& nl, const VariationalParams& vp, const VariationalGeometry& g,
+                            std::span<const double> u1, std::span<const double> u3, std::span<const double> y11,
+                            std::span<const double> y13, std::span<const double> y31, std::span<const double> y33,
+                            std::span<double> a1, std::span<double> a3);
 
 // lsmps (least-squares MPS in the manner of Tamai & Koshizuka 2014; mps/src/lsmps_kernels.cpp): the same energy
 // (V2, V4) with the fit of order 2. Per particle the weighted least-squares Taylor fit
@@ -169,6 +189,14 @@ void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const Lsm
 void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
                          std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
                          std::span<double> a1, std::span<double> a3);
+
+// The same two passes on a neighbour list (stencil_neighbour_list of the lattice stencil; the
+// particles' M^-1 by `type` as on the stencil).
+void lsmps_fit_list(const NeighbourList& nl, const VariationalParams& vp, const LsmpsGeometry& lg,
+                    std::span<const double> u1, std::span<const double> u3, std::span<double> y);
+void lsmps_force_list(const NeighbourList& nl, const VariationalParams& vp, const LsmpsGeometry& lg,
+                      std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
+                      std::span<double> a1, std::span<double> a3);
 
 // (S13-S14) symplectic Euler, v <- v + dt a; u <- u + dt v. Returns, for the energy history, the
 // sums over particles of v_old . v_new (v^{n-1/2} . v^{n+1/2}: with the strain energy at u^n this is

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -65,13 +66,88 @@ struct ModelSettings {
 [[nodiscard]] NeighbourList build_neighbour_list(std::span<const double> x1, std::span<const double> x3,
                                                  double re);
 
+// The interface of every variant's operator: a = acceleration of the displacement field u, on the
+// particles of the model that built it. Each variant's type holds its own state only.
+class VariantOperator {
+public:
+    virtual ~VariantOperator() = default;
+    virtual void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                              std::span<double> a3) = 0;
+    // The stencil of the variant's passes (its offsets; on the list path the lattice's).
+    [[nodiscard]] virtual const Stencil& stencil() const = 0;
+};
+
+// seed (formulation.md §2): passes S6-S7, S3, S12 with S4/S5 on the stencil or the neighbour list.
+class SeedOperator final : public VariantOperator {
+public:
+    SeedOperator(NeighbourPath path, Rotation rotation, Stencil st, NeighbourList nl, Geometry g, Coefficients c);
+    void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                      std::span<double> a3) override;
+    [[nodiscard]] const Stencil& stencil() const override { return st_; }
+    [[nodiscard]] const NeighbourList& list() const { return nl_; }
+    [[nodiscard]] const Geometry& geometry() const { return g_; }
+    [[nodiscard]] const Coefficients& coefficients() const { return c_; }
+    // The intermediate fields of the last acceleration() call (for tests).
+    [[nodiscard]] std::span<const double> cm1() const { return cm1_; }
+    [[nodiscard]] std::span<const double> sn() const { return sn_; }
+    [[nodiscard]] std::span<const double> p1() const { return p1_; }
+    [[nodiscard]] std::span<const double> p3() const { return p3_; }
+
+private:
+    NeighbourPath path_;
+    Rotation rotation_;
+    Stencil st_;
+    NeighbourList nl_;
+    Geometry g_;
+    Coefficients c_;
+    std::vector<double> cm1_, sn_, p1_, p3_;
+};
+
+// corrected and drp (V1-V5): gradient and force passes on the variant's stencil.
+class VariationalOperator final : public VariantOperator {
+public:
+    VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp);
+    void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                      std::span<double> a3) override;
+    [[nodiscard]] const Stencil& stencil() const override { return st_; }
+    [[nodiscard]] const VariationalGeometry& geometry() const { return g_; }
+    [[nodiscard]] const VariationalParams& params() const { return vp_; }
+
+private:
+    Stencil st_;
+    VariationalGeometry g_;
+    VariationalParams vp_;
+    std::vector<double> y11_, y13_, y31_, y33_;  // Y / rho (V5)
+};
+
+// lsmps (L1-L2): fit and force passes on the lattice stencil.
+class LsmpsOperator final : public VariantOperator {
+public:
+    LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp);
+    void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
+                      std::span<double> a3) override;
+    [[nodiscard]] const Stencil& stencil() const override { return st_; }
+    [[nodiscard]] const LsmpsGeometry& geometry() const { return lg_; }
+    [[nodiscard]] const VariationalParams& params() const { return vp_; }
+
+private:
+    Stencil st_;
+    LsmpsGeometry lg_;  // M^-1 per neighbourhood type (L1)
+    VariationalParams vp_;
+    std::vector<double> y_;  // Y (10 n)
+};
+
+// The model: particles, n0 and the variant's operator (built by the constructor from s.variant).
+// The variant-specific accessors below throw std::logic_error for another variant.
 class Operator {
 public:
     explicit Operator(const ModelSettings& s);
 
-    // a = acceleration of the displacement field u (passes S6-S7, S3, S12 with S4/S5).
+    // a = acceleration of the displacement field u (the variant's passes).
     void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
-                      std::span<double> a3);
+                      std::span<double> a3) {
+        op_->acceleration(u1, u3, a1, a3);
+    }
 
     [[nodiscard]] const ModelSettings& settings() const { return s_; }
     [[nodiscard]] std::int64_t size() const { return s_.n1 * s_.n3; }
@@ -80,33 +156,28 @@ public:
     [[nodiscard]] double n0() const { return n0_; }
     [[nodiscard]] double n0_interior_value() const { return n0_interior_; }
     [[nodiscard]] double n0_mean_value() const { return n0_mean_; }
-    [[nodiscard]] const Coefficients& coefficients() const { return c_; }
-    [[nodiscard]] const VariationalParams& variational() const { return vp_; }
-    [[nodiscard]] const LsmpsGeometry& lsmps_geometry() const { return lg_; }
     [[nodiscard]] bool is_variational() const { return s_.variant != Variant::seed; }
-    [[nodiscard]] const Geometry& geometry() const { return g_; }
-    [[nodiscard]] const Stencil& stencil() const { return st_; }
-    [[nodiscard]] const NeighbourList& list() const { return nl_; }
+    [[nodiscard]] const VariantOperator& variant_operator() const { return *op_; }
+    [[nodiscard]] const Stencil& stencil() const { return op_->stencil(); }
     [[nodiscard]] std::int64_t n_pairs() const;
-    // The intermediate fields of the last acceleration() call (for tests).
-    [[nodiscard]] std::span<const double> cm1() const { return cm1_; }
-    [[nodiscard]] std::span<const double> sn() const { return sn_; }
-    [[nodiscard]] std::span<const double> p1() const { return p1_; }
-    [[nodiscard]] std::span<const double> p3() const { return p3_; }
+
+    [[nodiscard]] const SeedOperator& seed() const;                // seed
+    [[nodiscard]] const Coefficients& coefficients() const { return seed().coefficients(); }
+    [[nodiscard]] const Geometry& geometry() const { return seed().geometry(); }
+    [[nodiscard]] const NeighbourList& list() const { return seed().list(); }
+    [[nodiscard]] std::span<const double> cm1() const { return seed().cm1(); }
+    [[nodiscard]] std::span<const double> sn() const { return seed().sn(); }
+    [[nodiscard]] std::span<const double> p1() const { return seed().p1(); }
+    [[nodiscard]] std::span<const double> p3() const { return seed().p3(); }
+    [[nodiscard]] const VariationalParams& variational() const;              // corrected, drp, lsmps
+    [[nodiscard]] const VariationalGeometry& variational_geometry() const;   // corrected, drp
+    [[nodiscard]] const LsmpsGeometry& lsmps_geometry() const;               // lsmps
 
 private:
     ModelSettings s_;
     std::vector<double> x1_, x3_;
-    Stencil st_;
-    NeighbourList nl_;
-    Geometry g_;
-    Coefficients c_;
-    VariationalParams vp_;
     double n0_ = 0.0, n0_interior_ = 0.0, n0_mean_ = 0.0;
-    std::vector<double> cm1_, sn_, p1_, p3_;
-    std::vector<double> y11_, y13_, y31_, y33_;  // variational variants: Y / rho (V5)
-    LsmpsGeometry lg_;                          // lsmps: M^-1 per neighbourhood type (L1)
-    std::vector<double> ly_;                    // lsmps: Y (10 n)
+    std::unique_ptr<VariantOperator> op_;
 };
 
 // Bytes the model needs per particle (for the memory estimate before setup).
