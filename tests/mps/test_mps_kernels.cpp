@@ -210,3 +210,107 @@ TEST(MpsKernels, LinearMomentumConserved) {
                     std::abs(m1 - m1_0) / sc, std::abs(m3 - m3_0) / sc);
     }
 }
+
+// The stencil passes (their full-stencil rows with the shape fixed at compile time, and the edge
+// columns and rows) against the list passes on the same pairs (stencil_neighbour_list: the same
+// per-pair constants, summed in index order instead of by offset group), for every variant and
+// every pass, on a random field (tier: kernel identities; the paths differ only in summation
+// order, so the tier's round-off bound is tightened to kStencilListTolerance).
+namespace {
+
+constexpr double kStencilListTolerance = 1e-14;  // max |stencil - list| / max |list|, per output
+
+double relative_difference(std::span<const double> a, std::span<const double> b) {
+    double d = 0.0;
+    for (std::size_t p = 0; p < a.size(); ++p) d = std::max(d, std::abs(a[p] - b[p]));
+    const double scale = max_abs(b);
+    return scale > 0.0 ? d / scale : d;
+}
+
+struct PathCase {
+    Variant variant;
+    double re_over_l0;
+    Rotation rotation;
+};
+
+}  // namespace
+
+TEST(MpsKernels, StencilPathsEqualListPathForEveryVariant) {
+    // re = 2.1 and 3.1 run the compile-time shapes, re = 4.0 the shape read from the plan.
+    const PathCase cases[] = {
+        {Variant::seed, 2.1, Rotation::polar},      {Variant::seed, 2.1, Rotation::bond},
+        {Variant::seed, 2.1, Rotation::none},       {Variant::seed, 3.1, Rotation::polar},
+        {Variant::seed, 3.1, Rotation::bond},       {Variant::seed, 4.0, Rotation::polar},
+        {Variant::corrected, 2.1, Rotation::polar}, {Variant::corrected, 3.1, Rotation::polar},
+        {Variant::drp, 2.1, Rotation::polar},       {Variant::lsmps, 2.1, Rotation::polar},
+        {Variant::lsmps, 3.1, Rotation::polar},
+    };
+    for (const PathCase& pc : cases) {
+        ModelSettings s = lattice(37, 29, NeighbourPath::stencil, pc.rotation);
+        s.variant = pc.variant, s.re_over_l0 = pc.re_over_l0;
+        const Operator op(s);
+        const NeighbourList nl = stencil_neighbour_list(op.stencil());
+        const auto n = static_cast<std::size_t>(op.size());
+        std::vector<double> u1(n), u3(n);
+        random_field(u1, 1e-8, 3), random_field(u3, 1e-8, 4);
+        std::vector<double> a1(n), a3(n), b1(n), b3(n);
+        std::string what = std::string(to_string(pc.variant)) + " re " + std::to_string(pc.re_over_l0) + " " +
+                           to_string(pc.rotation);
+        auto expect_equal = [&](const char* field, std::span<const double> st, std::span<const double> li) {
+            const double d = relative_difference(st, li);
+            EXPECT_LE(d, kStencilListTolerance) << what << ": " << field;
+            EXPECT_GT(max_abs(li), 0.0) << what << ": " << field;
+            return d;
+        };
+        double worst = 0.0;
+        if (pc.variant == Variant::seed) {
+            const Geometry& g = op.geometry();
+            const Coefficients& c = op.coefficients();
+            std::vector<double> cs(n), ss(n), cl(n), sl(n), ps1(n), ps3(n), pl1(n), pl3(n);
+            rotation_stencil(op.stencil(), pc.rotation, g, u1, u3, RotationView{cs, ss});
+            rotation_list(nl, pc.rotation, g, u1, u3, RotationView{cl, sl});
+            if (pc.rotation != Rotation::none)
+                worst = std::max({worst, expect_equal("cos - 1", cs, cl), expect_equal("sin", ss, sl)});
+            // Each later pass from the same input fields, so that a difference is the pass's own.
+            stress_stencil(op.stencil(), c, u1, u3, cl, sl, ps1, ps3);
+            stress_list(nl, c, u1, u3, cl, sl, pl1, pl3);
+            worst = std::max({worst, expect_equal("P1", ps1, pl1), expect_equal("P3", ps3, pl3)});
+            acceleration_stencil(op.stencil(), c, u1, u3, cl, sl, pl1, pl3, a1, a3);
+            acceleration_list(nl, c, u1, u3, cl, sl, pl1, pl3, b1, b3);
+        } else if (pc.variant == Variant::lsmps) {
+            const VariationalParams& vp = op.variational();
+            const LsmpsGeometry& lg = op.lsmps_geometry();
+            std::vector<double> ys(10 * n), yl(10 * n);
+            lsmps_fit_stencil(op.stencil(), vp, lg, u1, u3, ys);
+            lsmps_fit_list(nl, vp, lg, u1, u3, yl);
+            worst = std::max(worst, expect_equal("Y", ys, yl));
+            lsmps_force_stencil(op.stencil(), vp, lg, u1, u3, yl, a1, a3);
+            lsmps_force_list(nl, vp, lg, u1, u3, yl, b1, b3);
+        } else {
+            const VariationalParams& vp = op.variational();
+            const VariationalGeometry& g = op.variational_geometry();
+            std::vector<double> ys[4], yl[4];
+            for (auto& y : ys) y.resize(n);
+            for (auto& y : yl) y.resize(n);
+            variational_gradient_stencil(op.stencil(), vp, g, u1, u3, ys[0], ys[1], ys[2], ys[3]);
+            variational_gradient_list(nl, vp, g, u1, u3, yl[0], yl[1], yl[2], yl[3]);
+            for (int b = 0; b < 4; ++b) worst = std::max(worst, expect_equal("Y", ys[b], yl[b]));
+            variational_force_stencil(op.stencil(), vp, g, u1, u3, yl[0], yl[1], yl[2], yl[3], a1, a3);
+            variational_force_list(nl, vp, g, u1, u3, yl[0], yl[1], yl[2], yl[3], b1, b3);
+        }
+        worst = std::max({worst, expect_equal("a1", a1, b1), expect_equal("a3", a3, b3)});
+        // The whole operator (all passes chained) through the model's own path.
+        std::vector<double> c1(n), c3(n);
+        Operator model(s);
+        model.acceleration(u1, u3, c1, c3);
+        if (pc.variant == Variant::seed) {  // the chained stencil passes against the chained list passes
+            std::vector<double> cm(n), sn(n), p1(n), p3(n);
+            rotation_list(nl, pc.rotation, op.geometry(), u1, u3, RotationView{cm, sn});
+            stress_list(nl, op.coefficients(), u1, u3, cm, sn, p1, p3);
+            acceleration_list(nl, op.coefficients(), u1, u3, cm, sn, p1, p3, b1, b3);
+            worst = std::max({worst, expect_equal("a1 (chained)", c1, b1), expect_equal("a3 (chained)", c3, b3)});
+        }
+        std::printf("[ info ] %s: stencil vs list, worst max |d| / max |list| over the passes %.2e\n", what.c_str(),
+                    worst);
+    }
+}
