@@ -1,5 +1,5 @@
-// The variational operator variants (corrected, drp, lsmps; mps/README.md "Variants"): kernel
-// identities (tiers::kernel), the Fourier table read off the real kernels against the closed-form
+// The variational variants (corrected, drp, lsmps: the force is the gradient of one energy;
+// mps/README.md "Variants"): kernel identities (tiers::kernel), the Fourier table read off the real kernels against the closed-form
 // symbol derived independently (closed_form_table_rel: the probe's 1e-5 l0 amplitude and the
 // table's four digits), the linearised spectrum, and the predicted stability limit against the
 // observed blow-up (limit_prediction, 2 %).
@@ -124,9 +124,10 @@ TEST(MpsVariants, ForcesSumToZero) {
 }
 
 // (V1): the least-squares gradient is exact for every linear field at every particle, the faces
-// and corners included (read through the kernel with C = 0, 2c = -rho: then Y = G).
+// and corners included (read through the kernel with C = 0, 2c = -rho: then Y = G). The variants
+// whose operator holds B (lsmps's fit, of order 2, is LsmpsFitExactForQuadraticsEverywhere).
 TEST(MpsVariants, GradientExactForLinearFieldsEverywhere) {
-    for (Variant v : kVariants) {
+    for (Variant v : {Variant::corrected, Variant::drp}) {
         Operator op(variant_lattice(v, 20, 13));
         const auto n = static_cast<std::size_t>(op.size());
         const double g11 = 3e-4, g13 = -2e-4, g31 = 1.5e-4, g33 = -5e-4;
@@ -137,7 +138,7 @@ TEST(MpsVariants, GradientExactForLinearFieldsEverywhere) {
         }
         VariationalParams vp;
         vp.inv_rho = 1.0, vp.two_c = -1.0;
-        variational_gradient_stencil(op.stencil(), vp, op.geometry(), u1, u3, y11, y13, y31, y33);
+        variational_gradient_stencil(op.stencil(), vp, op.variational_geometry(), u1, u3, y11, y13, y31, y33);
         double worst = 0.0;
         for (std::size_t p = 0; p < n; ++p)
             worst = std::max({worst, std::abs(y11[p] - g11), std::abs(y13[p] - g13), std::abs(y31[p] - g31),

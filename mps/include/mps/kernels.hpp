@@ -30,8 +30,8 @@ struct Offset {
     double dz = 0.0;
     double w = 0.0;
     double wl = 0.0;
-    // Variational variants only (issue 9): the pair carries weight only for particles of the
-    // interior class (Geometry::cls = 1); see VariationalParams.
+    // Variational variants only (drp's long offsets): the pair carries weight only for particles of the
+    // interior class (VariationalGeometry::cls = 1); see VariationalParams.
     bool banded = false;
 };
 
@@ -47,14 +47,24 @@ struct NeighbourList {
     std::vector<std::int64_t> start;  // n + 1
     std::vector<std::int32_t> index;
     std::vector<double> dx, dz, w, wl;
+    std::vector<std::uint8_t> banded;  // per entry, the Offset's `banded` (empty: none banded)
 };
 
-// Per-particle constants of the initial configuration.
+// The stencil's pairs as a CSR list (every existing offset of every particle, sorted by j, with
+// the offsets' constants): the list path of the variational variants, used to check their stencil
+// passes against a plain loop over pairs.
+[[nodiscard]] NeighbourList stencil_neighbour_list(const Stencil& st);
+
+// Per-particle constants of the initial configuration (the seed).
 struct Geometry {
     std::vector<double> n;                       // (S2) initial number density n_i
     std::vector<double> ainv11, ainv13, ainv33;  // A_i^-1, A_i = sum_j w_ij r0_ij (x) r0_ij
-    // Variational variants: B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1 with the variant's pair weight W
-    // (the particle's own class), and the class cls_i (1: interior, 0: boundary band).
+};
+
+// Per-particle constants of a variational variant: B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1 with the
+// variant's pair weight W (the particle's own class), and the class cls_i (1: interior, 0: boundary
+// band).
+struct VariationalGeometry {
     std::vector<double> binv11, binv13, binv33, cls;
 };
 
@@ -76,21 +86,12 @@ struct RotationView {
     std::span<double> sn;
 };
 
-// Rotation-removed relative displacement u_ij = r_ij - 1/2 (R_i + R_j) r0_ij (S6 with the sign
-// misprint corrected), written with du = u_j - u_i, cs = (cos_i - 1) + (cos_j - 1),
-// ss = sin_i + sin_j, so that no large position enters the difference.
-inline void relative_displacement(double du1, double du3, double dx, double dz, double cs, double ss,
-                                  double& q1, double& q3) {
-    q1 = du1 - 0.5 * (cs * dx - ss * dz);
-    q3 = du3 - 0.5 * (cs * dz + ss * dx);
-}
-
 // Pass 1, (S6-S7) with formulation.md's three options: theta_i from the current displacements.
 // polar: F_i = I + [sum_j w du (x) r0] A_i^-1, theta = atan2(F31 - F13, F11 + F33);
 // bond:  theta = atan2(sum_j wl r0 x r, sum_j wl r0 . r); none: theta = 0.
 // cos and sin are the normalised atan2 arguments (no trigonometry).
 // The stencil passes sum each particle's pairs in registers, one vectorised loop per row over the
-// particles whose whole stencil exists (mps/src/kernels.cpp).
+// particles whose whole stencil exists (mps/src/seed_kernels.cpp, pair terms in pair_terms.hpp).
 void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
                       std::span<const double> u3, RotationView out);
 void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std::span<const double> u1,
@@ -117,7 +118,9 @@ void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span
                        std::span<const double> p3, std::span<double> a1, std::span<double> a3);
 
 // ---------------------------------------------------------------------------------------------
-// Variational variants (issue 9: corrected, drp). One energy, its exact gradient as the force:
+// Variational variants (corrected, drp: an operator whose force is the gradient of one energy, so
+// that the linearised operator is symmetric and rigid motions give no force, which the seed's
+// rotation removal does not guarantee). One energy, its exact gradient as the force:
 //   G_i   = [sum_j W_ij (u_j - u_i) (x) r0_ij] B_i,  B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1   (V1)
 //           the weighted least-squares gradient, exact for every linear field at every particle;
 //   F_i = I + G_i, E_i = 1/2 (F_i^T F_i - I) (Green-Lagrange), S_i = C : E_i, P_i = F_i S_i   (V2)
@@ -141,19 +144,29 @@ struct VariationalParams {
 };
 
 // Pass 1 of a variational variant: G_i (V1), then Y_i / rho (V2, V5) into y11, y13, y31, y33.
-// Both passes sum each particle's pairs in registers, like the seed's (mps/src/kernels.cpp).
-void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+// Both passes sum each particle's pairs in registers, like the seed's (mps/src/variational_kernels.cpp).
+void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
                                   std::span<const double> u1, std::span<const double> u3,
                                   std::span<double> y11, std::span<double> y13, std::span<double> y31,
                                   std::span<double> y33);
 // Pass 2: a_k = sum_j [ (W_kj Y_k + W_jk Y_j) r0_kj + 2c (W_kj + W_jk)(u_j - u_k) ] / rho (V5).
-void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const Geometry& g,
+void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
                                std::span<const double> u1, std::span<const double> u3,
                                std::span<const double> y11, std::span<const double> y13,
                                std::span<const double> y31, std::span<const double> y33,
                                std::span<double> a1, std::span<double> a3);
 
-// lsmps (issue 9; least-squares MPS in the manner of Tamai & Koshizuka 2014): the same energy
+// The same two passes on a neighbour list (stencil_neighbour_list of the variant's stencil: the
+// entries' `banded` flags and the class array as on the stencil).
+void variational_gradient_list(const NeighbourList& nl, const VariationalParams& vp, const VariationalGeometry& g,
+                               std::span<const double> u1, std::span<const double> u3, std::span<double> y11,
+                               std::span<double> y13, std::span<double> y31, std::span<double> y33);
+void variational_force_list(const NeighbourList& nl, const VariationalParams& vp, const VariationalGeometry& g,
+                            std::span<const double> u1, std::span<const double> u3, std::span<const double> y11,
+                            std::span<const double> y13, std::span<const double> y31, std::span<const double> y33,
+                            std::span<double> a1, std::span<double> a3);
+
+// lsmps (least-squares MPS in the manner of Tamai & Koshizuka 2014; mps/src/lsmps_kernels.cpp): the same energy
 // (V2, V4) with the fit of order 2. Per particle the weighted least-squares Taylor fit
 //   u_j - u_i ~ C_i phi(r0_ij),  phi(r) = (x, z, x^2/2, x z, z^2/2) / (1, 1, l0, l0, l0),
 //   C_i = [sum_j W_ij (u_j - u_i) (x) phi_ij] M_i^-1,  M_i = sum_j W_ij phi_ij (x) phi_ij      (L1)
@@ -176,6 +189,14 @@ void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const Lsm
 void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
                          std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
                          std::span<double> a1, std::span<double> a3);
+
+// The same two passes on a neighbour list (stencil_neighbour_list of the lattice stencil; the
+// particles' M^-1 by `type` as on the stencil).
+void lsmps_fit_list(const NeighbourList& nl, const VariationalParams& vp, const LsmpsGeometry& lg,
+                    std::span<const double> u1, std::span<const double> u3, std::span<double> y);
+void lsmps_force_list(const NeighbourList& nl, const VariationalParams& vp, const LsmpsGeometry& lg,
+                      std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
+                      std::span<double> a1, std::span<double> a3);
 
 // (S13-S14) symplectic Euler, v <- v + dt a; u <- u + dt v. Returns, for the energy history, the
 // sums over particles of v_old . v_new (v^{n-1/2} . v^{n+1/2}: with the strain energy at u^n this is
