@@ -1,4 +1,4 @@
-// Plane-wave (Fourier) analysis of an MPS operator read off the real kernels (issue 9): the
+// Plane-wave (Fourier) analysis of an MPS operator read off the real kernels: the
 // interior symbol D(k) (a_c = -D(k) u_c for a plane wave, at the centre particle of a lattice far
 // enough from every face for the chained neighbour passes), its phase-velocity errors against
 // the Christoffel equation, and the interior stability limit max_k omega over the Brillouin zone.
