@@ -21,6 +21,9 @@ constexpr double ray_speed_sampling_accuracy = 1.0;
 const wave::Material steel{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
 const wave::Material cfrp{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9};
 constexpr double pi = std::numbers::pi;
+// Wave speeds computed two ways (closed form against the eigen-solution): round-off only, in m/s
+// of speeds of ~2000-9000 m/s; as tight as when the test was written.
+constexpr double speed_round_off = 1e-9;
 }  // namespace
 
 // Analytic tier: the spec's rounded speeds; kernel tier: isotropy in every direction.
@@ -44,9 +47,9 @@ TEST(Material, CfrpAlongTheAxes) {
     EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qP), 3072.0, cfrp_spec_speed_rounding);
     EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qS), 2016.0, cfrp_spec_speed_rounding);
     EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qS), 2016.0, cfrp_spec_speed_rounding);
-    EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qP), std::sqrt(cfrp.C11 / cfrp.rho), tiers::kernel * std::sqrt(cfrp.C11 / cfrp.rho));
-    EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qP), std::sqrt(cfrp.C33 / cfrp.rho), tiers::kernel * std::sqrt(cfrp.C33 / cfrp.rho));
-    EXPECT_NEAR(cfrp.c_max(), std::sqrt(cfrp.C11 / cfrp.rho), tiers::kernel * std::sqrt(cfrp.C11 / cfrp.rho));
+    EXPECT_NEAR(cfrp.phase_velocity(0.0, wave::Mode::qP), std::sqrt(cfrp.C11 / cfrp.rho), speed_round_off);
+    EXPECT_NEAR(cfrp.phase_velocity(pi / 2, wave::Mode::qP), std::sqrt(cfrp.C33 / cfrp.rho), speed_round_off);
+    EXPECT_NEAR(cfrp.c_max(), std::sqrt(cfrp.C11 / cfrp.rho), speed_round_off);
 }
 
 // Kernel tier: along the axes the group velocity is the phase velocity, along the axis.
@@ -82,7 +85,7 @@ TEST(Material, GroupVelocityProjectsOnPhaseVelocity) {
         for (wave::Mode mode : {wave::Mode::qP, wave::Mode::qS}) {
             const wave::Velocity2 g = cfrp.group_velocity(phi, mode);
             EXPECT_NEAR(g.v1 * std::cos(phi) + g.v3 * std::sin(phi), cfrp.phase_velocity(phi, mode),
-                        tiers::kernel * cfrp.phase_velocity(phi, mode));
+                        speed_round_off);
         }
     }
 }

@@ -20,6 +20,8 @@ namespace tiers = wave::tiers;
 // n0 on the stencil and the list path is the same sum of the same weights in another order: equal
 // to a few ulp, tighter than the kernel tier.
 constexpr double same_sum_other_order = 1e-14;
+// sin of a uniform rotation recovered from the pair sums: round-off only (as tight as when written).
+constexpr double sn_round_off = 1e-13;
 
 // Particles at least `margin` lattice steps from every face (full support through `margin`
 // chained neighbour passes).
@@ -154,7 +156,7 @@ TEST(MpsKernels, RigidMotionGivesZeroAccelerationEverywhere) {
             EXPECT_LT(max_abs(a1) / scale, tiers::kernel) << to_string(rot) << " jitter " << cs.jitter;
             EXPECT_LT(max_abs(a3) / scale, tiers::kernel) << to_string(rot) << " jitter " << cs.jitter;
             // The rotation the kernel found is the imposed one, on every particle.
-            for (std::size_t p = 0; p < n; ++p) ASSERT_NEAR(op.sn()[p], sn, tiers::kernel * sn);
+            for (std::size_t p = 0; p < n; ++p) ASSERT_NEAR(op.sn()[p], sn, sn_round_off);
             for (double& v : u1) v = t1;
             for (double& v : u3) v = t3;
             op.acceleration(u1, u3, a1, a3);
