@@ -9,6 +9,8 @@
 // (not banded) pair of a variational variant.
 #pragma once
 
+#include <type_traits>
+
 #include "mps/kernels.hpp"
 
 namespace wave::mps::detail {
@@ -35,12 +37,21 @@ struct One {};
 //   q1 = du1 - 1/2 (cs dx - ss dz),  q3 = du3 - 1/2 (cs dz + ss dx).
 // The halves are taken of cs and ss (exact: a power of two) so that an axis pair's form is the
 // general one with its zero term dropped.
+// A diagonal pair (both components doubles) halves the bracket, an axis pair the factor: the two
+// are equal (halving is exact), and each form is the one that leaves the compiler its fused
+// multiply-adds (measured: the halves taken of cs and ss on a diagonal cost the seed's stencil
+// rows a quarter more instructions).
 template <class DX, class DZ>
 [[gnu::always_inline]] inline void relative_displacement(double du1, double du3, DX dx, DZ dz, double cs, double ss,
                                                          double& q1, double& q3) {
-    const double hc = 0.5 * cs, hs = 0.5 * ss;
-    q1 = du1 - (hc * dx - hs * dz);
-    q3 = du3 - (hc * dz + hs * dx);
+    if constexpr (std::is_same_v<DX, double> && std::is_same_v<DZ, double>) {
+        q1 = du1 - 0.5 * (cs * dx - ss * dz);
+        q3 = du3 - 0.5 * (cs * dz + ss * dx);
+    } else {
+        const double hc = 0.5 * cs, hs = 0.5 * ss;
+        q1 = du1 - (hc * dx - hs * dz);
+        q3 = du3 - (hc * dz + hs * dx);
+    }
 }
 
 // (S6-S7) polar: the sums b = sum_j w du (x) r0 of F_i = I + b A_i^-1, with wx = w dx, wz = w dz.
