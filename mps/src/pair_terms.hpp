@@ -35,12 +35,11 @@ struct One {};
 // u_ij = r_ij - 1/2 (R_i + R_j) r0_ij, written with du = u_j - u_i, cs = (cos_i - 1) + (cos_j - 1),
 // ss = sin_i + sin_j, so that no large position enters the difference:
 //   q1 = du1 - 1/2 (cs dx - ss dz),  q3 = du3 - 1/2 (cs dz + ss dx).
-// The halves are taken of cs and ss (exact: a power of two) so that an axis pair's form is the
-// general one with its zero term dropped.
-// A diagonal pair (both components doubles) halves the bracket, an axis pair the factor: the two
-// are equal (halving is exact), and each form is the one that leaves the compiler its fused
-// multiply-adds (measured: the halves taken of cs and ss on a diagonal cost the seed's stencil
-// rows a quarter more instructions).
+// A diagonal pair (both components doubles) halves the bracket as written; an axis pair (one
+// component the compile-time Zero) halves cs and ss first, so that its zero term drops out. The two
+// forms are equal (halving is exact), and each leaves the compiler its fused multiply-adds
+// (measured: with the halves of cs and ss taken on a diagonal pair too, the seed's stress row
+// ran 191 instructions a vector iteration, against 177).
 template <class DX, class DZ>
 [[gnu::always_inline]] inline void relative_displacement(double du1, double du3, DX dx, DZ dz, double cs, double ss,
                                                          double& q1, double& q3) {
