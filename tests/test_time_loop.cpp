@@ -18,9 +18,20 @@ namespace {
 
 constexpr double kernel_tier = wave::tiers::kernel;
 
+wave::StableDt stable_dt(double dt_max) {
+    return wave::stable_dt_from_lambda(std::pow(2.0 / (dt_max / 0.99), 2), 0.99, 5);
+}
+
+// --quiet, as the tests run it.
+wave::RunContext quiet_context() {
+    wave::RunContext ctx;
+    ctx.quiet = true;
+    return ctx;
+}
+
 class CountingSolver final : public wave::SteppedSolver {
 public:
-    wave::StableDt stable;
+    wave::StableDt stable = stable_dt(1e-7);  // dt_max = 1e-7 s: 1 us is 10 steps at courant 1
     int processes = 1;            // sum_over_processes multiplies by this (a stand-in for ranks)
     double grow_after = 1e300;    // energy grows tenfold per step after this time (a blow-up)
     std::int64_t level = 0;       // the time level of the state
@@ -68,10 +79,6 @@ wave::Scene base_scene() {
     return s;
 }
 
-wave::StableDt stable_dt(double dt_max) {
-    return wave::stable_dt_from_lambda(std::pow(2.0 / (dt_max / 0.99), 2), 0.99, 5);
-}
-
 const wave::AttributeValue* find(const wave::Results& r, std::string_view key) {
     for (const auto& [k, v] : r.attributes)
         if (k == key) return &v;
@@ -85,9 +92,7 @@ const wave::AttributeValue* find(const wave::Results& r, std::string_view key) {
 TEST(TimeLoop, SamplesTheLastStepAtAnAwkwardInterval) {
     wave::Scene s = base_scene();
     CountingSolver solver;
-    solver.stable = stable_dt(1e-7);  // dt_max = 1e-7 s: 1 us is 10 steps at courant 1
-    wave::RunContext ctx;
-    ctx.quiet = true;
+    const wave::RunContext ctx = quiet_context();
     const wave::Results r = wave::run_time_loop(solver, s, ctx, "toy");
     ASSERT_EQ(std::get<std::int64_t>(*find(r, "n_steps")), 10);
     ASSERT_EQ(r.receivers.size(), s.receivers.size());
@@ -112,9 +117,7 @@ TEST(TimeLoop, SnapshotsOnTheirSteps) {
     wave::Scene s = base_scene();
     s.snapshots.times = {0.3e-6, 0.5e-6, 1e-6};
     CountingSolver solver;
-    solver.stable = stable_dt(1e-7);
-    wave::RunContext ctx;
-    ctx.quiet = true;
+    wave::RunContext ctx = quiet_context();
     const wave::Results r = wave::run_time_loop(solver, s, ctx, "toy");
     ASSERT_EQ(r.snapshots.size(), 3u);
     const double levels[] = {3, 5, 10};
@@ -131,9 +134,7 @@ TEST(TimeLoop, SnapshotsOnTheirSteps) {
 TEST(TimeLoop, SetsTheStandardAttributes) {
     wave::Scene s = base_scene();
     CountingSolver solver;
-    solver.stable = stable_dt(1e-7);
-    wave::RunContext ctx;
-    ctx.quiet = true;
+    wave::RunContext ctx = quiet_context();
     ctx.threads = 2;
     const wave::Results r = wave::run_time_loop(solver, s, ctx, "toy");
     int checked = 0;
@@ -162,10 +163,8 @@ TEST(TimeLoop, SetsTheStandardAttributes) {
 TEST(TimeLoop, SumsOverProcesses) {
     wave::Scene s = base_scene();
     CountingSolver solver;
-    solver.stable = stable_dt(1e-7);
     solver.processes = 2;
-    wave::RunContext ctx;
-    ctx.quiet = true;
+    const wave::RunContext ctx = quiet_context();
     const wave::Results r = wave::run_time_loop(solver, s, ctx, "toy");
     EXPECT_EQ(r.receivers[0].u1.back(), 20.0);
     EXPECT_EQ(r.receivers[1].u3.back(), 2.0);
@@ -176,9 +175,7 @@ TEST(TimeLoop, SumsOverProcesses) {
 TEST(TimeLoop, RefusesAStepAboveTheLimitWithoutForce) {
     wave::Scene s = base_scene();
     CountingSolver solver;
-    solver.stable = stable_dt(1e-7);
-    wave::RunContext ctx;
-    ctx.quiet = true;
+    wave::RunContext ctx = quiet_context();
     wave::TimeLoopOptions o;
     o.dt_override = 1.5e-7;
     try {
@@ -200,9 +197,7 @@ TEST(TimeLoop, StopsABlowUp) {
     wave::Scene s = base_scene();
     s.time.end = 5e-6;
     CountingSolver solver;
-    solver.stable = stable_dt(1e-7);
     solver.grow_after = s.source.time_function.support_end();
-    wave::RunContext ctx;
-    ctx.quiet = true;
+    const wave::RunContext ctx = quiet_context();
     EXPECT_THROW((void)wave::run_time_loop(solver, s, ctx, "toy"), wave::BlowUp);
 }

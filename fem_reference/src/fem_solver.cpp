@@ -7,7 +7,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -36,7 +35,6 @@
 
 #include "central_difference.hpp"
 #include "elastic_operator.h"
-#include "wave/progress.hpp"
 #include "wave/sampling.hpp"
 #include "wave/time_loop.hpp"
 

@@ -1,7 +1,6 @@
 #include "mps/solver.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <random>
 
