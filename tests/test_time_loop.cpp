@@ -142,9 +142,15 @@ TEST(TimeLoop, SetsTheStandardAttributes) {
         if (a.set_by == "writer" || a.set_by == "front end") continue;
         const wave::AttributeValue* v = find(r, a.name);
         ASSERT_NE(v, nullptr) << a.name;
-        if (a.type == "float") EXPECT_TRUE(std::holds_alternative<double>(*v)) << a.name;
-        if (a.type == "int") EXPECT_TRUE(std::holds_alternative<std::int64_t>(*v)) << a.name;
-        if (a.type == "str") EXPECT_TRUE(std::holds_alternative<std::string>(*v)) << a.name;
+        if (a.type == "float") {
+            EXPECT_TRUE(std::holds_alternative<double>(*v)) << a.name;
+        }
+        if (a.type == "int") {
+            EXPECT_TRUE(std::holds_alternative<std::int64_t>(*v)) << a.name;
+        }
+        if (a.type == "str") {
+            EXPECT_TRUE(std::holds_alternative<std::string>(*v)) << a.name;
+        }
         ++checked;
     }
     EXPECT_GE(checked, 15);

@@ -27,16 +27,26 @@ def resolve_scene(scene: str) -> tuple[str, str]:
 
 
 def parse_variants(items: list[str]) -> list[tuple[str, tuple[str, ...]]]:
-    """[("rotation=polar", ("--rotation", "polar")), ...]; the empty variant when none given."""
+    """[("rotation=polar", ("--rotation", "polar")), ...]; the empty variant when none given.
+    Items naming different options combine as every combination of their values, in the order
+    given: ["variant=drp,lsmps", "boundary=cell,face"] gives four series, e.g.
+    ("variant=drp boundary=face", ("--variant", "drp", "--boundary", "face"))."""
     if not items:
         return [("default", ())]
-    out = []
+    by_key: dict[str, list[str]] = {}
     for item in items:
         if "=" not in item:
             raise SystemExit(f"convergence: --variant: expected OPTION=v1,v2, got '{item}'")
         key, values = item.split("=", 1)
-        for v in values.split(","):
-            out.append((f"{key}={v}", (f"--{key}", v)))
+        key = key.lstrip("-")
+        vals = [v for v in values.split(",") if v]
+        if not key or not vals:
+            raise SystemExit(f"convergence: --variant: expected OPTION=v1,v2, got '{item}'")
+        by_key.setdefault(key, []).extend(v for v in vals if v not in by_key.get(key, []))
+    out: list[tuple[str, tuple[str, ...]]] = [("", ())]
+    for key, vals in by_key.items():
+        out = [((label + " " if label else "") + f"{key}={v}", extra + (f"--{key}", v)) for label, extra in out
+               for v in vals]
     return out
 
 

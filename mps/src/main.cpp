@@ -9,7 +9,7 @@
 namespace {
 struct Options {
     double re = 0.0;
-    std::string n0, rotation, neighbours, variant;
+    std::string n0, rotation, neighbours, variant, boundary;
     double jitter = -1.0;
     bool source_at_face = false;
 };
@@ -34,6 +34,9 @@ int main(int argc, char** argv) {
             ->check(CLI::IsMember(wave::kMpsNeighbours));
         app.add_option("--variant", opt.variant, "Operator: " + join_choices(wave::kMpsVariants) +
                                                      " (scene mps.variant)");
+        app.add_option("--boundary", opt.boundary, "Lattice: " + join_choices(wave::kMpsBoundaries) +
+                                                       " (scene mps.boundary; face: variants only)")
+            ->check(CLI::IsMember(wave::kMpsBoundaries));
         app.add_flag("--source-at-face", opt.source_at_face,
                      "Variants: impose the displacement source at the face (rows 0, 1 extrapolated)");
         app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");
@@ -45,6 +48,7 @@ int main(int argc, char** argv) {
         if (!opt.neighbours.empty()) s.mps.neighbours = opt.neighbours;
         if (opt.jitter >= 0.0) s.mps.jitter = opt.jitter;
         if (!opt.variant.empty()) s.mps.variant = opt.variant;
+        if (!opt.boundary.empty()) s.mps.boundary = opt.boundary;
     };
     d.estimate_memory_bytes = [](const wave::Scene& s) {
         const wave::mps::ModelSettings m = wave::mps::settings_from_scene(s);

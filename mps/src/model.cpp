@@ -49,6 +49,34 @@ const char* to_string(Variant v) {
     return "?";
 }
 
+Boundary parse_boundary(const std::string& s) {
+    if (s == "cell") return Boundary::cell;
+    if (s == "face") return Boundary::face;
+    throw BadInput("mps.boundary: \"" + s + "\" is not one of cell, face");
+}
+
+const char* to_string(Boundary b) { return b == Boundary::face ? "face" : "cell"; }
+
+double lattice_position(Boundary b, std::int64_t i, double l0) {
+    return (static_cast<double>(i) + (b == Boundary::face ? 0.0 : 0.5)) * l0;
+}
+
+std::int64_t lattice_count(Boundary b, std::int64_t cells) { return b == Boundary::face ? cells + 1 : cells; }
+
+FaceVolumes face_volumes(const ModelSettings& s) {
+    FaceVolumes fv;
+    if (s.boundary != Boundary::face) return fv;
+    for (std::int64_t k = 0; k < s.n3; ++k)
+        for (std::int64_t i = 0; i < s.n1; ++i) {
+            const double v = ((i == 0 || i == s.n1 - 1) ? 0.5 : 1.0) * ((k == 0 || k == s.n3 - 1) ? 0.5 : 1.0);
+            if (v == 1.0) continue;
+            fv.index.push_back(k * s.n1 + i);
+            fv.deficit.push_back(1.0 - v);
+            fv.inv_v.push_back(1.0 / v);
+        }
+    return fv;
+}
+
 std::vector<Offset> variant_offsets(const ModelSettings& s) {
     if (s.variant != Variant::drp) return lattice_offsets(s.l0, s.re_over_l0);
     std::vector<Offset> out;
@@ -197,8 +225,9 @@ void SeedOperator::acceleration(std::span<const double> u1, std::span<const doub
     }
 }
 
-VariationalOperator::VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp)
-    : st_(std::move(st)), g_(std::move(g)), vp_(vp) {
+VariationalOperator::VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp,
+                                         FaceVolumes fv)
+    : st_(std::move(st)), g_(std::move(g)), vp_(vp), fv_(std::move(fv)) {
     const std::size_t n = g_.cls.size();
     y11_.assign(n, 0.0), y13_.assign(n, 0.0), y31_.assign(n, 0.0), y33_.assign(n, 0.0);
 }
@@ -207,10 +236,11 @@ void VariationalOperator::acceleration(std::span<const double> u1, std::span<con
                                        std::span<double> a3) {
     variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_);
     variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
+    if (!fv_.index.empty()) variational_face_volumes(st_, vp_, g_, fv_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
 }
 
-LsmpsOperator::LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp)
-    : st_(std::move(st)), lg_(std::move(lg)), vp_(vp) {
+LsmpsOperator::LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp, FaceVolumes fv)
+    : st_(std::move(st)), lg_(std::move(lg)), vp_(vp), fv_(std::move(fv)) {
     y_.assign(10 * lg_.type.size(), 0.0);
 }
 
@@ -218,6 +248,7 @@ void LsmpsOperator::acceleration(std::span<const double> u1, std::span<const dou
                                  std::span<double> a3) {
     lsmps_fit_stencil(st_, vp_, lg_, u1, u3, y_);
     lsmps_force_stencil(st_, vp_, lg_, u1, u3, y_, a1, a3);
+    if (!fv_.index.empty()) lsmps_face_volumes(st_, vp_, lg_, fv_, u1, u3, y_, a1, a3);
 }
 
 namespace {
@@ -301,13 +332,16 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     for (std::int64_t k = 0; k < s.n3; ++k)
         for (std::int64_t i = 0; i < s.n1; ++i) {
             const std::int64_t p = k * s.n1 + i;
-            x1_[p] = (static_cast<double>(i) + 0.5) * l0;
-            x3_[p] = (static_cast<double>(k) + 0.5) * l0;
+            x1_[p] = lattice_position(s.boundary, i, l0);
+            x3_[p] = lattice_position(s.boundary, k, l0);
             if (s.jitter > 0.0) {
                 x1_[p] += s.jitter * l0 * jit(rng);
                 x3_[p] += s.jitter * l0 * jit(rng);
             }
         }
+    if (s.boundary == Boundary::face && s.variant == Variant::seed)
+        throw BadInput("mps.boundary: \"face\" needs a variational variant (mps.variant = corrected, lsmps or drp); "
+                       "the seed keeps its cell lattice");
     if (s.path == NeighbourPath::stencil && s.jitter > 0.0)
         throw BadInput("mps.neighbours: \"stencil\" needs the unjittered lattice (mps.jitter = 0)");
     if (s.variant != Variant::seed && s.path != NeighbourPath::stencil)
@@ -375,10 +409,11 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     vp.inv_rho = 1.0 / m.rho;
     vp.two_c = variant_kappa(s) / m2;  // 2c = kappa / m2 (V4, V5)
     st.offsets = vo;
+    fv_ = face_volumes(s);
     if (s.variant == Variant::lsmps)
-        op_ = std::make_unique<LsmpsOperator>(std::move(st), make_lsmps_geometry(s, vo, R), vp);
+        op_ = std::make_unique<LsmpsOperator>(std::move(st), make_lsmps_geometry(s, vo, R), vp, fv_);
     else
-        op_ = std::make_unique<VariationalOperator>(std::move(st), std::move(vg), vp);
+        op_ = std::make_unique<VariationalOperator>(std::move(st), std::move(vg), vp, fv_);
 }
 
 std::int64_t Operator::n_pairs() const {
@@ -430,8 +465,10 @@ Interpolator make_interpolator(const Operator& op, std::span<const double> px1,
     it.start.push_back(0);
     if (s.jitter == 0.0) {
         // Bilinear on the particle lattice: nodes at ((i + 1/2) l0, (k + 1/2) l0), clamped
-        // (constant) over the half spacing between the outer row and the face.
-        const RegularGrid grid{0.5 * s.l0, 0.5 * s.l0, s.l0, s.l0, s.n1, s.n3};
+        // (constant) over the half spacing between the outer row and the face; on the face
+        // lattice nodes at (i l0, k l0), the faces included.
+        const double o = lattice_position(s.boundary, 0, s.l0);
+        const RegularGrid grid{o, o, s.l0, s.l0, s.n1, s.n3};
         for (std::size_t q = 0; q < px1.size(); ++q) {
             const BilinearStencil b = grid.stencil(px1[q], px3[q]);
             for (int e = 0; e < 4; ++e) {

@@ -21,8 +21,9 @@ std::int64_t particles_along(double length, double l0, const char* key) {
 ModelSettings settings_from_scene(const Scene& scene) {
     ModelSettings s;
     s.l0 = scene.mps.spacing;
-    s.n1 = particles_along(scene.width, s.l0, "width");
-    s.n3 = particles_along(scene.height, s.l0, "height");
+    s.boundary = parse_boundary(scene.mps.boundary);
+    s.n1 = lattice_count(s.boundary, particles_along(scene.width, s.l0, "width"));
+    s.n3 = lattice_count(s.boundary, particles_along(scene.height, s.l0, "height"));
     s.re_over_l0 = scene.mps.re_over_l0;
     s.jitter = scene.mps.jitter;
     s.seed = static_cast<std::uint64_t>(scene.mps.seed);
@@ -30,6 +31,9 @@ ModelSettings settings_from_scene(const Scene& scene) {
     s.rotation = parse_rotation(scene.mps.rotation);
     s.material = scene.material;
     s.variant = parse_variant(scene.mps.variant);
+    if (s.boundary == Boundary::face && s.variant == Variant::seed)
+        throw BadInput("mps.boundary: \"face\" needs mps.variant = corrected, lsmps or drp (the seed keeps its cell "
+                       "lattice)");
     const std::string& nb = scene.mps.neighbours;
     if (nb == "stencil" && s.jitter > 0.0)
         throw BadInput("mps.neighbours: \"stencil\" needs mps.jitter = 0 (jitter forces the list)");
@@ -97,6 +101,8 @@ StableDt Solver::setup() {
         throw BadInput("--source-at-face: only with mps.variant = corrected, lsmps or drp (the seed keeps its source row)");
     if (opt_.source_at_face && (scene_.source.kind != SourceKind::displacement || ms_.n3 < 2))
         throw BadInput("--source-at-face: needs a displacement source and at least two particle rows");
+    if (opt_.source_at_face && ms_.boundary == Boundary::face)
+        throw BadInput("--source-at-face: with mps.boundary = face the source row is the face already");
     op_ = std::make_unique<Operator>(ms_);
     const auto n = static_cast<std::size_t>(op_->size());
     u1_.assign(n, 0.0), u3_.assign(n, 0.0), v1_.assign(n, 0.0), v3_.assign(n, 0.0);
@@ -111,6 +117,21 @@ StableDt Solver::setup() {
         }
     }
     if (source_index_.empty()) throw BadInput("source.width: no particle centre lies on the patch");
+    const FaceVolumes& fv = op_->volumes();
+    if (ms_.boundary == Boundary::face) {
+        // The traction's force on a face particle: p times the length of the patch it stands for
+        // ([x - l0/2, x + l0/2] within the patch and the plate: l0/2 at a patch edge on a particle),
+        // on its mass rho v l0^2; as the multiplier of the cell lattice's p / (rho l0).
+        const double l0 = ms_.l0, half = 0.5 * scene_.source.width, c = scene_.source.center;
+        for (const std::int64_t p : source_index_) {
+            const double x = op_->x1()[p];
+            const double lo = std::max({x - 0.5 * l0, c - half, 0.0}), hi = std::min({x + 0.5 * l0, c + half, scene_.width});
+            const auto it = std::lower_bound(fv.index.begin(), fv.index.end(), p);
+            const double v = (it != fv.index.end() && *it == p) ? 1.0 - fv.deficit[it - fv.index.begin()] : 1.0;
+            traction_weight_.push_back(std::max(0.0, hi - lo) / (v * l0));
+        }
+    }
+    old_v1_.assign(fv.index.size(), 0.0), old_v3_.assign(fv.index.size(), 0.0);
 
     std::vector<double> rx1, rx3;
     for (const auto& r : scene_.receivers) rx1.push_back(r.x1), rx3.push_back(r.x3);
@@ -158,17 +179,34 @@ bool Solver::advance(double dt, StepEnergy& energy) {
         // sigma33 = -p on the patch of the face x3 = 0 (outward normal -e3): the traction on the
         // body is +p e3, a force p l0 per unit thickness on each patch particle of mass rho l0^2.
         const double g = scene_.source.time_function.value(t) / (scene_.material.rho * ms_.l0);
-        for (std::size_t e = 0; e < source_index_.size(); ++e) a3_[source_index_[e]] += g * source_profile_[e];
+        if (traction_weight_.empty())
+            for (std::size_t e = 0; e < source_index_.size(); ++e) a3_[source_index_[e]] += g * source_profile_[e];
+        else
+            for (std::size_t e = 0; e < source_index_.size(); ++e)
+                a3_[source_index_[e]] += g * source_profile_[e] * traction_weight_[e];
+    }
+    // The face lattice's masses rho v_i l0^2: the sums below count every particle with v = 1, so
+    // the particles with v < 1 give back their deficit (of u.a now, of v_old.v_new after the update).
+    const FaceVolumes& fv = op_->volumes();
+    double d_ua = 0.0, d_v2 = 0.0;
+    for (std::size_t e = 0; e < fv.index.size(); ++e) {
+        const std::int64_t p = fv.index[e];
+        d_ua += fv.deficit[e] * (u1_[p] * a1_[p] + u3_[p] * a3_[p]);
+        old_v1_[e] = v1_[p], old_v3_[e] = v3_[p];
     }
     const UpdateSums sums = symplectic_euler(dt, a1_, a3_, v1_, v3_, u1_, u3_);
+    for (std::size_t e = 0; e < fv.index.size(); ++e) {
+        const std::int64_t p = fv.index[e];
+        d_v2 += fv.deficit[e] * (old_v1_[e] * v1_[p] + old_v3_[e] * v3_[p]);
+    }
     impose_source(t + dt);
     ++step_;
     // Energy of level n: kinetic 1/2 m v^{n-1/2} . v^{n+1/2} (the velocities on either side of
     // t_n) and strain -1/2 m u^n . a(u^n), the quadratic form of the linearised operator: the
     // leap-frog's conserved energy for a symmetric operator.
     const double mass = scene_.material.rho * ms_.l0 * ms_.l0;
-    energy.kinetic = 0.5 * mass * sums.v2;
-    energy.strain = -0.5 * mass * sums.ua;
+    energy.kinetic = 0.5 * mass * (sums.v2 - d_v2);
+    energy.strain = -0.5 * mass * (sums.ua - d_ua);
     energy.norm = energy.kinetic + std::abs(energy.strain);
     return true;
 }
@@ -205,6 +243,7 @@ void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
     r.set("jitter", ms_.jitter);
     r.set("seed", static_cast<std::int64_t>(ms_.seed));
     r.set("variant", scene_.mps.variant);
+    r.set("boundary", std::string(to_string(ms_.boundary)));
     if (op_->is_variational()) {
         r.set("variant_kappa", variant_kappa(ms_));
         r.set("operator", std::string("variational: least-squares gradient (V1), Green-Lagrange/PK1 stress (V2), "
@@ -213,8 +252,10 @@ void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
         if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
     }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
-    r.set("source_position", std::string(opt_.source_at_face ? "face x3 = 0 (rows 0, 1 extrapolated linearly)"
-                                                                : "top particle row (x3 = l0/2)"));
+    r.set("source_position",
+          std::string(ms_.boundary == Boundary::face ? "face x3 = 0 (the face lattice's top row)"
+                      : opt_.source_at_face          ? "face x3 = 0 (rows 0, 1 extrapolated linearly)"
+                                                     : "top particle row (x3 = l0/2)"));
     r.set("receiver_interpolation", std::string(ms_.jitter == 0.0 ? "bilinear" : "weighted_least_squares"));
     r.set("energy_measure",
           std::string("kinetic 1/2 m v(t_n - dt/2).v(t_n + dt/2); strain -1/2 m u.a(u) (linearised operator)"));

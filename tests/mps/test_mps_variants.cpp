@@ -47,10 +47,20 @@ constexpr double interior_limit_closed_form = 2e-3;
 // difference quotient's round-off (the rigid motions).
 constexpr double zero_eigenvalue = 1e-9;
 
-ModelSettings variant_lattice(Variant v, std::int64_t n1, std::int64_t n3, wave::Material m = steel()) {
+ModelSettings variant_lattice(Variant v, std::int64_t n1, std::int64_t n3, wave::Material m = steel(),
+                              Boundary b = Boundary::cell) {
     ModelSettings s = lattice(n1, n3, NeighbourPath::stencil, Rotation::polar, m);
     s.variant = v;
+    s.boundary = b;
     return s;
+}
+
+// The volume fraction v_p of every particle (1 but on the face lattice's faces and corners).
+std::vector<double> volume_fractions(const Operator& op) {
+    std::vector<double> v(static_cast<std::size_t>(op.size()), 1.0);
+    const FaceVolumes& fv = op.volumes();
+    for (std::size_t e = 0; e < fv.index.size(); ++e) v[fv.index[e]] = 1.0 - fv.deficit[e];
+    return v;
 }
 
 constexpr Variant kVariants[] = {Variant::corrected, Variant::drp, Variant::lsmps};
@@ -338,4 +348,126 @@ TEST(MpsVariants, LsmpsFitExactForQuadraticsEverywhere) {
     std::printf("[ info ] lsmps: max error of the second-order fit of a quadratic field over all %zu particles %.2e "
                 "(field gradients ~%.0e)\n", n, worst, e);
     EXPECT_LT(worst, tiers::kernel * e);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The face-aligned lattice (mps.boundary = face; kernels.hpp FaceVolumes): particles on the faces
+// with volume fractions 1/2 (faces) and 1/4 (corners). The same identities as the cell lattice's,
+// with the masses rho v_p l0^2 where they enter.
+
+// The lattice: n + 1 particles per side with positions i l0, the faces and corners included;
+// fractions 1/2 on the faces, 1/4 at the corners, summing to the plate's area. Exact (kernel tier
+// is not needed: these are products of halves).
+TEST(MpsFaceLattice, PositionsAndVolumes) {
+    Operator op(variant_lattice(Variant::drp, 11, 7, steel(), Boundary::face));
+    const double l0 = op.settings().l0;
+    EXPECT_EQ(op.x1()[0], 0.0);
+    EXPECT_EQ(op.x3()[0], 0.0);
+    EXPECT_DOUBLE_EQ(op.x1()[10], 10 * l0);
+    EXPECT_DOUBLE_EQ(op.x3()[6 * 11], 6 * l0);
+    const std::vector<double> v = volume_fractions(op);
+    double area = 0.0;
+    for (double x : v) area += x;
+    EXPECT_EQ(area, 10.0 * 6.0);  // (n1 - 1)(n3 - 1) cells
+    EXPECT_EQ(v[0], 0.25);
+    EXPECT_EQ(v[5], 0.5);
+    EXPECT_EQ(v[3 * 11 + 5], 1.0);
+    EXPECT_EQ(op.volumes().index.size(), std::size_t{2 * 11 + 2 * 7 - 4});
+    // The cell lattice has no partial volumes, and the seed refuses the face lattice.
+    EXPECT_TRUE(Operator(variant_lattice(Variant::drp, 11, 7)).volumes().index.empty());
+    ModelSettings seed = variant_lattice(Variant::seed, 11, 7, steel(), Boundary::face);
+    EXPECT_THROW(Operator{seed}, wave::BadInput);
+}
+
+// Rigid motions give zero force on the face lattice too: each particle's energy is zero for them,
+// so every share the correction moves is zero. Tier as RigidMotionGivesZeroForce.
+TEST(MpsFaceLattice, RigidMotionGivesZeroForce) {
+    for (Variant v : kVariants) {
+        Operator op(variant_lattice(v, 24, 14, steel(), Boundary::face));
+        const auto n = static_cast<std::size_t>(op.size());
+        std::vector<double> u1(n), u3(n), a1(n), a3(n);
+        const double scale = op.settings().material.C11 / op.settings().material.rho / op.settings().l0;
+        const double th = 0.3, c = std::cos(th), s = std::sin(th), x0 = 7e-4, z0 = 3e-4;
+        for (int motion = 0; motion < 2; ++motion) {
+            for (std::size_t p = 0; p < n; ++p) {
+                const double x = op.x1()[p] - x0, z = op.x3()[p] - z0;
+                u1[p] = motion == 0 ? 3e-6 : c * x - s * z - x;
+                u3[p] = motion == 0 ? -2e-6 : s * x + c * z - z;
+            }
+            op.acceleration(u1, u3, a1, a3);
+            const double worst = std::max(max_abs(a1), max_abs(a3));
+            std::printf("[ info ] %s face lattice, %s: max |a| = %.2e (scale %.2e)\n", to_string(v),
+                        motion == 0 ? "translation" : "rotation 0.3 rad", worst, scale);
+            if (motion == 0) {
+                EXPECT_EQ(worst, 0.0);
+            } else {
+                EXPECT_LT(worst, tiers::kernel * scale);
+            }
+        }
+    }
+}
+
+// Exact linear momentum: sum_p m_p a_p = rho l0^2 sum_p v_p a_p = 0 for any field (the correction's
+// shares are antisymmetric), to round-off of sum v |a|.
+TEST(MpsFaceLattice, MomentumBalance) {
+    for (Variant v : kVariants) {
+        Operator op(variant_lattice(v, 23, 17, steel(), Boundary::face));
+        const auto n = static_cast<std::size_t>(op.size());
+        const std::vector<double> vol = volume_fractions(op);
+        std::vector<double> u1(n), u3(n), a1(n), a3(n);
+        random_field(u1, 1e-6, 3), random_field(u3, 1e-6, 4);
+        op.acceleration(u1, u3, a1, a3);
+        double s1 = 0, s3 = 0, sa = 0;
+        for (std::size_t p = 0; p < n; ++p)
+            s1 += vol[p] * a1[p], s3 += vol[p] * a3[p], sa += vol[p] * (std::abs(a1[p]) + std::abs(a3[p]));
+        std::printf("[ info ] %s face lattice: |sum m a| / sum m |a| = %.2e, %.2e\n", to_string(v), std::abs(s1) / sa,
+                    std::abs(s3) / sa);
+        EXPECT_LT(std::abs(s1), pair_terms_cancel * sa);
+        EXPECT_LT(std::abs(s3), pair_terms_cancel * sa);
+    }
+}
+
+// One energy under the mass matrix M = diag(v): the stiffness M K (a = -K u) is symmetric and
+// positive semi-definite with exactly the three rigid zero modes, so the generalised spectrum is
+// real (the leap-frog conserves energy). Without the correction (every v = 1 on the face lattice's
+// positions) M K would be symmetric too, so the test also checks that the correction is the
+// gradient of the weighted energy: K must not be symmetric by itself (the masses differ).
+TEST(MpsFaceLattice, LinearisedOperatorSymmetricUnderTheMasses) {
+    one_thread();
+    for (Variant v : kVariants) {
+        for (const wave::Material& m : {steel(), wave::Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9}}) {
+            Operator op(variant_lattice(v, 20, 12, m, Boundary::face));
+            const Eigen::MatrixXd K = dense_operator(op);
+            const std::vector<double> vol = volume_fractions(op);
+            Eigen::VectorXd mv(K.rows());
+            for (std::size_t p = 0; p < vol.size(); ++p) mv(p) = vol[p], mv(p + vol.size()) = vol[p];
+            const Eigen::MatrixXd MK = mv.asDiagonal() * K;
+            const double asym = (MK - MK.transpose()).norm() / MK.norm();
+            const double asym_k = (K - K.transpose()).norm() / K.norm();
+            // M^-1/2 (M K) M^-1/2: symmetric, the same spectrum as K.
+            const Eigen::VectorXd is = mv.cwiseSqrt().cwiseInverse();
+            Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(is.asDiagonal() * (0.5 * (MK + MK.transpose())) *
+                                                              is.asDiagonal());
+            const Eigen::VectorXd ev = es.eigenvalues();
+            int zero = 0;
+            for (int i = 0; i < ev.size(); ++i) zero += std::abs(ev(i)) < zero_eigenvalue * ev(ev.size() - 1);
+            const double cP = std::sqrt(m.C11 / m.rho);
+            std::printf("[ info ] %s face lattice, C11/C55 = %.1f: |MK - (MK)^T| / |MK| = %.1e (|K - K^T| / |K| = "
+                        "%.1e), min eig %.2e (x omega_max^2), %d zero modes, dt_limit = %.4f l0/c_P\n",
+                        to_string(v), m.C11 / m.C55, asym, asym_k, ev(0) / ev(ev.size() - 1), zero,
+                        2.0 / std::sqrt(ev(ev.size() - 1)) * cP / op.settings().l0);
+            EXPECT_LT(asym, tiers::kernel);
+            EXPECT_GT(asym_k, 1e-3);
+            EXPECT_GT(ev(0), -zero_eigenvalue * ev(ev.size() - 1));
+            EXPECT_EQ(zero, 3);
+        }
+    }
+}
+
+// The power iteration's limit against the observed blow-up on the face lattice (limit_prediction).
+TEST(MpsFaceLattice, PowerIterationMatchesObservedBlowUp) {
+    one_thread();
+    for (Variant v : kVariants)
+        expect_predicted_limit_observed(variant_lattice(v, 30, 18, steel(), Boundary::face),
+                                        std::string(to_string(v)) + " face lattice");
 }

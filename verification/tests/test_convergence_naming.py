@@ -17,3 +17,13 @@ def test_variant_study_gets_the_option_in_its_name():
 def test_parse_variants_labels():
     assert parse_variants(["variant=seed,drp"]) == [("variant=seed", ("--variant", "seed")),
                                                     ("variant=drp", ("--variant", "drp"))]
+
+
+def test_parse_variants_combines_options():
+    got = parse_variants(["variant=drp,lsmps", "boundary=cell,face"])
+    assert got == [("variant=drp boundary=cell", ("--variant", "drp", "--boundary", "cell")),
+                   ("variant=drp boundary=face", ("--variant", "drp", "--boundary", "face")),
+                   ("variant=lsmps boundary=cell", ("--variant", "lsmps", "--boundary", "cell")),
+                   ("variant=lsmps boundary=face", ("--variant", "lsmps", "--boundary", "face"))]
+    assert parse_variants(["variant=a", "variant=b,a"]) == [("variant=a", ("--variant", "a")),
+                                                             ("variant=b", ("--variant", "b"))]

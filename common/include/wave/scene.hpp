@@ -65,6 +65,9 @@ struct OutputSettings {
 // "drp" are variational (a least-squares gradient, drp with a dispersion-optimised stencil);
 // "lsmps" a least-squares fit of order 2.
 inline const std::vector<std::string> kMpsVariants{"seed", "corrected", "lsmps", "drp"};
+// Where the MPS lattice sits (mps/README.md "Boundary"): "cell" (the seed's: particles at the cell
+// centres) or "face" (particles on the faces, volume fractions 1/2 and 1/4; variants only).
+inline const std::vector<std::string> kMpsBoundaries{"cell", "face"};
 inline const std::vector<std::string> kMpsRotations{"polar", "bond", "none"};
 inline const std::vector<std::string> kMpsN0{"mean", "interior"};
 inline const std::vector<std::string> kMpsNeighbours{"auto", "stencil", "list"};
@@ -80,7 +83,7 @@ inline const std::vector<SceneChoice> kSceneChoices{
     {"source.kind", &kSourceKinds},      {"source.profile", &kSourceProfiles},
     {"source.time_function", &kTimeFunctions}, {"mps.n0", &kMpsN0},
     {"mps.rotation", &kMpsRotations},    {"mps.neighbours", &kMpsNeighbours},
-    {"mps.variant", &kMpsVariants}};
+    {"mps.variant", &kMpsVariants},      {"mps.boundary", &kMpsBoundaries}};
 
 // "a | b | c": the values for a --help line.
 [[nodiscard]] std::string join_choices(const std::vector<std::string>& values, const char* sep = " | ");
@@ -94,6 +97,7 @@ struct MpsSettings {
     std::int64_t seed = 1;
     std::string neighbours = "auto"; // "auto" | "stencil" | "list"
     std::string variant = "seed";    // one of kMpsVariants; "seed" is the seed's formulation
+    std::string boundary = "cell";   // one of kMpsBoundaries
 };
 
 struct EfitSettings {

@@ -198,6 +198,34 @@ void lsmps_force_list(const NeighbourList& nl, const VariationalParams& vp, cons
                       std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
                       std::span<double> a1, std::span<double> a3);
 
+// ---------------------------------------------------------------------------------------------
+// The face-aligned lattice (ModelSettings::boundary = face; mps/README.md "Boundary"): particles on
+// the faces x1 = 0, W and x3 = 0, H, each carrying the volume of its part of the plate: v_i = 1/2
+// on a face, 1/4 at a corner, 1 inside (the trapezoidal rule). The energy (V4) becomes
+//   E = sum_i v_i V e_i,   rho v_k a_k = -dE/du_k / V,
+// still one energy with a symmetric linearised operator under the mass matrix diag(rho v_i V). The
+// passes above compute the force of sum_i e_i (every v = 1); the correction subtracts, for each
+// particle with v_i < 1, the share (1 - v_i) of its own energy e_i in the pair terms of its pairs
+// (on i and, with the opposite sign, on each neighbour j: the pair terms stay antisymmetric, so
+// momentum balance is exact), then divides each such particle's force by v_i. It touches only the
+// particles on the faces and their neighbours: the interior passes are unchanged.
+struct FaceVolumes {
+    std::vector<std::int64_t> index;  // the particles with v < 1, ascending
+    std::vector<double> deficit;      // 1 - v_i
+    std::vector<double> inv_v;        // 1 / v_i
+};
+// On a variational variant's stencil (corrected, drp), after variational_force_stencil; y the Y / rho
+// of pass 1.
+void variational_face_volumes(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
+                              const FaceVolumes& fv, std::span<const double> u1, std::span<const double> u3,
+                              std::span<const double> y11, std::span<const double> y13,
+                              std::span<const double> y31, std::span<const double> y33, std::span<double> a1,
+                              std::span<double> a3);
+// On lsmps's stencil, after lsmps_force_stencil; y its ten Y / rho arrays.
+void lsmps_face_volumes(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                        const FaceVolumes& fv, std::span<const double> u1, std::span<const double> u3,
+                        std::span<const double> y, std::span<double> a1, std::span<double> a3);
+
 // (S13-S14) symplectic Euler, v <- v + dt a; u <- u + dt v. Returns, for the energy history, the
 // sums over particles of v_old . v_new (v^{n-1/2} . v^{n+1/2}: with the strain energy at u^n this is
 // the energy the leap-frog conserves exactly for a symmetric linear operator) and of u.a.

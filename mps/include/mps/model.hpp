@@ -22,6 +22,13 @@ enum class NeighbourPath { stencil, list };
 // optimised axis stencil (drp); lsmps the same with a second-order least-squares fit.
 enum class Variant { seed, corrected, lsmps, drp };
 
+// Where the lattice sits (mps/README.md "Boundary"): cell = the seed's, a particle at the centre of
+// each l0 x l0 cell (the outer rows and columns l0/2 inside the faces, every volume l0^2); face =
+// particles on the faces and corners (n + 1 per side), with volume fractions 1/2 on a face and 1/4
+// at a corner (kernels.hpp FaceVolumes), so the source row is the loaded face itself. Variational
+// variants only.
+enum class Boundary { cell, face };
+
 // drp (mps/README.md "Variants"): pair weights W = w/|r0|^2 with w = 1 at |r0| = l0 and
 // w = kDrpW2 at |r0| = 2 l0 on the axes (no diagonals), kappa = kDrpKappa C55. Chosen by the
 // minimax of the interior phase error per wavelength travelled (mps/tools/drp_design.py).
@@ -42,6 +49,7 @@ struct ModelSettings {
     bool n0_interior = false;  // false: mean of the initial n_i over all particles (the seed)
     Rotation rotation = Rotation::polar;
     Variant variant = Variant::seed;
+    Boundary boundary = Boundary::cell;
     double drp_w2 = kDrpW2;                 // drp only (tests vary it)
     double drp_kappa_over_c55 = kDrpKappaOverC55;
     Material material;
@@ -51,6 +59,17 @@ struct ModelSettings {
 [[nodiscard]] const char* to_string(Rotation r);
 [[nodiscard]] Variant parse_variant(const std::string& s);
 [[nodiscard]] const char* to_string(Variant v);
+[[nodiscard]] Boundary parse_boundary(const std::string& s);
+[[nodiscard]] const char* to_string(Boundary b);
+
+// The lattice's particle positions along a side of `length`: cell (i + 1/2) l0, i < length / l0;
+// face i l0, i <= length / l0.
+[[nodiscard]] double lattice_position(Boundary b, std::int64_t i, double l0);
+[[nodiscard]] std::int64_t lattice_count(Boundary b, std::int64_t cells);
+
+// The volume fractions v_i of the face-aligned lattice (1/2 on a face, 1/4 at a corner): the
+// particles with v < 1. Empty for the cell lattice.
+[[nodiscard]] FaceVolumes face_volumes(const ModelSettings& s);
 
 // The stencil of a variational variant (corrected: lattice_offsets; drp: the axis stencil with
 // its banded long offsets) and its kappa (Pa).
@@ -106,7 +125,7 @@ private:
 // corrected and drp (V1-V5): gradient and force passes on the variant's stencil.
 class VariationalOperator final : public VariantOperator {
 public:
-    VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp);
+    VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp, FaceVolumes fv = {});
     void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                       std::span<double> a3) override;
     [[nodiscard]] const Stencil& stencil() const override { return st_; }
@@ -117,13 +136,14 @@ private:
     Stencil st_;
     VariationalGeometry g_;
     VariationalParams vp_;
+    FaceVolumes fv_;
     std::vector<double> y11_, y13_, y31_, y33_;  // Y / rho (V5)
 };
 
 // lsmps (L1-L2): fit and force passes on the lattice stencil.
 class LsmpsOperator final : public VariantOperator {
 public:
-    LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp);
+    LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp, FaceVolumes fv = {});
     void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                       std::span<double> a3) override;
     [[nodiscard]] const Stencil& stencil() const override { return st_; }
@@ -134,6 +154,7 @@ private:
     Stencil st_;
     LsmpsGeometry lg_;  // M^-1 per neighbourhood type (L1)
     VariationalParams vp_;
+    FaceVolumes fv_;
     std::vector<double> y_;  // Y (10 n)
 };
 
@@ -153,6 +174,9 @@ public:
     [[nodiscard]] std::int64_t size() const { return s_.n1 * s_.n3; }
     [[nodiscard]] std::span<const double> x1() const { return x1_; }  // initial positions
     [[nodiscard]] std::span<const double> x3() const { return x3_; }
+    // Volume fractions v_i < 1 (face lattice; empty for the cell lattice): the mass of particle i
+    // is rho v_i l0^2.
+    [[nodiscard]] const FaceVolumes& volumes() const { return fv_; }
     [[nodiscard]] double n0() const { return n0_; }
     [[nodiscard]] double n0_interior_value() const { return n0_interior_; }
     [[nodiscard]] double n0_mean_value() const { return n0_mean_; }
@@ -176,6 +200,7 @@ public:
 private:
     ModelSettings s_;
     std::vector<double> x1_, x3_;
+    FaceVolumes fv_;
     double n0_ = 0.0, n0_interior_ = 0.0, n0_mean_ = 0.0;
     std::unique_ptr<VariantOperator> op_;
 };

@@ -71,6 +71,8 @@ private:
     std::vector<double> u1_, u3_, v1_, v3_, a1_, a3_;
     std::vector<std::int64_t> source_index_;
     std::vector<double> source_profile_;
+    std::vector<double> traction_weight_;  // face lattice: patch length / (v l0) per source particle
+    std::vector<double> old_v1_, old_v3_;  // the velocities of the particles with v < 1 (energy)
     Interpolator receivers_, snapshot_points_;
     StableDtResult sdt_;
     std::int64_t step_ = 0;
