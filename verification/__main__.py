@@ -1,4 +1,4 @@
-"""python3 -m verification {report,regress,convergence,bench,stability}"""
+"""python3 -m verification {report,regress,convergence,bench,stability,reference,exact}"""
 import sys
 
 from verification.cli import main

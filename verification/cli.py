@@ -35,7 +35,9 @@ def main(argv=None) -> int:
     b = sub.add_parser("bench", help="kernel benchmarks of the three solvers -> results/bench.json")
     b.add_argument("--min-time", type=float, default=None, help="Google Benchmark min time (s)")
 
-    from verification import reference_build, stability
+    from verification import exact, reference_build, stability
+    exact.add_arguments(sub.add_parser(
+        "exact", help="the exact half-space histories of a traction scene (Lamb's problem) -> results file"))
     reference_build.add_arguments(sub.add_parser(
         "reference", help="build, verify or show a scene's stored reference (verification/references/)"))
     stability.add_arguments(sub.add_parser("stability", help="stability limits and energy on the hard cases (scenes/hard)"))
@@ -56,4 +58,6 @@ def main(argv=None) -> int:
         return reference_build.main(args)
     if args.command == "stability":
         return stability.main(args)
+    if args.command == "exact":
+        return exact.main(args)
     return 2

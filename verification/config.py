@@ -32,6 +32,12 @@ CI_REPORT_SCENES = {
     "steel_plate_ci": "scenes/steel_plate_ci.toml",
     "cfrp_plate_ci": "scenes/cfrp_plate_ci.toml",
 }
+# Scenes with an exact half-space reference (`python3 -m verification exact`, verification/exact.py):
+# the seed's steel plate with a traction patch, and its coarse CI variant.
+EXACT_SCENES = {
+    "steel_plate_traction": "scenes/steel_plate_traction.toml",
+    "steel_plate_traction_ci": "scenes/steel_plate_traction_ci.toml",
+}
 REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
 # Baselines beside the three methods' (label -> method, solver options): the best MPS variant
 # (drp: the lowest error at A at every l0 measured on steel_plate, README "MPS variants").
