@@ -701,7 +701,8 @@ def write_exact(scene_file: Path, out: Path, route_check: bool = False) -> dict:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return {"receivers": {h.name: {"valid_until": h.valid_until, "samples": len(h.t), "seconds": h.seconds,
+    return {"receivers": {h.name: {"valid_until": h.valid_until, "samples": len(h.t), "t_last": float(h.t[-1]),
+                                   "seconds": h.seconds,
                                    **({"wavenumber_route_rel_l2": checks[h.name]} if h.name in checks else {})}
                           for h in histories},
             "left_out": left_out, "wall_time_s": wall}
@@ -743,8 +744,8 @@ def main(args) -> int:
         return 130
     for n, r in summary["receivers"].items():
         extra = f", wavenumber route {r['wavenumber_route_rel_l2']:.2e}" if "wavenumber_route_rel_l2" in r else ""
-        print(f"exact: {n}: {r['samples']} samples to {r['valid_until'] * 1e6:.3f} us window end, "
-              f"{r['seconds']:.1f} s{extra}", file=sys.stderr)
+        print(f"exact: {n}: {r['samples']} samples to {r['t_last'] * 1e6:.3f} us (valid until "
+              f"{r['valid_until'] * 1e6:.3f} us), {r['seconds']:.1f} s{extra}", file=sys.stderr)
     for n, why in summary["left_out"].items():
         print(f"exact: {n} left out: {why}", file=sys.stderr)
     print(f"exact: wrote {args.output}", file=sys.stderr)
