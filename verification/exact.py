@@ -14,7 +14,8 @@ shortest mirror-image path from any patch point over c_P (P is the fastest wave,
 that touches a face is no shorter than the straight line to the receiver's mirror image in it).
 
 Two independent routes, which agree to <= 1e-4 rel-L2 at the seed's receivers A and C
-(verification/tests/test_exact.py, kernel tier):
+(verification/tests/test_exact.py, kernel tier; measured 8.3e-7 and 3.4e-8, limited by route 2's
+40 MHz band: 8.7e-8 and 3.9e-9 at 80 MHz; also below a patch edge and at 1-2 mm depth, 1e-8 to 5e-7):
 
 Route 1, `cagniard` (the one the command writes): Cagniard-de Hoop.
   The line-load solution in the Laplace (s) and horizontal-slowness (p) domain from potentials

@@ -30,9 +30,9 @@ from verification.tests.conftest import ROOT, executable
 SCENE = ROOT / "scenes" / "steel_plate_traction.toml"
 CI_SCENE = ROOT / "scenes" / "steel_plate_traction_ci.toml"
 # The issue's bound on the two routes' distance (rel-L2 over each receiver's window). Route 2 leaves
-# out frequencies above 40 MHz (the raised cosine's spectrum falls as f^-3): measured 9e-8 at A and
-# 3e-8 at C; 7e-9 and 4e-9 at 60 and 80 MHz (its own convergence), route 1 within 3e-12 of twice its
-# nodes (QUADRATURE_TOL).
+# out frequencies above 40 MHz (the raised cosine's spectrum falls as f^-3): measured 8.3e-7 at A and
+# 3.4e-8 at C; with 80 MHz 8.7e-8 and 3.9e-9 (route 2's own convergence); route 1 is within 7e-12 of
+# twice its nodes (QUADRATURE_TOL).
 ROUTE_AGREEMENT_TOL = 1e-4
 # Route 1 at its default nodes against twice as many: measured 1.1e-12 (A) and 6.9e-12 (C) rel-L2.
 QUADRATURE_TOL = 1e-10
