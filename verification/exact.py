@@ -29,7 +29,7 @@ Route 1, `cagniard` (the one the command writes): Cagniard-de Hoop.
   (de Hoop 1960), h = Im[g(p(tau)) p'(tau)] / pi, including the P-S head wave (the branch-cut
   segment p in (1/c_P, sin(theta)/c_S) of the S term, past the critical angle), as in the Gar6more2D
   documentation (Diaz & Ezziani, INRIA, "Gar6more2D", analytical solution of 2-D wave propagation
-  in stratified media by the Cagniard-de Hoop method). The only pole at p = 0 (u3's P term, whose
+  in stratified media by the Cagniard-de Hoop method). The pole at p = 0 that 1/p adds (u3's P term, whose
   G(0) = c_S^2 / c_P is non-zero) is subtracted: its part is the classical scalar edge term, in closed
   form, F_e(tau) = arg p(tau) / pi (plus the residue, the 1-D plane wave p(t - x3/c_P)/(rho c_P) below
   the patch); the remainder (G(p) - G(0))/p is regular. The time function enters as its integral
@@ -43,9 +43,10 @@ Route 1, `cagniard` (the one the command writes): Cagniard-de Hoop.
 
 Route 2, `wavenumber`: the wavenumber-frequency integral (e.g. Bouchon & Aki 1977, the discrete
   wavenumber method; Kausel, Fundamental Solutions in Elastodynamics, 2006). Fourier in x1 (real k)
-  and Laplace at s = eps + i omega (a small imaginary frequency shift, Phinney 1965), the plane-wave
-  modes of the displacement-stress system (checked against the first-order system built from
-  Hooke's law and the momentum equation in the tests), their tractions from Hooke's law, a numerical
+  and Laplace at s = eps + i omega (a small imaginary frequency shift, as in the discrete
+  wavenumber method), the plane-wave modes of the displacement-stress system (checked against the
+  first-order system built from Hooke's law and the momentum equation in the tests), their
+  tractions from Hooke's law, a numerical
   2x2 solve of the traction boundary condition for each (k, s) (no Rayleigh function written by
   hand), the strip's transform w sinc(k w / 2 pi) e^{-ikc} and the raised cosine's exact Laplace
   transform; the k-integral by the trapezoidal rule (exponentially accurate: the damping keeps the
