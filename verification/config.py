@@ -39,9 +39,11 @@ EXACT_SCENES = {
     "steel_plate_traction_ci": "scenes/steel_plate_traction_ci.toml",
 }
 REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
-# Baselines beside the three methods' (label -> method, solver options): the best MPS variant
-# (drp: the lowest error at A at every l0 measured on steel_plate, README "MPS variants").
-REGRESSION_VARIANTS = {"mps_drp": ("mps", ("--variant", "drp"))}
+# Baselines beside the three methods' (label -> method, solver options): the best MPS variant on
+# the cell lattice (drp: the lowest error at A at every l0 measured on steel_plate, README "MPS
+# variants") and on the face-aligned lattice (drp/face, README "MPS face-aligned lattice").
+REGRESSION_VARIANTS = {"mps_drp": ("mps", ("--variant", "drp")),
+                      "mps_drp_face": ("mps", ("--variant", "drp", "--boundary", "face"))}
 # A small smooth-source scene where the references must agree at the cross-method tier.
 CROSS_METHOD_SCENE = "scenes/block_ricker_ci.toml"
 

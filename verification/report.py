@@ -154,17 +154,28 @@ def time_to_error(points: list[dict], targets=TARGETS) -> dict:
     return out
 
 
+def mps_variant_label(extra: tuple[str, ...]) -> str | None:
+    """The variant a run's solver options name: "seed" for none, "drp" for `--variant drp`,
+    "drp/face" with `--boundary face` (the face-aligned lattice); None for any other option."""
+    opts = dict(zip(extra[::2], extra[1::2])) if len(extra) % 2 == 0 else None
+    if opts is None or set(opts) - {"--variant", "--boundary"}:
+        return None
+    variant = opts.get("--variant", "seed")
+    return variant + "/face" if opts.get("--boundary", "cell") == "face" else variant
+
+
 def mps_variant_entries(scene_name: str, ref: RunResults, end: float, left_out: list[str] | None = None) -> dict:
     """contract §5 `mps_variants`: every current full-length MPS run in the cache made with the
-    scene's settings and at most `--variant NAME`, by variant and spacing, with its errors and its
+    scene's settings and at most `--variant NAME` and `--boundary B` (mps_variant_label), by variant
+    and spacing, with its errors and its
     wall time per particle-step relative to the seed's at the same spacing."""
     by_variant: dict[str, dict[float, dict]] = {}
     for spec, r in cached_runs(scene_name):
         if spec.method != "mps" or spec.end is not None or spec.courant is not None:
             continue
-        if spec.extra not in ((),) and not (len(spec.extra) == 2 and spec.extra[0] == "--variant"):
+        variant = mps_variant_label(spec.extra)
+        if variant is None:
             continue
-        variant = spec.extra[1] if spec.extra else "seed"
         try:
             errors = errors_against(r, ref, end)
         except (ComparisonError, KeyError) as err:

@@ -77,20 +77,24 @@ def mps_variants() -> tuple[str, ...]:
 
 # The MPS variants (mps/README.md "Variants") on the hard cases their stencil path
 # supports: not the jittered sets (list path), not re 3.1 / 4.0 for drp (its own fixed stencil).
+# Each variant also on the face-aligned lattice (mps.boundary = face: "_face" cases).
 def _variant_cases():
     out = []
     for v in mps_variants():
-        x = ("--variant", v)
-        out += [Case(f"cfrp_{v}", "scenes/hard/cfrp.toml", methods=("mps",), quick=True, grid_share=True, extra=x),
-                Case(f"zinc_{v}", "scenes/hard/zinc.toml", methods=("mps",), quick=True, extra=x),
-                Case(f"near_fluid_{v}", "scenes/hard/near_fluid.toml", methods=("mps",), quick=True,
-                     grid_share=True, extra=x),
-                Case(f"corners_{v}", "scenes/hard/corners.toml", methods=("mps",), extra=x),
-                Case(f"long_run_{v}", "scenes/hard/long_run.toml", methods=("mps",), slow=True, long_run=True,
-                     extra=x)]
-        if v != "drp":
-            out += [Case(f"mps_re31_{v}", "scenes/hard/mps_re31.toml", methods=("mps",), extra=x),
-                    Case(f"mps_re40_{v}", "scenes/hard/mps_re40.toml", methods=("mps",), extra=x)]
+        for lattice in ("", "_face"):
+            x = ("--variant", v) + (("--boundary", "face") if lattice else ())
+            n = v + lattice
+            out += [Case(f"cfrp_{n}", "scenes/hard/cfrp.toml", methods=("mps",), quick=True, grid_share=True,
+                         extra=x),
+                    Case(f"zinc_{n}", "scenes/hard/zinc.toml", methods=("mps",), quick=True, extra=x),
+                    Case(f"near_fluid_{n}", "scenes/hard/near_fluid.toml", methods=("mps",), quick=True,
+                         grid_share=True, extra=x),
+                    Case(f"corners_{n}", "scenes/hard/corners.toml", methods=("mps",), extra=x),
+                    Case(f"long_run_{n}", "scenes/hard/long_run.toml", methods=("mps",), slow=True, long_run=True,
+                         extra=x)]
+            if v != "drp":
+                out += [Case(f"mps_re31_{n}", "scenes/hard/mps_re31.toml", methods=("mps",), extra=x),
+                        Case(f"mps_re40_{n}", "scenes/hard/mps_re40.toml", methods=("mps",), extra=x)]
     return tuple(out)
 
 

@@ -27,3 +27,14 @@ def test_parse_variants_combines_options():
                    ("variant=lsmps boundary=face", ("--variant", "lsmps", "--boundary", "face"))]
     assert parse_variants(["variant=a", "variant=b,a"]) == [("variant=a", ("--variant", "a")),
                                                              ("variant=b", ("--variant", "b"))]
+
+
+def test_report_labels_a_face_lattice_run_beside_its_variant():
+    from verification.report import mps_variant_label
+    assert mps_variant_label(()) == "seed"
+    assert mps_variant_label(("--variant", "drp")) == "drp"
+    assert mps_variant_label(("--variant", "drp", "--boundary", "cell")) == "drp"
+    assert mps_variant_label(("--variant", "drp", "--boundary", "face")) == "drp/face"
+    assert mps_variant_label(("--boundary", "face", "--variant", "lsmps")) == "lsmps/face"
+    assert mps_variant_label(("--rotation", "bond")) is None
+    assert mps_variant_label(("--variant",)) is None
