@@ -71,7 +71,10 @@ SOLVER_BAD_ARGS = {
             (["--neighbours", "stencil", "--jitter", "0.1"], "mps.neighbours"),  # conflicting
             (["--rotation", "euler"], "--rotation"),
             (["--n0", "median"], "--n0"),
-            (["--re", "0.5"], "re_over_l0")],
+            (["--re", "0.5"], "re_over_l0"),
+            (["--boundary", "edge"], "--boundary"),
+            (["--boundary", "face"], "mps.boundary"),  # the seed keeps its cell lattice
+            (["--boundary", "face", "--variant", "drp", "--source-at-face"], "--source-at-face")],
     "efit": [(["--spacing", "1e-7"], "GiB")],       # absurd: refused with the memory estimate
     "fem": [(["--spacing", "1e-7"], "fem.cell_size"),  # absurd: refused by its cell count, before the mesh
             (["--degree", "9"], "degree"),
