@@ -92,44 +92,54 @@ Eigen::MatrixXd dense_operator(Operator& op) {
 // acceleration of a unit strain change over one spacing (as the seed's MpsKernels test).
 TEST(MpsVariants, RigidMotionGivesZeroForce) {
     for (Variant v : kVariants) {
-        Operator op(variant_lattice(v, 24, 14));
-        const auto n = static_cast<std::size_t>(op.size());
-        std::vector<double> u1(n), u3(n), a1(n), a3(n);
-        const double scale = op.settings().material.C11 / op.settings().material.rho / op.settings().l0;
-        const double th = 0.3, c = std::cos(th), s = std::sin(th), x0 = 7e-4, z0 = 3e-4;
-        for (int motion = 0; motion < 2; ++motion) {
-            for (std::size_t p = 0; p < n; ++p) {
-                const double x = op.x1()[p] - x0, z = op.x3()[p] - z0;
-                u1[p] = motion == 0 ? 3e-6 : c * x - s * z - x;
-                u3[p] = motion == 0 ? -2e-6 : s * x + c * z - z;
-            }
-            op.acceleration(u1, u3, a1, a3);
-            const double worst = std::max(max_abs(a1), max_abs(a3));
-            std::printf("[ info ] %s, %s: max |a| = %.2e (scale %.2e)\n", to_string(v),
-                        motion == 0 ? "translation" : "rotation 0.3 rad", worst, scale);
-            if (motion == 0) {
-                EXPECT_EQ(worst, 0.0);
-            } else {
-                EXPECT_LT(worst, tiers::kernel * scale);
+        for (Boundary lattice : {Boundary::cell, Boundary::face}) {
+            // On the face lattice each particle's energy is zero for them, so every share the
+            // volume correction moves is zero too.
+            Operator op(variant_lattice(v, 24, 14, steel(), lattice));
+            const auto n = static_cast<std::size_t>(op.size());
+            std::vector<double> u1(n), u3(n), a1(n), a3(n);
+            const double scale = op.settings().material.C11 / op.settings().material.rho / op.settings().l0;
+            const double th = 0.3, c = std::cos(th), s = std::sin(th), x0 = 7e-4, z0 = 3e-4;
+            for (int motion = 0; motion < 2; ++motion) {
+                for (std::size_t p = 0; p < n; ++p) {
+                    const double x = op.x1()[p] - x0, z = op.x3()[p] - z0;
+                    u1[p] = motion == 0 ? 3e-6 : c * x - s * z - x;
+                    u3[p] = motion == 0 ? -2e-6 : s * x + c * z - z;
+                }
+                op.acceleration(u1, u3, a1, a3);
+                const double worst = std::max(max_abs(a1), max_abs(a3));
+                std::printf("[ info ] %s, %s lattice, %s: max |a| = %.2e (scale %.2e)\n", to_string(v),
+                            to_string(lattice), motion == 0 ? "translation" : "rotation 0.3 rad", worst, scale);
+                if (motion == 0) {
+                    EXPECT_EQ(worst, 0.0);
+                } else {
+                    EXPECT_LT(worst, tiers::kernel * scale);
+                }
             }
         }
     }
 }
 
-// Exact linear momentum: the pair terms are antisymmetric, so sum_p a_p = 0 for any field (here
-// random, finite amplitude so the Green-Lagrange terms count), to round-off of sum |a|.
+// Exact linear momentum: the pair terms are antisymmetric, so sum_p m_p a_p = 0 for any field (here
+// random, finite amplitude so the Green-Lagrange terms count), to round-off of sum m |a|; on the
+// face lattice m_p = rho v_p l0^2 (the volume correction's shares are antisymmetric too).
 TEST(MpsVariants, ForcesSumToZero) {
     for (Variant v : kVariants) {
-        Operator op(variant_lattice(v, 23, 17));
-        const auto n = static_cast<std::size_t>(op.size());
-        std::vector<double> u1(n), u3(n), a1(n), a3(n);
-        random_field(u1, 1e-6, 3), random_field(u3, 1e-6, 4);
-        op.acceleration(u1, u3, a1, a3);
-        double s1 = 0, s3 = 0, sa = 0;
-        for (std::size_t p = 0; p < n; ++p) s1 += a1[p], s3 += a3[p], sa += std::abs(a1[p]) + std::abs(a3[p]);
-        std::printf("[ info ] %s: |sum a| / sum |a| = %.2e, %.2e\n", to_string(v), std::abs(s1) / sa, std::abs(s3) / sa);
-        EXPECT_LT(std::abs(s1), pair_terms_cancel * sa);
-        EXPECT_LT(std::abs(s3), pair_terms_cancel * sa);
+        for (Boundary lattice : {Boundary::cell, Boundary::face}) {
+            Operator op(variant_lattice(v, 23, 17, steel(), lattice));
+            const auto n = static_cast<std::size_t>(op.size());
+            const std::vector<double> m = volume_fractions(op);
+            std::vector<double> u1(n), u3(n), a1(n), a3(n);
+            random_field(u1, 1e-6, 3), random_field(u3, 1e-6, 4);
+            op.acceleration(u1, u3, a1, a3);
+            double s1 = 0, s3 = 0, sa = 0;
+            for (std::size_t p = 0; p < n; ++p)
+                s1 += m[p] * a1[p], s3 += m[p] * a3[p], sa += m[p] * (std::abs(a1[p]) + std::abs(a3[p]));
+            std::printf("[ info ] %s, %s lattice: |sum m a| / sum m |a| = %.2e, %.2e\n", to_string(v),
+                        to_string(lattice), std::abs(s1) / sa, std::abs(s3) / sa);
+            EXPECT_LT(std::abs(s1), pair_terms_cancel * sa);
+            EXPECT_LT(std::abs(s3), pair_terms_cancel * sa);
+        }
     }
 }
 
@@ -377,54 +387,6 @@ TEST(MpsFaceLattice, PositionsAndVolumes) {
     EXPECT_TRUE(Operator(variant_lattice(Variant::drp, 11, 7)).volumes().index.empty());
     ModelSettings seed = variant_lattice(Variant::seed, 11, 7, steel(), Boundary::face);
     EXPECT_THROW(Operator{seed}, wave::BadInput);
-}
-
-// Rigid motions give zero force on the face lattice too: each particle's energy is zero for them,
-// so every share the correction moves is zero. Tier as RigidMotionGivesZeroForce.
-TEST(MpsFaceLattice, RigidMotionGivesZeroForce) {
-    for (Variant v : kVariants) {
-        Operator op(variant_lattice(v, 24, 14, steel(), Boundary::face));
-        const auto n = static_cast<std::size_t>(op.size());
-        std::vector<double> u1(n), u3(n), a1(n), a3(n);
-        const double scale = op.settings().material.C11 / op.settings().material.rho / op.settings().l0;
-        const double th = 0.3, c = std::cos(th), s = std::sin(th), x0 = 7e-4, z0 = 3e-4;
-        for (int motion = 0; motion < 2; ++motion) {
-            for (std::size_t p = 0; p < n; ++p) {
-                const double x = op.x1()[p] - x0, z = op.x3()[p] - z0;
-                u1[p] = motion == 0 ? 3e-6 : c * x - s * z - x;
-                u3[p] = motion == 0 ? -2e-6 : s * x + c * z - z;
-            }
-            op.acceleration(u1, u3, a1, a3);
-            const double worst = std::max(max_abs(a1), max_abs(a3));
-            std::printf("[ info ] %s face lattice, %s: max |a| = %.2e (scale %.2e)\n", to_string(v),
-                        motion == 0 ? "translation" : "rotation 0.3 rad", worst, scale);
-            if (motion == 0) {
-                EXPECT_EQ(worst, 0.0);
-            } else {
-                EXPECT_LT(worst, tiers::kernel * scale);
-            }
-        }
-    }
-}
-
-// Exact linear momentum: sum_p m_p a_p = rho l0^2 sum_p v_p a_p = 0 for any field (the correction's
-// shares are antisymmetric), to round-off of sum v |a|.
-TEST(MpsFaceLattice, MomentumBalance) {
-    for (Variant v : kVariants) {
-        Operator op(variant_lattice(v, 23, 17, steel(), Boundary::face));
-        const auto n = static_cast<std::size_t>(op.size());
-        const std::vector<double> vol = volume_fractions(op);
-        std::vector<double> u1(n), u3(n), a1(n), a3(n);
-        random_field(u1, 1e-6, 3), random_field(u3, 1e-6, 4);
-        op.acceleration(u1, u3, a1, a3);
-        double s1 = 0, s3 = 0, sa = 0;
-        for (std::size_t p = 0; p < n; ++p)
-            s1 += vol[p] * a1[p], s3 += vol[p] * a3[p], sa += vol[p] * (std::abs(a1[p]) + std::abs(a3[p]));
-        std::printf("[ info ] %s face lattice: |sum m a| / sum m |a| = %.2e, %.2e\n", to_string(v), std::abs(s1) / sa,
-                    std::abs(s3) / sa);
-        EXPECT_LT(std::abs(s1), pair_terms_cancel * sa);
-        EXPECT_LT(std::abs(s3), pair_terms_cancel * sa);
-    }
 }
 
 // One energy under the mass matrix M = diag(v): the stiffness M K (a = -K u) is symmetric and
