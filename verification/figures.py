@@ -63,8 +63,11 @@ def group_velocity_figure(material: Material, path: Path, title: str) -> Path:
 
 
 def snapshots_figure(runs: dict[str, RunResults], material: Material, source_x1: float,
-                     path: Path, title: str) -> Path:
-    """|u| snapshots (rows: methods, columns: times) with the Christoffel fronts t V(phi)."""
+                     path: Path, title: str, fronts: dict | None = None) -> Path:
+    """|u| snapshots (rows: methods, columns: times) with the Christoffel fronts t V(phi) from the patch
+    centre (qS, dashed orange) and, with `fronts` (report.front_overlay), the front check's own: the
+    predicted qP front from the patch at each time (dashed white), its rays (dotted grey), the predicted
+    front on each ray used (white circle) and the run's measured front there (red cross)."""
     keys = [k for k, r in runs.items() if r.snapshots]
     if not keys:
         raise ValueError("no run has snapshots")
@@ -79,19 +82,71 @@ def snapshots_figure(runs: dict[str, RunResults], material: Material, source_x1:
             vmax = np.percentile(mag, 99.5) or 1.0
             ax.imshow(mag, extent=(x1[0], x1[-1], x3[-1], x3[0]), cmap="viridis", vmin=0, vmax=vmax,
                       aspect="equal", interpolation="nearest")
-            for mode, colour in (("qP", "white"), ("qS", "orange")):
+            modes = (("qS", "orange"),) if fronts else (("qP", "white"), ("qS", "orange"))
+            for mode, colour in modes:
                 v1, v3 = wave_surface(material, mode)
                 fx, fz = source_x1 * 1e3 + s.t * v1 * 1e3, s.t * v3 * 1e3
                 keep = fz >= 0
                 ax.plot(np.where(keep, fx, np.nan), np.where(keep, fz, np.nan), color=colour,
                         lw=0.7, ls="--")
+            if fronts:
+                t_key = min(fronts["curves"], key=lambda t: abs(t - s.t))
+                cx, cz = fronts["curves"][t_key]
+                ax.plot(cx * 1e3, cz * 1e3, color="white", lw=0.7, ls="--")
+                for (px, pz), (qx, qz) in fronts["rays"]:
+                    ax.plot([px * 1e3, qx * 1e3], [pz * 1e3, qz * 1e3], color="0.8", lw=0.5, ls=":")
+                for t, px, pz in fronts["predicted"]:
+                    if abs(t - s.t) < 1e-12:
+                        ax.plot(px * 1e3, pz * 1e3, "o", mfc="none", mec="white", ms=5, mew=0.8)
+                for t, px, pz in fronts["measured"].get(key, []):
+                    if abs(t - s.t) < 1e-12:
+                        ax.plot(px * 1e3, pz * 1e3, "x", color="red", ms=5, mew=1.0)
             ax.set_xlim(x1[0], x1[-1])
             ax.set_ylim(x3[-1], x3[0])
             ax.set_title(f"{key}  t = {s.t * 1e6:.1f} µs", fontsize=9)
             ax.tick_params(labelsize=7)
-    fig.suptitle(title + "  (dashed: Christoffel fronts t·V(φ) from the patch centre; white qP, orange qS)",
-                 fontsize=9)
+    how = ("dashed: the predicted qP front from the patch (white) and the qS front t·V(φ) from its centre "
+           "(orange); dotted: the rays; o predicted, x measured qP front on each ray used") if fronts else \
+        "dashed: Christoffel fronts t·V(φ) from the patch centre; white qP, orange qS"
+    fig.suptitle(f"{title}  ({how})", fontsize=9)
     return _save(fig, path)
+
+
+def front_errors_figure(fronts: dict, path: Path, title: str, target: float) -> Path:
+    """The front check's reach errors against time, one panel per ray, one line per run (the
+    reference black), with the measure's resolution (grey band) and the reference's target."""
+    rays = list(fronts["reference"]["rays"])
+    fig, axes = plt.subplots(1, len(rays), figsize=(3.4 * len(rays), 3.2), squeeze=False, sharey=True)
+    for ax, ray in zip(axes[0], rays):
+        ref_rows = fronts["reference"]["rays"][ray]["rows"]
+        t = np.array([r["t"] for r in ref_rows]) * 1e6
+        res = np.array([r["resolution_rel"] or 0.0 for r in ref_rows]) * 100
+        if len(t):
+            ax.fill_between(t, -res, res, color="0.85", label="resolution")
+        ax.axhline(target * 100, color="0.5", ls="--", lw=0.8)
+        ax.axhline(-target * 100, color="0.5", ls="--", lw=0.8, label=f"±{target:.1%}")
+        variant_colours = iter(("tab:orange", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"))
+        for key, entry in fronts.items():
+            rows = [r for r in entry["rays"].get(ray, {}).get("rows", []) if r["rel"] is not None]
+            if rows:
+                style = dict(color=COLOURS.get(key), lw=1.0, marker="o", ms=3)
+                if key not in COLOURS:  # an MPS variant's run
+                    style.update(color=next(variant_colours, None), ls="--")
+                if key == "reference":
+                    style.update(lw=1.8, alpha=0.7)
+                ax.plot([r["t"] * 1e6 for r in rows], [r["rel"] * 100 for r in rows], label=key, **style)
+        skipped = fronts["reference"]["rays"][ray]["skipped"]
+        ax.set_title(f"{ray}° from x3" + (f" ({len(skipped)} left out)" if skipped else ""), fontsize=9)
+        ax.set_xlabel("t (µs)")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("reach error (% of the distance travelled)")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, loc="center right")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 0.86, 1))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def difference_figure(runs: dict[str, RunResults], reference: str, path: Path, title: str) -> Path:

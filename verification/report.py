@@ -18,51 +18,98 @@ import jinja2
 import numpy as np
 from markupsafe import Markup
 
-from verification import config, figures, reference_build
-from verification.christoffel import Material, group_velocity
+from verification import config, figures, reference_build, wavefronts
+from verification.christoffel import Material
 from verification.metrics import ComparisonError, compare, errors_against, rel_l2_shift_removed
 from verification.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
 from verification.results import RunResults
 from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, run
+from verification.runner import scene_spacing as runner_scene_spacing
 
 SETTINGS_KEYS = ("method", "spacing", "dt", "stable_dt", "courant", "n_steps", "n_unknowns",
                  "threads", "wall_time_s", "setup_time_s", "degree", "re_over_l0", "n0", "rotation",
                  "version")
 
 
-def front_reach(profile: np.ndarray, x: np.ndarray, threshold: float) -> float | None:
-    """Furthest coordinate where |u| exceeds `threshold` (relative to the profile's max)."""
-    if profile.max() <= 0:
+def wavefront_entries(table: dict, runs: dict[str, RunResults], stored, variant_runs: dict[str, RunResults],
+                      notes: list[str] | None = None) -> dict | None:
+    """contract §5 `wavefronts`: each run's qP reach errors along the front check's rays
+    (verification/wavefronts.py), the stored reference's and its cross-check's first, then the three
+    methods, then the cached MPS variant runs; None when the scene has no snapshots. A run whose
+    snapshots are not on the scene's grid, or a scene whose source the check's model does not
+    describe, goes to `notes` (the scene's `left_out`)."""
+    ref = stored.reference
+    if not ref.snapshots or not table.get("snapshots", {}).get("times"):
         return None
-    above = np.nonzero(profile >= threshold * profile.max())[0]
-    return float(x[above[-1]]) if len(above) else None
+    try:
+        geom = wavefronts.Geometry.from_scene(table)
+    except ValueError as e:
+        if notes is not None:
+            notes.append(f"no front check: {e}")
+        return None
+    cases = wavefronts.plan(geom, table["snapshots"]["times"], ref.snapshot_x1, ref.snapshot_x3)
+    wavefronts.resolution(geom, cases, ref.snapshot_x1, ref.snapshot_x3)
+    candidates = {"reference": ref, "crosscheck": stored.crosscheck,
+                  **{k: runs[k] for k in METHODS if k in runs}, **variant_runs}
+    out = {}
+    for key, r in candidates.items():
+        if r is None or not r.snapshots:
+            continue
+        if not wavefronts.check_grid(r, ref.snapshot_x1, ref.snapshot_x3):
+            if notes is not None:
+                notes.append(f"left out of the front check: {key}: snapshots not on the scene's grid")
+            continue
+        out[key] = wavefronts.measure(r, geom, cases)
+    return out
 
 
-def wavefront_errors(r: RunResults, material: Material, xs: float, half_patch: float,
-                     width: float, threshold: float = 0.02) -> dict:
-    """Front reach along x1 (top face, from the patch edge) and x3 (below the patch centre) in
-    each snapshot, against the Christoffel qP group velocity; a snapshot counts along x1 only
-    while the predicted front has not reached the side face."""
-    v_x1 = group_velocity(material, 0.0, "qP")[0]
-    v_x3 = group_velocity(material, np.pi / 2, "qP")[1]
-    rel_x1, rel_x3, rows = [], [], []
-    for s in r.snapshots:
-        mag = s.magnitude
-        i_src = int(np.argmin(np.abs(r.snapshot_x1 - xs)))
-        right = r.snapshot_x1 >= xs
-        reach1 = front_reach(mag[0, right], r.snapshot_x1[right] - xs - half_patch, threshold)
-        reach3 = front_reach(mag[:, i_src], r.snapshot_x3, threshold)
-        pred1, pred3 = s.t * v_x1, s.t * v_x3
-        row = {"t": s.t, "reach_x1": reach1, "predicted_x1": pred1, "reach_x3": reach3,
-               "predicted_x3": pred3}
-        if reach1 is not None and pred1 + xs + half_patch < width:
-            rel_x1.append((reach1 - pred1) / pred1)
-        if reach3 is not None and pred3 < r.snapshot_x3[-1]:
-            rel_x3.append((reach3 - pred3) / pred3)
-        rows.append(row)
-    return {"qP_x1_rel": float(np.mean(rel_x1)) if rel_x1 else None,
-            "qP_x3_rel": float(np.mean(rel_x3)) if rel_x3 else None,
-            "threshold": threshold, "per_snapshot": rows}
+def front_overlay(table: dict, fronts: dict) -> dict:
+    """What the snapshots figure draws of the front check: the predicted qP front from the patch at each
+    snapshot time, the rays, the predicted front on each ray used and each run's measured front."""
+    geom = wavefronts.Geometry.from_scene(table)
+    times = table["snapshots"]["times"]
+    rays = [(geom.point(float(th), 0.0), geom.point(float(th), geom.exit_distance(float(th))))
+            for th in wavefronts.RAYS_DEG]
+    predicted, measured = [], {}
+    for key, entry in fronts.items():
+        for ray in entry["rays"].values():
+            for row in ray["rows"]:
+                if key == "reference":
+                    predicted.append((row["t"], *geom.point(ray["theta_deg"], row["predicted_m"])))
+                if row["measured_m"] is not None:
+                    measured.setdefault(key, []).append((row["t"], *geom.point(ray["theta_deg"], row["measured_m"])))
+    return {"curves": {t: wavefronts.front_curve(geom, t) for t in times}, "rays": rays,
+            "predicted": predicted, "measured": measured}
+
+
+def wavefront_tables(fronts: dict) -> dict:
+    """The front check's page data: the reach error of every run per ray and time used (the
+    reference's first), the model's lead per case, and the cases left out with their reasons."""
+    ref = fronts["reference"]
+    cols = [(k, row["t"]) for k, ray in ref["rays"].items() for row in ray["rows"]]
+    head = ["run"] + [f"{k}° {t * 1e6:g} µs" for k, t in cols] + ["mean 90° (qP_x1_rel)", "mean 0° (qP_x3_rel)"]
+
+    def cell(entry, k, t):
+        rows = [r for r in entry["rays"].get(k, {}).get("rows", []) if abs(r["t"] - t) < 1e-12]
+        if not rows or rows[0]["rel"] is None:
+            return None
+        flag = "" if rows[0]["peak_resolved"] and not rows[0]["beyond_window"] else " *"
+        return f"{rows[0]['rel']:+.2%}{flag}"
+
+    pct = lambda x: None if x is None else f"{x:+.2%}"  # noqa: E731
+    rows = [[key] + [cell(e, k, t) for k, t in cols] + [pct(e["qP_x1_rel"]), pct(e["qP_x3_rel"])]
+            for key, e in fronts.items()]
+    lead = {(k, row["t"]): row for k, ray in ref["rays"].items() for row in ray["rows"]}
+    rows.append(["predicted front (mm)"] + [f"{lead[c]['predicted_m'] * 1e3:.2f}" for c in cols] + [None, None])
+    rows.append(["correction: lead (ns)"] + [f"{lead[c]['lead_s'] * 1e9:.1f}" for c in cols] + [None, None])
+    rows.append(["resolution (±)"] + [None if lead[c]["resolution_rel"] is None else f"{lead[c]['resolution_rel']:.2%}"
+                                      for c in cols] + [None, None])
+    skipped = [f"{k}° at {s['t'] * 1e6:g} µs: {s['reason']}"
+               for k, ray in ref["rays"].items() for s in ray["skipped"]]
+    return {"table": _table(head, rows), "skipped": skipped, "threshold": f"{ref['threshold']:g}",
+            "target": f"{wavefronts.REFERENCE_REACH_TARGET:.1%}",
+            "reference_worst": max((abs(r["rel"]) for ray in ref["rays"].values() for r in ray["rows"]
+                                    if r["rel"] is not None), default=None)}
 
 
 TARGETS = (0.03, 0.01, 0.003)
@@ -199,6 +246,21 @@ def mps_variant_entries(scene_name: str, ref: RunResults, end: float, left_out: 
             entries.append(e)
         out[variant] = entries
     return out
+
+
+def mps_variant_snapshot_runs(scene_name: str) -> dict[str, RunResults]:
+    """The cached full-length MPS runs of a scene with snapshots, other than the scene run itself (the
+    seed at the scene's spacing), by "mps:<variant> <l0> mm" (mps_variant_label): for the front check."""
+    out = {}
+    for spec, r in cached_runs(scene_name):
+        if spec.method != "mps" or spec.end is not None or spec.courant is not None or not r.snapshots:
+            continue
+        variant = mps_variant_label(spec.extra)
+        h = float(r.attrs["spacing"])
+        if variant is None or (variant == "seed" and abs(h - runner_scene_spacing(spec.scene_path, "mps")) < 1e-12):
+            continue
+        out[f"mps:{variant} {h * 1e3:g} mm"] = r
+    return dict(sorted(out.items()))
 
 
 def variants_section(name: str, variants: dict, out_dir: Path) -> dict:
@@ -431,7 +493,6 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     """The scene's summary entry (contract §5) from its runs and its stored reference: no solver is
     started and nothing is drawn."""
     ref, cross = stored.reference, stored.crosscheck
-    material = Material.from_scene(table)
     s = stored.summary
     summary: dict = {"reference": {"method": "fem", "spacing": ref.attrs["spacing"], "degree": ref.attrs.get("degree"),
                                    "kind": s["reference"]["kind"], "extrapolation": stored.extrapolations["reference"],
@@ -457,13 +518,11 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
         unc["finest_fem_run"] = s["finest_fem_run"]
         summary["reference_uncertainty"] = unc
         summary["reference_diagnostics"] = s["diagnostics"]
-    if any(r.snapshots for r in runs.values()):
-        xs = table["source"]["center"]
-        summary["wavefronts"] = {k: wavefront_errors(runs[k], material, xs, 0.5 * table["source"]["width"],
-                                                     table["domain"]["width"])
-                                 for k in METHODS if k in runs and runs[k].snapshots}
     levels = [(spec, r) for _, spec, r, _ in current_levels(stored, stale)]
     left_out: list[str] = []
+    fronts = wavefront_entries(table, runs, stored, mps_variant_snapshot_runs(table["name"]), left_out)
+    if fronts is not None:
+        summary["wavefronts"] = fronts
     points = speed_error_points(table["name"], ref, end, extra=levels, left_out=left_out)
     summary["speed_vs_error"] = points
     summary["time_to_error"] = tte = time_to_error(points)
@@ -568,15 +627,20 @@ def scene_section(name: str, table: dict, end: float, runs: dict[str, RunResults
         w = {"group_velocity_figure": _img(figures.group_velocity_figure(
             material, out_dir / f"{name}_group_velocity.png", f"{name}: group-velocity curves (seed Fig. 1(b))"))}
         snaps = {k: v for k, v in results.items() if v.snapshots and k in ("mps", "efit", "fem", "reference")}
-        w["snapshots_figure"] = _img(figures.snapshots_figure(snaps, material, xs, out_dir / f"{name}_snapshots.png",
-                                                              f"{name}: |u| snapshots (seed Fig. 3)"))
+        w["snapshots_figure"] = _img(figures.snapshots_figure(
+            snaps, material, xs, out_dir / f"{name}_snapshots.png", f"{name}: |u| snapshots (seed Fig. 3)",
+            fronts=front_overlay(table, summary["wavefronts"])))
         w["differences_figure"] = None
         if "reference" in snaps and len(snaps) > 1:
             w["differences_figure"] = _img(figures.difference_figure(snaps, "reference",
                                                                      out_dir / f"{name}_differences.png",
                                                                      f"{name}: difference maps"))
-        w["table"] = _table(["method", "qP along x1 (rel)", "qP along x3 (rel)"],
-                            [[k, v["qP_x1_rel"], v["qP_x3_rel"]] for k, v in summary["wavefronts"].items()])
+        w |= wavefront_tables(summary["wavefronts"])
+        w["errors_figure"] = _img(figures.front_errors_figure(
+            summary["wavefronts"], out_dir / f"{name}_front_errors.png",
+            f"{name}: qP reach error along each ray (front check)", wavefronts.REFERENCE_REACH_TARGET))
+        w["rays"] = ", ".join(f"{th:g}°" for th in wavefronts.RAYS_DEG)
+        w["margin_periods"] = f"{wavefronts.MARGIN_PERIODS:g}"
         section["wavefronts"] = w
     section["speed"] = None
     points = summary["speed_vs_error"]

@@ -17,10 +17,17 @@ the ray (r0 = 0, except a/2 on the 90 deg ray, which runs along the patch first)
 How the front is measured
 -------------------------
 Along the ray, |u| is sampled through a bicubic spline of u1 and u3 on the snapshot grid (a box of
-the grid around the ray's window, `PAD_NODES` nodes beyond it). In a window from T/2 ahead of the
-predicted front back to T/2 (in the ray's time, r = v_ray t) behind the qP pulse's peak, the pulse's
-own peak P is the largest |u|; the **threshold crossing** r_alpha is the outermost point where
-|u| >= alpha P (alpha = `THRESHOLD`), refined on the spline by a root finder.
+the grid around the ray's window, `PAD_NODES` nodes beyond it). The window runs from T/2 ahead of
+the predicted front (in the ray's time: r = v_ray t, v_ray = d r_predicted / dt) back to T/2 behind
+the model pulse's peak (below), or to the qS front if that is nearer. The pulse's own peak P is the
+largest |u| in the window; the **threshold crossing** r_alpha is the outermost point where
+|u| >= alpha P (alpha = `THRESHOLD` = 0.1), both refined on the spline.
+
+Why 0.1: every pulse shape starts at the same front, so the lower the threshold the less its lead
+depends on the shape; but the lower, the more a small ripple moves it: the spline's ahead of a
+sharp onset (about 1 % of the peak on the 0 deg ray, where the grid has a node every 81 ns of a
+500 ns pulse) and a run's own precursor. At 0.1 the model's leads (below) and the stored
+reference's agree to 4.2 ns on every ray but the free surface's (9.7 ns at 4 us).
 
 The crossing lies behind the front (where the signal starts) by a lead that depends on the pulse's
 shape along the ray, and that shape is not the source's raised cosine everywhere:
@@ -49,9 +56,15 @@ interpolation as the run's, and the measured front is
 
 i.e. the run's crossing corrected by the model's lead r_predicted - r_alpha,model. On the 90 deg
 ray, on the free surface, the Rayleigh integral vanishes with x3; its limiting shape (the integral
-without the factor x3) is used. The model is not the elastic solution (the surface outside the
-patch is free, not clamped; the weights across the patch are the isotropic ones): what the stored
-reference's own reach error shows is what it misses.
+without the factor x3) is used. The model is not the elastic solution: the surface outside the
+patch is free, not clamped (on the 90 deg ray the reference's lead is 10 ns longer at 4 us), and
+the isotropic kernel with an anisotropic travel time is not exact even under the patch (in CFRP,
+under a 40 mm patch at 2 us, its crossing lies 54.7 ns behind the front instead of the plane wave's
+51.2 ns). What the stored reference's own reach error shows is what it misses.
+
+`resolution` measures the model field made 30 and 60 ns early and late with the same plan: the
+error left is the grid's phase under the front, the finest reach error the measure can tell
+(0.34 % on the 0 deg ray at 2 us, 0.12-0.17 % later; at most 0.07 % on the others).
 
 When a (ray, time) is used
 --------------------------
@@ -59,7 +72,8 @@ When a (ray, time) is used
   ray meets, so the front and the window ahead of it are the direct wave's, not a reflection's or
   the plate's edge;
 * the qS front (the earliest qS arrival, over every sheet of its cusped wave surface) is behind the
-  window, so the window holds qP alone.
+  model pulse's peak, so the window can hold the qP pulse alone (it then ends at the qS front if
+  that is nearer than T/2 behind the peak).
 A case that fails either is left out and named in `skipped` with the numbers.
 """
 from __future__ import annotations
@@ -80,7 +94,7 @@ BEHIND_PERIODS = 0.5     # and this far behind the model pulse's peak
 PAD_NODES = 8            # the spline box: this many grid nodes beyond the window on each side
 REFERENCE_REACH_TARGET = 0.005   # the issue's goal: the stored reference within 0.5 % on every case used
 PROFILE_POINTS = 2001    # samples of |u| along the window (the crossing is then refined by brentq)
-PATCH_POINTS = 401       # trapezoidal nodes over the patch in the model's Rayleigh integral (801 moves no lead by 0.01 ns)
+PATCH_POINTS = 401       # trapezoidal nodes over the patch in the model (801 moves no lead by 0.01 ns)
 GAUSS_POINTS = 32        # Gauss-Legendre nodes of its time integral (64 neither)
 
 
@@ -420,7 +434,7 @@ def plan(geom: Geometry, times, x1: np.ndarray, x3: np.ndarray, rays=RAYS_DEG,
     return cases
 
 
-RESOLUTION_DELAYS = (-60e-9, -30e-9, 30e-9, 60e-9)   # together over 120 ns: more than one grid step in time on every ray
+RESOLUTION_DELAYS = (-60e-9, -30e-9, 30e-9, 60e-9)   # over 120 ns: more than a grid step in time on every ray
 
 
 def resolution(geom: Geometry, cases: list[Case], x1: np.ndarray, x3: np.ndarray,
@@ -428,8 +442,8 @@ def resolution(geom: Geometry, cases: list[Case], x1: np.ndarray, x3: np.ndarray
     """Each used case's `resolution`: the largest error of the measure, relative to the distance
     travelled, on the model field itself made late by each of `delays` (its front then lies at another
     phase of the snapshot grid; its shape moves by far less than that over 60 ns). What the sampling
-    and the spline resolve: 0.28 % on the 0 deg ray at 2 us (81 ns between nodes along x3 for a
-    500 ns pulse), a few 1e-4 on the oblique rays and 1e-4 along x1."""
+    and the spline resolve: 0.34 % on the 0 deg ray at 2 us (81 ns between nodes along x3 for a
+    500 ns pulse), up to 7e-4 on the oblique rays and 1e-4 along x1."""
     qp = FrontSpeed(geom.material, "qP")
     for c in cases:
         if c.skip is not None:
@@ -465,7 +479,8 @@ def measure(run, geom: Geometry, cases: list[Case], alpha: float = THRESHOLD) ->
             continue
         snap = _snapshot_at(run, c.t)
         if snap is None or run.snapshot_x1 is None:
-            ray["skipped"].append({"t": c.t, "predicted_m": c.predicted, "reason": "the run has no snapshot at this time"})
+            ray["skipped"].append({"t": c.t, "predicted_m": c.predicted,
+                                   "reason": "the run has no snapshot at this time"})
             continue
         if snap.u1.shape != (len(run.snapshot_x3), len(run.snapshot_x1)):
             raise ValueError(f"{run.path}: snapshot at t = {c.t:g} s is not on its own grid")
@@ -492,7 +507,8 @@ def measure(run, geom: Geometry, cases: list[Case], alpha: float = THRESHOLD) ->
 def check_grid(run, x1: np.ndarray, x3: np.ndarray) -> bool:
     """The run's snapshots are on the plan's grid (the scene's one sampling grid)."""
     return (run.snapshot_x1 is not None and len(run.snapshot_x1) == len(x1) and len(run.snapshot_x3) == len(x3)
-            and np.allclose(run.snapshot_x1, x1, rtol=0, atol=1e-12) and np.allclose(run.snapshot_x3, x3, rtol=0, atol=1e-12))
+            and np.allclose(run.snapshot_x1, x1, rtol=0, atol=1e-12)
+            and np.allclose(run.snapshot_x3, x3, rtol=0, atol=1e-12))
 
 
 def front_curve(geom: Geometry, t: float, mode: str = "qP", n: int = 1025) -> tuple[np.ndarray, np.ndarray]:

@@ -1,5 +1,5 @@
-"""Units of the harness that need no solver: the benchmark normaliser, the front-reach measure,
-the cache key (kernel tier: exact)."""
+"""Units of the harness that need no solver: the benchmark normaliser, the cache key, the time to
+an error (kernel tier: exact). The front check's units are in test_wavefronts.py."""
 import numpy as np
 
 from verification import bench, report
@@ -31,13 +31,6 @@ def test_kernel_key_pairs_thread_counts_of_one_kernel():
             "mps": "bm_step/list:0/threads:2/variant:0/min_time:2.000/real_time",
             "fem": "BM_fem_step/p:4/threads:2/sparse:0/min_time:2.000/real_time"}
     assert {k: bench.kernel_key(v) for k, v in real.items()} == bench.HEADLINE
-
-
-def test_front_reach_is_the_furthest_point_above_threshold():
-    x = np.linspace(0, 1, 101)
-    profile = np.where(x < 0.42, 1.0, 0.0) + np.where(x > 0.9, 0.001, 0.0)
-    assert report.front_reach(profile, x, 0.02) == x[41]
-    assert report.front_reach(np.zeros(5), x[:5], 0.02) is None
 
 
 def test_cache_key_changes_with_every_setting():

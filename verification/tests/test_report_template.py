@@ -40,7 +40,9 @@ def section(name="plate") -> dict:
                                                "centroid_finest": "5 ps", "centroid_limits": "6 ps"}},
             "traces_figure": fig, "errors": table,
             "wavefronts": {"group_velocity_figure": fig, "snapshots_figure": fig, "differences_figure": None,
-                           "table": table},
+                           "table": table, "skipped": ["90° at 6 µs: outside the plate"], "threshold": "0.1",
+                           "target": "0.5%", "reference_worst": 0.0024, "rays": "0°, 30°", "margin_periods": "1",
+                           "errors_figure": fig},
             "speed": {"figure": fig, "max_extrapolation": "3", "table": table},
             "mps_variants": None,
             "left_out": ["left out: results/cache/x.h5: KeyError: 'C'"],
@@ -97,14 +99,15 @@ def test_page_renders_every_part():
     assert html.startswith("<!doctype html>")
     assert html.count('<table class="headline">') == 1
     assert html.index('<table class="headline">') < html.index("<h2>plate</h2>")
-    assert html.count("<img ") == 5 and html.count(f'src="{PNG}"') == 5
+    assert html.count("<img ") == 6 and html.count(f'src="{PNG}"') == 6
     t = text(html)
     for s in ("Verification report: MPS against EFIT and FEM", "a note", "The answer",
               "Reference: FEM (0.5, 0.25 mm, degree 2): Richardson",
               "Stored reference verification/references/plate.h5 , built 2026-01-01 at abc on h with numerics "
               "versions efit 1, fem 2 (current).", "Reference uncertainty", "target 0.5%",
               "Where the reference uncertainty lies (at A)", "EFIT minus FEM: ||u|| finest runs 1e-3",
-              "Errors against the reference", "qP front reach against Christoffel", "Speed against error",
+              "Errors against the reference", "qP front reach against Christoffel",
+              "target 0.5%, worst 0.24%", "90° at 6 µs: outside the plate", "Speed against error",
               "3x below", "left out: results/cache/x.h5: KeyError: 'C'", "Run settings",
               "1.23 – x<y 7", "Generated 2026-12-17T00:00:00+00:00 in 12 s."):
         assert s in t, s

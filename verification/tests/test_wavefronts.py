@@ -150,7 +150,8 @@ def test_a_front_outside_the_plate_is_left_out_and_named():
     run = RunResults(None, {}, {}, x1, x3, [Snapshot(t, np.zeros((len(x3), len(x1))), np.zeros((len(x3), len(x1))))
                                            for t in CFRP_TABLE["snapshots"]["times"]], None)
     e = wf.measure(run, geom, cases)["rays"]["90"]
-    assert [s["t"] for s in e["skipped"]] == [6e-6, 8e-6] and all("outside the plate" in s["reason"] for s in e["skipped"])
+    assert [s["t"] for s in e["skipped"]] == [6e-6, 8e-6]
+    assert all("outside the plate" in s["reason"] for s in e["skipped"])
     assert [r["t"] for r in e["rows"]] == [2e-6, 4e-6]
 
 
@@ -178,7 +179,7 @@ def test_model_limits_plane_wave_under_the_patch_and_edge_wave_far_off():
 def test_measure_of_a_delayed_model_field_reads_the_delay():
     """The model field 40 ns late reads as a front short by the predicted front's advance over 40 ns,
     to 1e-4 of the distance on the 60 deg ray at 6 us (its shape moves by far less over 40 ns; what is
-    left is the snapshot grid's phase: `resolution`, up to 0.28 % on the 0 deg ray at 2 us)."""
+    left is the snapshot grid's phase: `resolution`, up to 0.34 % on the 0 deg ray at 2 us)."""
     x1, x3 = scene_grid(CFRP_TABLE)
     geom = wf.Geometry.from_scene(CFRP_TABLE)
     qp = wf.FrontSpeed(geom.material, "qP")
