@@ -3,7 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <hdf5.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <string>
 
@@ -86,4 +92,56 @@ TEST(Results, StandardAttributeOfTheWrongTypeWritesNothing) {
         EXPECT_NE(std::string(e.what()).find("n_steps"), std::string::npos) << e.what();
     }
     EXPECT_FALSE(fs::exists(p));
+}
+
+// A file-size limit (RLIMIT_FSIZE, SIGXFSZ ignored: write(2) fails with EFBIG, as on a full disk
+// with ENOSPC) while the results are written. In a child process, so that the limit and the exit
+// stay there: the child must throw ResultsWriteError naming the file and the cause, leave neither
+// the file nor a temporary, and then exit normally. Before the fix HDF5 failed in H5Fflush and
+// H5Fclose, and its own atexit handler closed the half-released file a second time: SIGSEGV at
+// exit (issue #22), which this test sees as a signalled child.
+TEST(Results, FileSizeLimitThrowsResultsWriteErrorAndExitsCleanly) {
+    const fs::path dir = fs::path(testing::TempDir()) / ("fsize_" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const fs::path p = dir / "r.h5";
+    wave::Results r = sample();
+    // Big enough to pass the limit: 40 000 samples a trace, about 1 MB.
+    r.receivers[0].t.assign(40000, 1.0);
+    r.receivers[0].u1.assign(40000, 2.0);
+    r.receivers[0].u3.assign(40000, 3.0);
+    for (const rlim_t limit : {rlim_t{0}, rlim_t{4096}, rlim_t{100000}}) {
+        const pid_t child = ::fork();
+        ASSERT_GE(child, 0);
+        if (child == 0) {
+            std::signal(SIGXFSZ, SIG_IGN);
+            const rlimit lim{limit, limit};
+            if (::setrlimit(RLIMIT_FSIZE, &lim) != 0) std::_Exit(10);
+            int code = 11;
+            try {
+                wave::write_results(p.string(), scene(), r);
+                code = 12;  // written in spite of the limit
+            } catch (const wave::ResultsWriteError& e) {
+                const std::string m = e.what();
+                const bool names = m.find(p.string()) != std::string::npos &&
+                                   m.find(std::strerror(EFBIG)) != std::string::npos;
+                code = names ? 0 : 13;
+            } catch (...) {
+                code = 14;
+            }
+            std::exit(code);  // runs HDF5's atexit handler: where the old writer crashed
+        }
+        int status = 0;
+        ASSERT_EQ(::waitpid(child, &status, 0), child);
+        ASSERT_TRUE(WIFEXITED(status)) << "limit " << limit << ": the child died of signal "
+                                       << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+        EXPECT_EQ(WEXITSTATUS(status), 0) << "limit " << limit
+                                          << " (10 setrlimit, 12 written, 13 message, 14 other exception)";
+        EXPECT_TRUE(fs::is_empty(dir)) << "limit " << limit << ": a file was left behind";
+    }
+    // Without the limit the same results are written (and readable).
+    wave::write_results(p.string(), scene(), r);
+    const hid_t f = H5Fopen(p.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    EXPECT_GE(f, 0);
+    if (f >= 0) H5Fclose(f);
+    fs::remove_all(dir);
 }

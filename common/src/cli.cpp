@@ -163,11 +163,9 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     ctx.force = force;
     install_interrupt_handler();
 
+    Results results;
     try {
-        Results results = solver.run(scene, ctx);
-        check_interrupt();
-        results.set("numerics_version", static_cast<std::int64_t>(solver.numerics_version));
-        if (solver.writes_results) write_results(output, scene, results);
+        results = solver.run(scene, ctx);
     } catch (const BlowUp& e) {
         std::fprintf(stderr, "%s: error: %s\n", prog.c_str(), e.what());
         return exit_blew_up;
@@ -182,7 +180,27 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
         std::fprintf(stderr, "%s: error: %s\n", prog.c_str(), e.what());
         return 1;
     }
-    return exit_ok;
+
+    // From here on the processes of a distributed run may reach different codes (a signal after the
+    // last step reached one of them; only rank 0 writes), so every one of them comes through here
+    // and they agree: first whether to write at all, then on the code once rank 0 has written.
+    const auto agree = [&](int c) { return solver.agree_on_exit_code ? solver.agree_on_exit_code(c) : c; };
+    int code = interrupt_requested() ? exit_interrupted : exit_ok;
+    if (agree(code) == exit_interrupted) {
+        std::fprintf(stderr, "%s: interrupted; no results written\n", prog.c_str());
+        return exit_interrupted;
+    }
+    try {
+        results.set("numerics_version", static_cast<std::int64_t>(solver.numerics_version));
+        if (solver.writes_results) write_results(output, scene, results);
+    } catch (const ResultsWriteError& e) {
+        std::fprintf(stderr, "%s: error: %s; no results written\n", prog.c_str(), e.what());
+        code = exit_cannot_write;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "%s: error: %s\n", prog.c_str(), e.what());
+        code = 1;
+    }
+    return agree(code);
 }
 
 }  // namespace wave

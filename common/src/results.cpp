@@ -1,12 +1,14 @@
 #include "wave/results.hpp"
 
+#include <fcntl.h>
 #include <hdf5.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -91,9 +93,19 @@ hid_t make_group(hid_t parent, const std::string& name) {
     return H5Gcreate2(parent, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
 }
 
-void write_h5(const std::string& path, const Scene& scene, const Results& r) {
-    H5Id file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
-              path.c_str());
+// The whole HDF5 file, built in memory. Why HDF5 no longer writes the file itself: when the disk
+// fills (or a quota or RLIMIT_FSIZE is reached) HDF5 1.10 fails inside H5Fflush, and the H5Fclose
+// that must follow (H5Id's destructor) fails too, half way: it releases the file's shared
+// structure but leaves the file id registered. HDF5's own atexit handler (H5_term_library ->
+// H5F_term_package -> H5I_clear_type -> H5F__close_cb) then closes that id a second time and
+// reads f->shared->fc_degree through the released structure (valgrind: invalid read at 0x558 in
+// H5F__close_cb): the segmentation fault every solver died of (exit 139) after its "cannot write"
+// line. A file whose flush failed cannot be closed safely. With the core driver and no backing
+// store no HDF5 call touches the disk, so none fails for the disk's sake; write_file does the I/O.
+std::vector<unsigned char> h5_image(const std::string& name, const Scene& scene, const Results& r) {
+    H5Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "file access property list");
+    check(H5Pset_fapl_core(fapl, std::size_t{1} << 20, /*backing_store=*/0), "the in-memory driver");
+    H5Id file(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose, name.c_str());
     write_attribute(file, "method", r.method);
     write_attribute(file, "scene", scene.name);
     write_attribute(file, "scene_toml", scene.text);
@@ -129,12 +141,43 @@ void write_h5(const std::string& path, const Scene& scene, const Results& r) {
         write_dataset(en, "kinetic", r.energy.kinetic, {n});
         write_dataset(en, "strain", r.energy.strain, {n});
     }
-    check(H5Fflush(file, H5F_SCOPE_GLOBAL), path);
+    check(H5Fflush(file, H5F_SCOPE_GLOBAL), name);
+    const ssize_t size = H5Fget_file_image(file, nullptr, 0);
+    if (size <= 0) throw std::runtime_error("HDF5: cannot build the image of " + name);
+    std::vector<unsigned char> image(static_cast<std::size_t>(size));
+    if (H5Fget_file_image(file, image.data(), image.size()) != size)
+        throw std::runtime_error("HDF5: cannot build the image of " + name);
+    return image;
 }
 
-void write_xdmf(const std::string& path, const std::string& h5_name, const Results& r) {
+// `size` bytes to a new file `tmp`, every call checked (short writes and EINTR retried), then
+// fsync: a disk that fills, a quota, a file-size limit (EFBIG with SIGXFSZ ignored) or an I/O error
+// surface here as ResultsWriteError naming `shown` (the file the user asked for) and the cause.
+void write_file(const std::string& tmp, const std::string& shown, const void* data, std::size_t size) {
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd < 0) throw ResultsWriteError(shown, std::strerror(errno));
+    const auto fail = [&](int err) {
+        ::close(fd);
+        throw ResultsWriteError(shown, std::strerror(err));
+    };
+    const char* p = static_cast<const char*>(data);
+    std::size_t left = size;
+    while (left > 0) {
+        const ssize_t n = ::write(fd, p, left);
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) fail(errno);
+        if (n == 0) fail(EIO);
+        p += n;
+        left -= static_cast<std::size_t>(n);
+    }
+    // Delayed allocation (ext4, XFS, NFS) reports a full disk or an I/O error only here or at close.
+    if (::fsync(fd) != 0 && errno != EINVAL && errno != EROFS) fail(errno);
+    if (::close(fd) != 0) throw ResultsWriteError(shown, std::strerror(errno));
+}
+
+std::string xdmf_text(const std::string& h5_name, const Results& r) {
     const std::size_t n1 = r.snapshot_x1.size(), n3 = r.snapshot_x3.size();
-    std::ofstream x(path);
+    std::ostringstream x;
     x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n"
       << "  <Grid Name=\"snapshots\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
     for (std::size_t k = 0; k < r.snapshots.size(); ++k) {
@@ -155,8 +198,13 @@ void write_xdmf(const std::string& path, const std::string& h5_name, const Resul
         x << "   </Grid>\n";
     }
     x << "  </Grid>\n </Domain>\n</Xdmf>\n";
-    x.close();
-    if (!x) throw std::runtime_error("cannot write " + path);
+    return x.str();
+}
+
+void rename_into_place(const std::string& from, const std::string& to) {
+    std::error_code ec;
+    fs::rename(from, to, ec);
+    if (ec) throw ResultsWriteError(to, ec.message());
 }
 
 }  // namespace
@@ -182,15 +230,22 @@ void write_results(const std::string& path, const Scene& scene, const Results& r
     const bool with_xdmf = !r.snapshots.empty();
     const std::string xdmf = fs::path(path).replace_extension(".xdmf").string();
     const std::string xdmf_tmp = xdmf + ".tmp" + std::to_string(::getpid());
+    const std::vector<unsigned char> image = h5_image(tmp, scene, r);
+    bool xdmf_placed = false;
     try {
-        write_h5(tmp, scene, r);
-        if (with_xdmf) write_xdmf(xdmf_tmp, final_path.filename().string(), r);
-        fs::rename(tmp, path);
-        if (with_xdmf) fs::rename(xdmf_tmp, xdmf);
+        write_file(tmp, path, image.data(), image.size());
+        if (with_xdmf) {
+            const std::string text = xdmf_text(final_path.filename().string(), r);
+            write_file(xdmf_tmp, xdmf, text.data(), text.size());
+            rename_into_place(xdmf_tmp, xdmf);
+            xdmf_placed = true;
+        }
+        rename_into_place(tmp, path);  // last: the results file appears only when all is written
     } catch (...) {
         std::error_code ec;
         fs::remove(tmp, ec);
         fs::remove(xdmf_tmp, ec);
+        if (xdmf_placed) fs::remove(xdmf, ec);
         throw;
     }
 }

@@ -54,6 +54,7 @@ MpiSession::MpiSession(int& argc, char**& argv) : impl_(std::make_unique<Impl>(a
 MpiSession::~MpiSession() = default;
 int MpiSession::rank() { return static_cast<int>(dl::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD)); }
 int MpiSession::size() { return static_cast<int>(dl::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD)); }
+int MpiSession::max_over_ranks(int value) { return dl::Utilities::MPI::max(value, MPI_COMM_WORLD); }
 
 // ---------------------------------------------------------------------------------------------
 // Mesh size

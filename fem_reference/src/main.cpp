@@ -66,5 +66,7 @@ int main(int argc, char** argv) {
     };
     // Rank 0 writes the results file; every rank runs the same checks and the run.
     d.writes_results = rank == 0;
+    // ... and when it cannot (a full disk: exit 4), every rank exits with its code.
+    d.agree_on_exit_code = [](int code) { return wave::fem::MpiSession::max_over_ranks(code); };
     return wave::solver_main(argc, argv, d);
 }

@@ -3,8 +3,9 @@
 //            [--quiet] [--force] + the solver's own options.
 //   <solver> --describe   prints {"method", "numerics_version", "version", "spacing_key",
 //                         "default_spacing", "choices": {"mps.variant": [...], ...}} (JSON)
-// Exit codes: 0 done, 2 bad input, 3 blew up, 130 interrupted. A run that does not finish
-// leaves no results file.
+// Exit codes: 0 done, 2 bad input, 3 blew up, 4 the results could not be written (disk full,
+// quota, file-size limit, I/O error: one line naming the file and the cause), 130 interrupted.
+// A run that does not finish leaves no results file (nor a temporary).
 #pragma once
 
 #include <functional>
@@ -20,7 +21,13 @@ namespace wave {
 struct Scene;
 struct Results;
 
-enum ExitCode : int { exit_ok = 0, exit_bad_input = 2, exit_blew_up = 3, exit_interrupted = 130 };
+enum ExitCode : int {
+    exit_ok = 0,
+    exit_bad_input = 2,
+    exit_blew_up = 3,
+    exit_cannot_write = 4,
+    exit_interrupted = 130
+};
 
 // Thrown by a solver for input that passed the scene checks but that it cannot run
 // (e.g. a resolution whose memory estimate exceeds the machine). The front end exits 2.
@@ -56,6 +63,10 @@ struct SolverDescription {
     // False on the processes of a distributed run that compute but do not write (the FEM's
     // ranks other than 0): they make every check and the run, then exit with the same code.
     bool writes_results = true;
+    // A distributed run: every process's exit code once the results are written (or not), the
+    // largest over the processes (collective: every process calls it once, after the run). So
+    // when rank 0 cannot write, every rank exits with its code. Unset: one process.
+    std::function<int(int)> agree_on_exit_code;
 };
 
 // Parses the command line, reads and validates the scene, checks the output path and the memory

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <variant>
@@ -52,8 +53,20 @@ struct Results {
 // The version string baked in at configure time (git describe).
 [[nodiscard]] const char* suite_version();
 
+// The results could not be stored: the disk is full, a quota or file-size limit is reached, an
+// I/O error, the folder went away. what() is one line naming the file and the cause, e.g.
+// "cannot write out.h5: No space left on device". The front end exits exit_cannot_write (4).
+class ResultsWriteError : public std::runtime_error {
+public:
+    ResultsWriteError(const std::string& path, const std::string& cause)
+        : std::runtime_error("cannot write " + path + ": " + cause) {}
+};
+
 // Write `results` for `scene` to `path` (+ `path` with .xdmf when there are snapshots).
-// Throws std::runtime_error on failure, leaving neither file behind.
+// HDF5 builds the file in memory (its core driver, no file behind it); the bytes then go to a
+// temporary name with write(2) and fsync(2), every call checked, and are renamed at the end.
+// Throws ResultsWriteError when the system refuses them, std::runtime_error when HDF5 cannot
+// build the file; on any failure neither file nor a temporary is left behind.
 void write_results(const std::string& path, const Scene& scene, const Results& results);
 
 // Throws std::runtime_error naming the path if it cannot be created (checked before any work).

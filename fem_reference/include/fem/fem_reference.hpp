@@ -33,6 +33,8 @@ public:
     MpiSession& operator=(const MpiSession&) = delete;
     [[nodiscard]] static int rank();
     [[nodiscard]] static int size();
+    // The largest `value` over the ranks (collective): the one exit code every rank returns.
+    [[nodiscard]] static int max_over_ranks(int value);
 
 private:
     struct Impl;
