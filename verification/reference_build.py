@@ -44,8 +44,8 @@ from verification.reference import band_split, direct_window_end, reference_diag
 from verification.reference_file import (KINDS, Level, ReferenceFileError, StoredReference, read_reference,
                                          reference_path, write_reference)
 from verification.results import RunResults, read_results
-from verification.runner import (ROOT, RunSpec, SolverFailed, cache_path, commit, numerics_version, results_dir,
-                                 run)
+from verification.runner import (ROOT, RunSpec, SolverFailed, cache_path, commit, numerics_version, read_cached,
+                                 results_dir, run)
 
 UNCERTAINTY_TARGET = 0.005
 
@@ -171,12 +171,18 @@ def _stored_level(stored: StoredReference | None, kind: str, spec: RunSpec, scen
 
 
 def _cached_level(spec: RunSpec) -> Level | None:
+    """The level cache's run of `spec`, when it holds one whose checksum matches (a damaged entry
+    is set aside, named in a warning line, and the level computed again)."""
     path = cache_path(spec, keyed="numerics")
-    if not path.exists():
+    r = read_cached(spec, keyed="numerics")
+    if r is None:
         return None
     meta = path.with_suffix(".json")
-    provenance = json.loads(meta.read_text()).get("provenance", {}) if meta.exists() else {}
-    return Level(spec, read_results(path), provenance)
+    try:
+        provenance = json.loads(meta.read_text()).get("provenance", {}) if meta.exists() else {}
+    except (OSError, ValueError, AttributeError):
+        provenance = {}  # the provenance is a description; the run itself passed its checksum
+    return Level(spec, r, provenance)
 
 
 def _known_times(name: str, stored: StoredReference | None) -> list[tuple[RunSpec, float]]:

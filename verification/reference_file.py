@@ -24,11 +24,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from verification import integrity
 from verification.results import RunResults, Snapshot, Trace, _attr
 from verification.runner import ROOT, RunSpec
 
@@ -136,7 +138,9 @@ def write_reference(path: Path, ref: StoredReference) -> Path:
                     _write_run(g, lv.run, snapshots=False)
                     g.attrs["spec"] = json.dumps(dataclasses.asdict(lv.spec))
                     g.attrs["provenance"] = json.dumps(lv.provenance)
+        digest = integrity.sha256_of(tmp)
         tmp.replace(path)
+        integrity.record(path, digest)  # <scene>.h5.sha256, committed beside the file
     finally:
         tmp.unlink(missing_ok=True)
     return path
@@ -165,13 +169,36 @@ def _spec(d: dict) -> RunSpec:
 
 
 def read_reference(path: Path) -> StoredReference:
-    """Read a stored reference; ReferenceFileError (one line naming the file) when it cannot."""
+    """Read a stored reference; ReferenceFileError (one line naming the file) when it cannot, or when
+    it differs from the checksum recorded beside it (`<scene>.h5.sha256`, verification/integrity.py).
+    A file without a recorded checksum is trusted if it reads in full, and its checksum recorded."""
     if not path.exists():
-        raise ReferenceFileError(f"{path}: no such reference file")
+        raise ReferenceFileError(f"{_shown(path)}: no such reference file")
+    c = integrity.check(path)
+    if c.bad:
+        raise ReferenceFileError(f"{_shown(path)}: damaged, {c.detail}")
+    if c.status == "unrecorded":
+        digest = integrity.sha256_of(path)
+        ref = _read_reference(path)
+        try:
+            integrity.record(path, digest)
+        except OSError:
+            return ref  # a read-only store: trusted for this run
+        print(f"[reference] {_shown(path)}: no checksum was recorded beside it; it reads in full, so it is now "
+              f"recorded in {integrity.sidecar(path).name}", file=sys.stderr)
+        return ref
+    return _read_reference(path)
+
+
+def _shown(path: Path) -> str:
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
+def _read_reference(path: Path) -> StoredReference:
     try:
         with h5py.File(path, "r") as f:
             if _attr(f.attrs.get("format")) != FORMAT:
-                raise ReferenceFileError(f"{path}: not a reference file of format {FORMAT}")
+                raise ReferenceFileError(f"{_shown(path)}: not a reference file of format {FORMAT}")
             toml = _attr(f.attrs["scene_toml"])
             runs = {k: _read_run(f[k], Path(f"{path}#{k}"), toml) for k in KINDS if k in f}
             extrap = {k: json.loads(_attr(f[k].attrs["extrapolation"])) for k in KINDS if k in f}
@@ -190,10 +217,11 @@ def read_reference(path: Path) -> StoredReference:
                                   numerics_versions=json.loads(_attr(f.attrs["numerics_versions"])),
                                   built=json.loads(_attr(f.attrs["built"])),
                                   summary=json.loads(_attr(f.attrs["summary"])))
-    except (OSError, KeyError, ValueError) as e:
+    except (OSError, KeyError, ValueError, TypeError, IndexError) as e:
         if isinstance(e, ReferenceFileError):
             raise
-        raise ReferenceFileError(f"{path}: unreadable reference file ({type(e).__name__}: {e})") from None
+        raise ReferenceFileError(f"{_shown(path)}: unreadable reference file ({type(e).__name__}: "
+                                 f"{integrity.one_line(e)})") from None
     # The finest level's snapshots are the ones its extrapolation carries (stored once).
     for kind, lv in levels.items():
         r = runs.get(kind)

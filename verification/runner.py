@@ -23,6 +23,7 @@ import time
 import tomllib
 from pathlib import Path
 
+from verification import integrity
 from verification.results import RunResults, read_results
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,8 +41,9 @@ def results_dir() -> Path:
 
 
 class SolverFailed(RuntimeError):
-    def __init__(self, spec: "RunSpec", code: int, message: str):
-        super().__init__(f"{spec.describe()}: exit {code}: {message}")
+    """A solver that did not give what was asked of it (a run, or its --describe): one line."""
+    def __init__(self, spec: "RunSpec | None", code: int, message: str, what: str | None = None):
+        super().__init__(f"{what or spec.describe()}: exit {code}: {message}")
         self.code = code
 
 
@@ -94,7 +96,9 @@ class RunSpec:
             cmd.append("--quiet")
         cmd += list(self.extra)
         if self.ranks > 1:
-            cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(self.ranks)] + cmd
+            # --quiet: without it mpirun follows a rank's non-zero exit (e.g. 4, a full disk) with a
+            # banner of its own, and the solver's one line is no longer the last one.
+            cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "--quiet", "-np", str(self.ranks)] + cmd
         return cmd
 
 
@@ -144,8 +148,9 @@ def describe(method: str) -> dict:
             for key in ("numerics_version", "spacing_key", "default_spacing", "choices"):
                 d[key]  # noqa: B018 (each must be there)
         except (ValueError, KeyError, TypeError) as e:
-            raise RuntimeError(f"{exe} --describe: not the expected JSON ({e!r}; exit {proc.returncode}: "
-                               f"{proc.stdout.strip() or proc.stderr.strip()})") from None
+            out = (proc.stdout.strip() or proc.stderr.strip()).splitlines()
+            raise SolverFailed(None, proc.returncode, f"not the expected JSON ({type(e).__name__}: {e}"
+                               f"{'; ' + out[-1] if out else ''})", what=f"{exe} --describe") from None
         _descriptions[method] = d
     return _descriptions[method]
 
@@ -209,6 +214,13 @@ def relative_command(spec: RunSpec, output: str = "RESULT.h5", threads: int | No
     return cmd.replace(str(ROOT) + "/", "")
 
 
+def read_cached(spec: RunSpec, keyed: str = "sources") -> RunResults | None:
+    """The cache's entry for `spec` when there is one it can trust (checksum; see _trusted_entry),
+    else None (a damaged entry is set aside and named in a warning line)."""
+    out = cache_path(spec, keyed)
+    return _trusted_entry(out, spec, None) if out.exists() else None
+
+
 def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True,
         label: str = "", keyed: str = "sources") -> RunResults:
     """The results of `spec`: from the cache (keyed by the solver's sources, or for reference
@@ -216,8 +228,11 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
     its settings and its provenance."""
     out = cache_path(spec, keyed)
     if out.exists():
-        return read_results(out)
+        cached = _trusted_entry(out, spec, threads)
+        if cached is not None:
+            return cached
     out.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(out)
     prefix = f"{label} " if label else ""
     print(f"[harness] {prefix}running {spec.describe()}", file=sys.stderr, flush=True)
     started = datetime.datetime.now(datetime.timezone.utc)
@@ -228,17 +243,90 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
     if proc.returncode != 0:
         msg = (proc.stderr or "").strip().splitlines()
         raise SolverFailed(spec, proc.returncode, msg[-1] if msg else "see the output above")
-    result = read_results(out)
+    # The checksum of the bytes the solver wrote, taken before they are read and trusted.
+    digest = integrity.sha256_of(out)
+    try:
+        result = read_results(out)
+    except (OSError, KeyError, ValueError) as e:
+        integrity.set_aside(out)
+        raise SolverFailed(spec, proc.returncode, f"wrote an unreadable results file ({integrity.one_line(e)})") from None
+    integrity.record(out, digest)
+    _write_meta(out, spec, result, threads, started, time.monotonic() - t0)
+    return result
+
+
+def _write_meta(out: Path, spec: RunSpec, result: RunResults, threads: int | None,
+                started: datetime.datetime, harness_wall_s: float | None, note: str | None = None) -> None:
+    """The entry's .json: its settings and provenance (written atomically: the report lists the
+    cache's runs by these files)."""
     meta = dataclasses.asdict(spec) | {
-        "harness_wall_s": time.monotonic() - t0,
+        "harness_wall_s": harness_wall_s,
         "provenance": {"command": relative_command(spec, out.name, threads), "commit": commit(),
                        "host": platform.node(), "cpus": os.cpu_count(),
                        "date": started.strftime("%Y-%m-%d %H:%M UTC"),
                        "wall_time_s": float(result.attrs["wall_time_s"]),
                        "numerics_version": result.attrs.get("numerics_version"),
-                       "version": result.attrs.get("version")}}
-    out.with_suffix(".json").write_text(json.dumps(meta, indent=1))
-    return result
+                       "version": result.attrs.get("version")} | ({"note": note} if note else {})}
+    meta_path = out.with_suffix(".json")
+    tmp = meta_path.with_name(f"{meta_path.name}.part{os.getpid()}")
+    try:
+        tmp.write_text(json.dumps(meta, indent=1))
+        tmp.replace(meta_path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _shown(path: Path) -> str:
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
+def _trusted_entry(out: Path, spec: RunSpec, threads: int | None, then: str = "recomputing it") -> RunResults | None:
+    """A cache entry's results when its checksum matches (or, for an entry without one, when it
+    reads in full: its checksum is then recorded). A damaged entry is set aside (renamed, kept for a
+    look), named in one warning line, and None returned: the caller recomputes it."""
+    c = integrity.check(out)
+    why = c.detail
+    result = None
+    if c.ok:
+        try:
+            result = read_results(out)
+        except (OSError, KeyError, ValueError) as e:
+            why = f"unreadable ({type(e).__name__}: {integrity.one_line(e)})"
+    elif c.status == "unrecorded":
+        result, why = integrity.adopt(out, read_results)
+    if result is not None:
+        if not out.with_suffix(".json").exists():
+            # The harness stopped between the solver's rename and the .json: write it now, so the
+            # entry is listed among the cached runs exactly as if the run had finished normally.
+            mtime = datetime.datetime.fromtimestamp(out.stat().st_mtime, datetime.timezone.utc)
+            _write_meta(out, spec, result, threads, mtime, None,
+                        note="recorded when the entry was next read (the harness had stopped before)")
+        return result
+    try:
+        aside = integrity.set_aside(out)
+        where = f"set aside as {aside.name}"
+    except OSError as e:
+        where = f"could not be set aside ({integrity.one_line(e)})"
+        out.unlink(missing_ok=True)
+    print(f"[harness] warning: cache entry {_shown(out)}: {why}; {where}; {then}", file=sys.stderr, flush=True)
+    return None
+
+
+def _remove_stale_temporaries(out: Path) -> None:
+    """A solver killed while it wrote (SIGKILL: no handler runs) leaves `<out>.tmp<pid>` (and the
+    .xdmf's) behind; remove those whose process is gone before the entry is computed again."""
+    for tmp in [*out.parent.glob(out.name + ".tmp*"), *out.parent.glob(out.with_suffix(".xdmf").name + ".tmp*")]:
+        pid = tmp.name.rsplit(".tmp", 1)[-1]
+        if not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+            continue  # still running (another harness computing the same entry)
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            continue
+        tmp.unlink(missing_ok=True)
 
 
 def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
@@ -258,9 +346,11 @@ def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:
                 d.pop("provenance", None)
                 d["extra"] = tuple(d.get("extra", ()))
                 spec = RunSpec(**d)
-                r = read_results(h5)
             except (OSError, ValueError, TypeError) as e:
                 print(f"[harness] left out of the cached runs: {h5}: {e}", file=sys.stderr)
+                continue
+            r = _trusted_entry(h5, spec, None, then="left out of the cached runs")
+            if r is None:
                 continue
             if r.attrs.get("numerics_version") != numerics_version(spec.method):
                 continue
