@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import argparse
+import errno
+import sys
 
 
 def main(argv=None) -> int:
@@ -42,6 +44,36 @@ def main(argv=None) -> int:
         "reference", help="build, verify or show a scene's stored reference (verification/references/)"))
     stability.add_arguments(sub.add_parser("stability", help="stability limits and energy on the hard cases (scenes/hard)"))
     args = p.parse_args(argv)
+    from verification.runner import SolverFailed
+    try:
+        return _dispatch(args)
+    except KeyboardInterrupt:
+        # SIGINT (Ctrl-C): the solver in flight stopped too (exit 130, no file); what is cached stays
+        # valid, so running the same command again carries on where this one stopped.
+        print(f"suite {args.command}: interrupted; run it again to carry on (finished runs are cached)",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except SolverFailed as e:
+        # A solver killed or broken where the command cannot carry on without it (its --describe).
+        print(f"suite {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    except OSError as e:
+        # A fault of the machine (disk full, quota, I/O error, permissions) while the harness reads or
+        # writes its own files: one line naming the file and the cause, not a traceback.
+        what = f"{e.filename}: " if e.filename else ""
+        cause = e.strerror or str(e)
+        print(f"suite {args.command}: error: {what}{cause}", file=sys.stderr)
+        return EXIT_CANNOT_WRITE if e.errno in WRITE_ERRNOS else 1
+
+
+# The solvers' exit codes for the same faults (common/include/wave/cli.hpp, README "Exit codes").
+EXIT_CANNOT_WRITE = 4
+EXIT_INTERRUPTED = 130
+WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS}
+
+
+def _dispatch(args) -> int:
+    from verification import exact, reference_build, stability
     if args.command == "report":
         from verification import report
         return report.main(args)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import base64
 import datetime
 import json
+import os
 import subprocess
 import sys
 import time
@@ -716,6 +717,16 @@ def extra_sections(out_dir: Path, summary: dict) -> dict:
     return extra
 
 
+def _write_atomically(path: Path, text: str) -> None:
+    """A temporary name, renamed: a report stopped while it writes leaves the previous file whole."""
+    tmp = path.with_name(f"{path.name}.part{os.getpid()}")
+    try:
+        tmp.write_text(text)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def main(args) -> int:
     out_dir = Path(args.out) if args.out else ROOT / "report"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -751,8 +762,8 @@ def main(args) -> int:
     summary["report_wall_time_s"] = time.monotonic() - t0
     page = {"notes": notes + warnings, "scenes": page_scenes, "extra": extra,
             "generated": summary["generated"], "wall_time_s": summary["report_wall_time_s"]}
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
-    (out_dir / "index.html").write_text(render_page(page))
+    _write_atomically(out_dir / "summary.json", json.dumps(summary, indent=1, default=float))
+    _write_atomically(out_dir / "index.html", render_page(page))
     print(f"[report] wrote {out_dir / 'index.html'} and summary.json in "
           f"{summary['report_wall_time_s']:.0f} s", file=sys.stderr)
     for n in notes:
