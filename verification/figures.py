@@ -18,8 +18,15 @@ COLOURS = {"mps": "tab:red", "efit": "tab:blue", "fem": "tab:green", "reference"
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        fig.savefig(path, dpi=110)
+    except OSError as e:
+        # matplotlib's own error names no file (a full disk: "No space left on device"); a half
+        # written figure is not left behind
+        Path(path).unlink(missing_ok=True)
+        raise OSError(e.errno, e.strerror or str(e), str(path)) from None
+    finally:
+        plt.close(fig)
     return path
 
 
