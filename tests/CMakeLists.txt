@@ -44,6 +44,11 @@ if(WAVE_CLANGXX)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${WAVE_CLANGXX}
                    ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz 60)
   set_tests_properties(fuzz.scene_parser PROPERTIES TIMEOUT 600 LABELS fuzz)
+  # The slow tier's run: 1 000 000 inputs (-runs; fails if 1500 s pass first), its own work dir.
+  add_test(NAME fuzz.scene_parser_1M
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${WAVE_CLANGXX}
+                   ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz_1M 1500 1000000)
+  set_tests_properties(fuzz.scene_parser_1M PROPERTIES TIMEOUT 1800 LABELS "fuzz;slow")
 else()
   message(WARNING "clang++ not found: the scene-parser fuzz test is not registered (apt-get install clang libclang-rt-14-dev)")
 endif()
