@@ -26,11 +26,14 @@ from verification.runner import scene_spacing as runner_scene_spacing
 REPORT_SCENES = {
     "steel_plate": "scenes/steel_plate.toml",
     "cfrp_plate": "scenes/cfrp_plate.toml",
+    # the steel plate under a traction patch: the same report, plus its exact part (EXACT_SCENES)
+    "steel_plate_traction": "scenes/steel_plate_traction.toml",
 }
 # The same report on the coarse CI scenes (`report --ci`): what the browser test opens.
 CI_REPORT_SCENES = {
     "steel_plate_ci": "scenes/steel_plate_ci.toml",
     "cfrp_plate_ci": "scenes/cfrp_plate_ci.toml",
+    "steel_plate_traction_ci": "scenes/steel_plate_traction_ci.toml",
 }
 # Scenes with an exact half-space reference (`python3 -m verification exact`, verification/exact.py):
 # the seed's steel plate with a traction patch, and its coarse CI variant.
@@ -44,6 +47,11 @@ REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
 # variants") and on the face-aligned lattice (drp/face, README "MPS face-aligned lattice").
 REGRESSION_VARIANTS = {"mps_drp": ("mps", ("--variant", "drp")),
                       "mps_drp_face": ("mps", ("--variant", "drp", "--boundary", "face"))}
+# The MPS variants the report runs itself on the exact scenes (EXACT_SCENES), at the scene's spacing,
+# beside the three methods: the best on each lattice, for REGRESSION_VARIANTS' reasons. Every other
+# MPS run of such a scene in the cache (convergence studies: other spacings, other variants) joins
+# them in the report's variants table and exact part.
+EXACT_SCENE_VARIANTS = REGRESSION_VARIANTS
 # A small smooth-source scene where the references must agree at the cross-method tier.
 CROSS_METHOD_SCENE = "scenes/block_ricker_ci.toml"
 
