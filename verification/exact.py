@@ -710,6 +710,59 @@ def write_exact(scene_file: Path, out: Path, route_check: bool = False) -> dict:
             "left_out": left_out, "wall_time_s": wall}
 
 
+@dataclasses.dataclass
+class ExactFile:
+    """An exact file as the harness reads it: the histories (a RunResults in the results layout),
+    each receiver's `valid_until`, and the receivers left out with their reasons."""
+    run: object                      # verification.results.RunResults
+    valid_until: dict[str, float]
+    left_out: dict[str, str]
+
+    def window_end(self, name: str) -> float:
+        """The end of the receiver's comparison window: its last exact sample, min(time.end,
+        valid_until) on the file's dt (at most one dt, 1 ns, short of valid_until)."""
+        return min(self.valid_until[name], float(self.run.receivers[name].t[-1]))
+
+
+def read_exact(path: Path) -> ExactFile:
+    """Read a file `write_exact` wrote; ExactError (one line, naming the file) when it is not one."""
+    import h5py
+
+    from verification.results import ResultsLayoutError, read_results
+    try:
+        r = read_results(path)
+        with h5py.File(path, "r") as f:
+            valid = {n: float(g.attrs["valid_until"]) for n, g in f["receivers"].items()}
+    except (OSError, KeyError, ResultsLayoutError) as e:
+        raise ExactError(f"{path}: not an exact file ({type(e).__name__}: {e})") from None
+    if r.attrs.get("method") != "exact":
+        raise ExactError(f"{path}: not an exact file (method = {r.attrs.get('method')!r})")
+    names = [n for n in str(r.attrs.get("left_out", "")).split(",") if n]
+    reasons = str(r.attrs.get("left_out_reasons", ""))
+    left = {}
+    for i, n in enumerate(names):
+        start = reasons.find(f"{n}: ")
+        stop = reasons.find(f"; {names[i + 1]}: ") if i + 1 < len(names) else len(reasons)
+        left[n] = reasons[start + len(n) + 2:stop] if start >= 0 else "left out"
+    return ExactFile(r, valid, left)
+
+
+def cached_exact(scene_file: Path, cache_dir: Path) -> Path:
+    """The scene's exact file in `cache_dir`/exact/ (the harness's results/), written on first use
+    (seconds a receiver). Keyed by the scene text, EXACT_NUMERICS_VERSION and this module's source:
+    any edit here recomputes it."""
+    import hashlib
+    text = Path(scene_file).read_text()
+    h = hashlib.sha256(text.encode())
+    h.update(f"exact_numerics_version={EXACT_NUMERICS_VERSION}".encode())
+    h.update(Path(__file__).read_bytes())
+    name = tomllib.loads(text).get("name", Path(scene_file).stem)
+    out = Path(cache_dir) / "exact" / f"{name}_{h.hexdigest()[:20]}.h5"
+    if not out.exists():
+        write_exact(Path(scene_file), out)
+    return out
+
+
 def rel_l2(a1, a3, b1, b3) -> float:
     """||a - b|| / ||b|| on the vector (u1, u3), sample by sample."""
     return float(np.sqrt(np.sum((a1 - b1) ** 2 + (a3 - b3) ** 2) / np.sum(b1 ** 2 + b3 ** 2)))

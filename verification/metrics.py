@@ -161,6 +161,27 @@ def errors_against(run_, ref, end: float) -> dict:
     return out
 
 
+def window_errors(run_, exact_run, windows: dict[str, float]) -> dict:
+    """compare() of a run against an exact solution (RunResults-like, e.g. exact.ExactFile.run) at
+    every receiver the exact solution has, each over its own window [0, windows[name]] (the time
+    before the first reflection can reach it, exact.ExactFile.window_end): rel-L2 on (u1, u3) over
+    the window, normalised by the exact history's norm in it, on the common axis (the finer of the
+    two steps), as every other comparison. Each record also carries `window_end_s`. A receiver the
+    run lacks, one without a window, or a run that ends before the window does is an error."""
+    out = {}
+    for name, tr in exact_run.receivers.items():
+        if name not in run_.receivers:
+            raise ComparisonError(f"{getattr(run_, 'path', 'run')}: receiver {name} missing")
+        if name not in windows:
+            raise ComparisonError(f"receiver {name}: no window end given")
+        end = float(windows[name])
+        if not 0.0 < end <= tr.t[-1] * (1 + 1e-12):
+            raise ComparisonError(f"receiver {name}: window [0, {end:.4g}] s is not within the exact history "
+                                  f"[0, {tr.t[-1]:.4g}] s")
+        out[name] = compare(run_.receivers[name], tr, end).as_dict() | {"window_end_s": end}
+    return out
+
+
 def rel_l2_shift_removed(a: Trace, b: Trace, end: float, shift_s: float) -> float:
     """rel-L2 of a against b after moving a earlier by shift_s (its cross-correlation lag): how
     much of the error is an arrival-time shift. Samples of a beyond its span count as zero."""
