@@ -112,7 +112,8 @@ def difference_figure(runs: dict[str, RunResults], reference: str, path: Path, t
     return _save(fig, path)
 
 
-def speed_error_figure(points: list[dict], path: Path, title: str) -> Path:
+def speed_error_figure(points: list[dict], path: Path, title: str,
+                       xlabel: str = "rel-L2 error at A (vector u)") -> Path:
     """Wall time against rel-L2 at A for every run in the cache, log-log, one colour a method and
     one marker and line style a series of it (e.g. the MPS variants)."""
     fig, ax = plt.subplots(figsize=(6.5, 4.8))
@@ -130,7 +131,7 @@ def speed_error_figure(points: list[dict], path: Path, title: str) -> Path:
                         textcoords="offset points", xytext=(3, 3))
     for level in (0.03, 0.01, 0.003):
         ax.axvline(level, color="grey", lw=0.6, ls=":")
-    ax.set_xlabel("rel-L2 error at A (vector u)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("wall time (s)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)

@@ -2,10 +2,40 @@
 report/index.html (self-contained), report/summary.json and the figures as PNG files.
 
 The page's layout is the Jinja2 template verification/templates/report.html.j2 (its parts are
-macros in parts.html.j2); the functions here compute the values and hand it plain data."""
+macros in parts.html.j2); the functions here compute the values and hand it plain data.
+
+On a scene with an exact half-space solution (config.EXACT_SCENES: steel_plate_traction, and
+steel_plate_traction_ci in `--ci`) the report also runs the MPS variants of
+config.EXACT_SCENE_VARIANTS at the scene's spacing, computes the exact histories once
+(results/exact/, exact.cached_exact) and adds `scenes.<scene>.exact` to summary.json:
+
+    exact.file                      the exact file (results layout, method "exact")
+    exact.receivers.<R>             valid_until_s (the earliest reflected P arrival), window_end_s
+                                    (min(time.end, valid_until) on the file's 1 ns samples): the
+                                    comparison window [0, window_end_s] of each receiver compared
+    exact.left_out.<R>              a receiver with no exact solution (B, on the bottom face) and why
+    exact.runs.<method>             mps, efit, fem at the scene's resolution: spacing, wall_time_s,
+                                    n_unknowns, errors.<R>.{rel_l2, rel_l2_abs, peak_rel, shift_s,
+                                    window_end_s} (metrics.window_errors)
+    exact.mps_variants.<variant>    [{spacing, wall_time_s, n_unknowns, errors}], coarsest first, for
+                                    every MPS run in the cache, by mps_variant_label (seed, drp,
+                                    drp/face, ...)
+    exact.rows                      every current run (cache and stored levels): series (exact_series_name),
+                                    speed_series (series_name), spacing, wall_time_s, n_unknowns,
+                                    n_steps, threads, errors
+    exact.orders.<series>           spacings, rel_l2.<R> (one per spacing), <R>: the observed order at R
+                                    (None with one spacing)
+    exact.speed_vs_error, exact.time_to_error   as the scene's own, with rel-L2 at A against the exact solution
+    exact.reference                 goal_A (EXACT_GOAL_A), within_goal_A, statements (the plain
+                                    sentences), receivers.<R>: rel_l2 (the stored reference vs exact),
+                                    peak_rel, shift_s, window_end_s, uncertainty (the stored estimate,
+                                    whole run), bounded, uncertainty_in_window (the same recipe over
+                                    [0, window_end_s]), bounded_in_window, uncertainty_in_window_parts,
+                                    crosscheck_rel_l2, finest_fem_run_rel_l2, finest_efit_run_rel_l2"""
 from __future__ import annotations
 
 import base64
+import dataclasses
 import datetime
 import json
 import subprocess
@@ -18,9 +48,10 @@ import jinja2
 import numpy as np
 from markupsafe import Markup
 
-from verification import config, figures, reference_build
+from verification import config, exact, figures, reference_build
 from verification.christoffel import Material, group_velocity
-from verification.metrics import ComparisonError, compare, errors_against, rel_l2_shift_removed
+from verification.metrics import (ComparisonError, compare, errors_against, observed_order, rel_l2_shift_removed,
+                                  window_errors)
 from verification.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
 from verification.results import RunResults
 from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, run
@@ -222,6 +253,208 @@ def variants_section(name: str, variants: dict, out_dir: Path) -> dict:
             "figure": _img(p)}
 
 
+# --- the exact part (scenes with an exact half-space solution, config.EXACT_SCENES) --------------
+
+# The issue's goal for the stored reference of the traction plate: within 0.05 % of the exact
+# solution at A (and within its own estimated uncertainty at every receiver compared).
+EXACT_GOAL_A = 5e-4
+EXACT_MEASURES = ("rel_l2", "rel_l2_abs", "peak_rel", "shift_s", "window_end_s")
+
+
+def exact_series_name(spec: RunSpec) -> str:
+    """A run's series in the exact part: an MPS run by its variant label ("mps seed", "mps drp",
+    "mps drp/face"), any other by series_name; the mirror half (--mirror-x1) counts as the whole
+    plate, whose histories it gives to 1e-14 (README), so that a method's scene run and its
+    reference levels make one convergence series."""
+    extra = tuple(x for x in spec.extra if x != "--mirror-x1")
+    if spec.method == "mps" and spec.courant is None and (label := mps_variant_label(extra)) is not None:
+        return f"mps {label}"
+    return series_name(dataclasses.replace(spec, extra=extra))
+
+
+def _brief(errors: dict) -> dict:
+    return {rec: {k: e[k] for k in EXACT_MEASURES} for rec, e in errors.items()}
+
+
+def exact_rows(scene_name: str, ex: "exact.ExactFile", extra: list[tuple[RunSpec, RunResults]] = (),
+               left_out: list[str] | None = None) -> list[dict]:
+    """Every current full-length run of the scene (the cache's and `extra`, the stored reference's
+    levels) against the exact solution in each receiver's window: one row per run."""
+    windows = {n: ex.window_end(n) for n in ex.run.receivers}
+    rows = []
+    for spec, r in [*cached_runs(scene_name), *extra]:
+        if spec.end is not None:
+            continue
+        try:
+            errors = window_errors(r, ex.run, windows)
+        except (ComparisonError, KeyError) as err:
+            _left_out(r, err, left_out)
+            continue
+        rows.append({"series": exact_series_name(spec), "speed_series": series_name(spec),
+                     "spacing": float(r.attrs["spacing"]), "wall_time_s": float(r.attrs["wall_time_s"]),
+                     "n_unknowns": int(r.attrs["n_unknowns"]), "n_steps": int(r.attrs["n_steps"]),
+                     "threads": r.attrs.get("threads"), "errors": _brief(errors)})
+    return rows
+
+
+def exact_orders(rows: list[dict], receivers: list[str]) -> dict:
+    """Per series: its spacings (one row each, the fastest of equal runs) and the observed order at
+    each receiver (least-squares slope of log error on log spacing; None with one spacing)."""
+    out = {}
+    for series in sorted({r["series"] for r in rows}):
+        best: dict = {}
+        for r in rows:
+            key = float(f"{r['spacing']:.9g}")
+            if r["series"] == series and (key not in best or r["wall_time_s"] < best[key]["wall_time_s"]):
+                best[key] = r
+        pts = [best[h] for h in sorted(best, reverse=True)]
+        entry = {"spacings": [p["spacing"] for p in pts],
+                 "rel_l2": {rec: [p["errors"][rec]["rel_l2"] for p in pts] for rec in receivers}}
+        for rec in receivers:
+            entry[rec] = (observed_order(entry["spacings"], entry["rel_l2"][rec])
+                          if len(pts) >= 2 and all(e > 0 for e in entry["rel_l2"][rec]) else None)
+        out[series] = entry
+    return out
+
+
+def exact_reference_check(table: dict, stored, ex: "exact.ExactFile", goal_a: float = EXACT_GOAL_A) -> dict:
+    """The stored numerical reference (and its cross-check, and the finest level of each) against
+    the exact solution in each receiver's window, beside its estimated uncertainty: the stored one
+    (over the whole run, [0, time.end]) and the same recipe (reference_build.uncertainty_figures)
+    over the receiver's window only, the like-for-like figure. `bounded`: the true error is within
+    the estimate."""
+    windows = {n: ex.window_end(n) for n in ex.run.receivers}
+    fem = [lv.run for lv in stored.levels.get("reference", [])]
+    efit = [lv.run for lv in stored.levels.get("crosscheck", [])]
+    ref_err = window_errors(stored.reference, ex.run, windows)
+    cross_err = window_errors(stored.crosscheck, ex.run, windows) if stored.crosscheck is not None else {}
+    def finest(runs: list[RunResults]) -> dict:
+        return window_errors(min(runs, key=lambda r: float(r.attrs["spacing"])), ex.run, windows) if runs else {}
+    fem_err, efit_err = finest(fem), finest(efit)
+    stored_unc = stored.summary.get("uncertainty", {})
+    fem_extrapolated = bool((stored.extrapolations.get("reference") or {}).get("extrapolated"))
+    out = {"goal_A": goal_a, "receivers": {}}
+    for rec, e in ref_err.items():
+        u = stored_unc.get(rec, {}).get("rel_l2")
+        in_window = None
+        if stored.crosscheck is not None and len(fem) == 3 and len(efit) == 3:
+            in_window = reference_build.uncertainty_figures(table, stored.reference, stored.crosscheck, fem, efit,
+                                                            fem_extrapolated, windows[rec])[rec]
+        uw = in_window["rel_l2"] if in_window else None
+        out["receivers"][rec] = {
+            "rel_l2": e["rel_l2"], "peak_rel": e["peak_rel"], "shift_s": e["shift_s"], "window_end_s": windows[rec],
+            "uncertainty": u, "bounded": None if u is None else bool(e["rel_l2"] <= u),
+            "uncertainty_in_window": uw, "bounded_in_window": None if uw is None else bool(e["rel_l2"] <= uw),
+            "uncertainty_in_window_parts": None if in_window is None else {
+                k: in_window[k] for k in ("rel_l2_crosscheck_band", "crosscheck_band_hz", "rel_l2_self",
+                                          "rel_l2_self_finest", "rel_l2_self_last_difference")},
+            "crosscheck_rel_l2": cross_err.get(rec, {}).get("rel_l2"),
+            "finest_fem_run_rel_l2": fem_err.get(rec, {}).get("rel_l2"),
+            "finest_efit_run_rel_l2": efit_err.get(rec, {}).get("rel_l2")}
+    a = out["receivers"].get("A")
+    out["within_goal_A"] = None if a is None else bool(a["rel_l2"] <= goal_a)
+    out["statements"] = [exact_statement(rec, r) for rec, r in out["receivers"].items()]
+    if a is not None:
+        out["statements"].append(f"The issue's goal at A, {goal_a:.2%}: {'met' if out['within_goal_A'] else 'NOT met'} "
+                                 f"({a['rel_l2']:.4%}).")
+    return out
+
+
+def exact_statement(rec: str, r: dict) -> str:
+    """One plain sentence: does the reference's estimated uncertainty bound its true error at rec?"""
+    def says(bounded):
+        return "bounds" if bounded else "does NOT bound"
+    text = f"At {rec} the stored reference is {r['rel_l2']:.4%} from the exact solution"
+    if r["uncertainty"] is None:
+        return text + "; it has no estimated uncertainty to compare with."
+    text += (f"; its estimated uncertainty, {r['uncertainty']:.4%} over the whole run, {says(r['bounded'])} it "
+             f"({r['rel_l2'] / r['uncertainty']:.2f} of it)")
+    if r["uncertainty_in_window"] is not None:
+        text += (f", and the same estimate over the exact window, {r['uncertainty_in_window']:.4%}, "
+                 f"{says(r['bounded_in_window'])} it")
+    return text + "."
+
+
+def exact_summary(table: dict, stored, ex: "exact.ExactFile", runs: dict[str, RunResults],
+                  levels: list[tuple[RunSpec, RunResults]], left_out: list[str] | None = None) -> dict:
+    """summary.json `scenes.<scene>.exact` (documented in the module docstring)."""
+    receivers = list(ex.run.receivers)
+    windows = {n: ex.window_end(n) for n in receivers}
+    rows = exact_rows(table["name"], ex, levels, left_out)
+    out: dict = {
+        "file": str(ex.run.path.relative_to(ROOT)) if ex.run.path.is_relative_to(ROOT) else str(ex.run.path),
+        "receivers": {n: {"valid_until_s": ex.valid_until[n], "window_end_s": windows[n]} for n in receivers},
+        "left_out": dict(ex.left_out)}
+    out["runs"] = {m: {"spacing": float(runs[m].attrs["spacing"]), "wall_time_s": float(runs[m].attrs["wall_time_s"]),
+                       "n_unknowns": int(runs[m].attrs["n_unknowns"]),
+                       "errors": _brief(window_errors(runs[m], ex.run, windows))}
+                   for m in METHODS if m in runs}
+    variants: dict[str, list] = {}
+    for r in sorted(rows, key=lambda r: -r["spacing"]):
+        if r["series"].startswith("mps "):
+            variants.setdefault(r["series"][4:], []).append(
+                {k: r[k] for k in ("spacing", "wall_time_s", "n_unknowns", "errors")})
+    out["mps_variants"] = variants
+    out["rows"] = rows
+    out["orders"] = exact_orders(rows, receivers)
+    points = fastest_per_spacing([
+        {"method": r["speed_series"], "rel_l2": r["errors"]["A"]["rel_l2"], "spacing": r["spacing"],
+         "wall_time_s": r["wall_time_s"], "n_steps": r["n_steps"], "n_unknowns": r["n_unknowns"],
+         "threads": r["threads"], "label": f"{r['spacing'] * 1e3:.3g}mm"} for r in rows if "A" in r["errors"]])
+    out["speed_vs_error"] = points
+    out["time_to_error"] = time_to_error(points)
+    out["reference"] = exact_reference_check(table, stored, ex)
+    return out
+
+
+def exact_section(name: str, ex: dict, out_dir: Path) -> dict:
+    """The exact part of a scene's section (page data) and its figures, from summary `exact`."""
+    receivers = list(ex["receivers"])
+    rc = ex["reference"]
+    pct = lambda x: "–" if x is None else f"{x:.4%}"  # noqa: E731
+    yes = lambda b: "–" if b is None else ("yes" if b else "NO")  # noqa: E731
+    ref_rows = [[rec, pct(r["rel_l2"]), pct(r["uncertainty"]), yes(r["bounded"]), pct(r["uncertainty_in_window"]),
+                 yes(r["bounded_in_window"]), pct(r["crosscheck_rel_l2"]), pct(r["finest_fem_run_rel_l2"]),
+                 pct(r["finest_efit_run_rel_l2"])] for rec, r in rc["receivers"].items()]
+    run_rows = sorted(ex["rows"], key=lambda r: (r["series"], -r["spacing"]))
+    runs_table = _table(["series", "spacing (mm)"] + [f"rel-L2 {rec}" for rec in receivers]
+                        + ["peak err A", "shift A (ns)", "wall (s)", "unknowns"],
+                        [[r["series"], r["spacing"] * 1e3] + [r["errors"][rec]["rel_l2"] for rec in receivers]
+                         + [r["errors"]["A"]["peak_rel"] if "A" in r["errors"] else None,
+                            r["errors"]["A"]["shift_s"] * 1e9 if "A" in r["errors"] else None,
+                            r["wall_time_s"], r["n_unknowns"]] for r in run_rows])
+    orders = ex["orders"]
+    orders_table = _table(["series", "spacings (mm)"] + [f"order at {rec}" for rec in receivers],
+                          [[s, " / ".join(f"{h * 1e3:.4g}" for h in o["spacings"])]
+                           + [o[rec] if o[rec] is not None else "needs two spacings" for rec in receivers]
+                           for s, o in orders.items()])
+    plot_rows = [{"series": s, "spacing": h, "rel_l2": e, "order": o.get("A")}
+                 for s, o in orders.items() for h, e in zip(o["spacings"], o["rel_l2"].get("A", []))]
+    figure = None
+    if plot_rows:
+        figure = _img(figures.convergence_figure(plot_rows, None, out_dir / f"{name}_exact_convergence.png",
+                                                 f"{name}: error at A against the exact solution"))
+    speed = None
+    if ex["speed_vs_error"]:
+        p = figures.speed_error_figure(ex["speed_vs_error"], out_dir / f"{name}_exact_speed_vs_error.png",
+                                       f"{name}: wall time against error at A (exact solution)",
+                                       xlabel="rel-L2 error at A against the exact solution, in A's window")
+        speed = {"figure": _img(p),
+                 "table": _table(["series"] + [f"{t:.1%}" for t in TARGETS],
+                                 [[k] + [_tte_cell(v[f"{t:g}"]) for t in TARGETS]
+                                  for k, v in ex["time_to_error"].items()])}
+    return {"file": ex["file"],
+            "windows": [{"receiver": rec, "valid_until_us": f"{w['valid_until_s'] * 1e6:.3f}",
+                         "window_end_us": f"{w['window_end_s'] * 1e6:.3f}"} for rec, w in ex["receivers"].items()],
+            "left_out": [f"{rec}: {why}" for rec, why in ex["left_out"].items()],
+            "goal_a": f"{rc['goal_A']:.2%}",
+            "reference_table": _table(["receiver", "reference vs exact", "estimated uncertainty (whole run)", "bounded",
+                                       "same estimate, exact window", "bounded", "cross-check vs exact",
+                                       "finest FEM level vs exact", "finest EFIT level vs exact"], ref_rows),
+            "statements": rc["statements"], "runs_table": runs_table, "orders_table": orders_table,
+            "figure": figure, "speed": speed}
+
+
 def _tte_cell(c: dict) -> str:
     if c["wall_time_s"] is None:
         return "–"
@@ -389,6 +622,27 @@ def collect_scene_runs(name: str, scene_file: str, notes: list[str], progress) -
     return runs
 
 
+def collect_variant_runs(name: str, scene_file: str, notes: list[str], progress) -> None:
+    """The MPS variants the report runs itself on an exact scene (config.EXACT_SCENE_VARIANTS, at the
+    scene's spacing): they land in the cache, where the variants table and the exact part read every
+    MPS run of the scene (other spacings and variants come from convergence studies)."""
+    for label, (method, extra) in config.EXACT_SCENE_VARIANTS.items():
+        try:
+            progress(RunSpec(method, scene_file, extra=extra), f"{name}/{label}")
+        except (SolverFailed, FileNotFoundError) as e:
+            notes.append(f"{name}: {label} did not run: {e}")
+
+
+def exact_solution(name: str, scene_file: str, notes: list[str]) -> "exact.ExactFile | None":
+    """The scene's exact histories (results/exact/, computed on first use: exact.cached_exact)."""
+    from verification.runner import results_dir
+    try:
+        return exact.read_exact(exact.cached_exact(ROOT / scene_file, results_dir()))
+    except exact.ExactError as e:
+        notes.append(f"{name}: no exact solution: {e}")
+        return None
+
+
 def current_levels(stored, stale: list[str]) -> list[tuple[str, RunSpec, RunResults, dict]]:
     """(key, spec, run, provenance) of the stored reference's level runs, e.g. reference_2; none of
     a method whose numerics version is no longer current (stale_reasons names the method)."""
@@ -427,9 +681,10 @@ def finding(method: str, entry: dict, run_: RunResults, ref: RunResults, end: fl
     return text
 
 
-def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, stale: list[str]) -> dict:
-    """The scene's summary entry (contract §5) from its runs and its stored reference: no solver is
-    started and nothing is drawn."""
+def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, stale: list[str],
+                  exact_file: "exact.ExactFile | None" = None) -> dict:
+    """The scene's summary entry (contract §5) from its runs and its stored reference, with the exact
+    part when `exact_file` is given: no solver is started and nothing is drawn."""
     ref, cross = stored.reference, stored.crosscheck
     material = Material.from_scene(table)
     s = stored.summary
@@ -470,6 +725,8 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     variants = mps_variant_entries(table["name"], ref, end, left_out)
     if variants:
         summary["mps_variants"] = variants
+    if exact_file is not None:
+        summary["exact"] = exact_summary(table, stored, exact_file, runs, levels, left_out)
     summary["left_out"] = left_out
     summary["headline"] = {
         "methods": {m: {"spacing": e["spacing"], "wall_time_s": e["wall_time_s"], "n_unknowns": e["n_unknowns"],
@@ -590,6 +847,7 @@ def scene_section(name: str, table: dict, end: float, runs: dict[str, RunResults
                              for k, v in summary["time_to_error"].items()])}
     section["mps_variants"] = (variants_section(name, summary["mps_variants"], out_dir)
                                if "mps_variants" in summary else None)
+    section["exact"] = exact_section(name, summary["exact"], out_dir) if "exact" in summary else None
     section["left_out"] = summary["left_out"]
     rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]] + ["here"] for k, r in runs.items()]
     for kind, levels in stored.levels.items():
@@ -619,7 +877,11 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
         warnings.append(f"{name}: the stored reference is stale ({'; '.join(stale)}); it is used as it is "
                      f"(--strict refuses it); rebuild it with: {build_command(name)}")
     runs = collect_scene_runs(name, scene_file, notes, progress)
-    summary = analyse_scene(table, end, runs, stored, stale)
+    exact_file = None
+    if name in config.EXACT_SCENES:
+        collect_variant_runs(name, scene_file, notes, progress)
+        exact_file = exact_solution(name, scene_file, notes)
+    summary = analyse_scene(table, end, runs, stored, stale, exact_file)
     return summary, headline_section(name, summary), scene_section(name, table, end, runs, stored, stale,
                                                                    summary, out_dir)
 
@@ -728,7 +990,9 @@ def main(args) -> int:
         raise SystemExit(f"report: --scene: unknown {unknown}; known: {list(all_scenes)}")
     scenes = {k: v for k, v in all_scenes.items() if not args.scenes or k in args.scenes}
     counter = {"n": 0}
-    total = len(scenes) * len(METHODS)  # the scene runs; the reference levels come from the stored files
+    # the scene runs (and on an exact scene its MPS variants); the reference levels come from the stored files
+    total = sum(len(METHODS) + (len(config.EXACT_SCENE_VARIANTS) if n in config.EXACT_SCENES else 0)
+                for n in scenes)
 
     def progress(spec: RunSpec, label: str):
         counter["n"] += 1

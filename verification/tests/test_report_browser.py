@@ -27,7 +27,7 @@ def ci_report(tmp_path_factory):
 
 def test_summary_has_the_contract_keys(ci_report):
     s = json.loads((ci_report / "summary.json").read_text())
-    for scene in ("steel_plate_ci", "cfrp_plate_ci"):
+    for scene in ("steel_plate_ci", "cfrp_plate_ci", "steel_plate_traction_ci"):
         entry = s["scenes"][scene]
         assert entry["reference"]["method"] == "fem"
         # The reference says how it was made: Richardson over three levels, or the finest run.
@@ -65,6 +65,41 @@ def test_summary_has_the_contract_keys(ci_report):
                 assert {"rel_l2", "rel_l2_abs", "peak_rel", "shift_s"} <= set(run["errors"][rec])
     fronts = s["scenes"]["cfrp_plate_ci"]["wavefronts"]
     assert {"qP_x1_rel", "qP_x3_rel"} <= set(fronts["mps"])
+    # only the exact scene has the exact part
+    assert "exact" not in s["scenes"]["steel_plate_ci"] and "exact" not in s["scenes"]["cfrp_plate_ci"]
+
+
+def test_summary_has_the_exact_keys(ci_report):
+    """scenes.steel_plate_traction_ci.exact (report.py's docstring): A and C compared in their
+    windows, B left out and named, every method and the variants the report runs (drp, drp/face)
+    with their errors, orders, speed against error, and the stored reference against the exact
+    solution beside its uncertainty."""
+    from verification import config
+    x = json.loads((ci_report / "summary.json").read_text())["scenes"]["steel_plate_traction_ci"]["exact"]
+    assert set(x["receivers"]) == {"A", "C"} and set(x["left_out"]) == {"B"}
+    for w in x["receivers"].values():
+        assert 0 < w["window_end_s"] <= min(w["valid_until_s"], 10e-6)
+    assert set(x["runs"]) == {"mps", "efit", "fem"}
+    for run in x["runs"].values():
+        assert set(run["errors"]) == {"A", "C"}
+        for e in run["errors"].values():
+            assert {"rel_l2", "rel_l2_abs", "peak_rel", "shift_s", "window_end_s"} <= set(e)
+    assert {"seed", "drp", "drp/face"} <= set(x["mps_variants"])
+    assert len(config.EXACT_SCENE_VARIANTS) == 2
+    for series in ("fem", "efit:courant=1", "mps seed", "mps drp", "mps drp/face"):
+        assert series in x["orders"], series
+    # the stored levels give three spacings, hence an order, for the FEM and the EFIT cross-check
+    assert len(x["orders"]["fem"]["spacings"]) >= 3 and x["orders"]["fem"]["A"] is not None
+    assert x["orders"]["efit:courant=1"]["C"] is not None
+    assert x["speed_vs_error"] and set(x["time_to_error"]) >= {"mps", "efit", "fem"}
+    ref = x["reference"]
+    assert ref["goal_A"] == 5e-4 and isinstance(ref["within_goal_A"], bool)
+    for rec in ("A", "C"):
+        r = ref["receivers"][rec]
+        assert r["rel_l2"] > 0 and r["uncertainty"] > 0 and r["uncertainty_in_window"] > 0
+        assert r["bounded"] == (r["rel_l2"] <= r["uncertainty"])
+        assert r["crosscheck_rel_l2"] > 0 and r["finest_fem_run_rel_l2"] > 0
+    assert len(ref["statements"]) == 3
 
 
 def test_every_figure_loads_in_chromium(ci_report):
@@ -84,5 +119,5 @@ def test_every_figure_loads_in_chromium(ci_report):
     assert loaded == total
     # the page opens with its answer: a headline table per scene before the first scene's details
     heads = [m.start() for m in re.finditer(r'<table class="headline">', dom)]
-    assert len(heads) == 2, dom[:2000]
+    assert len(heads) == 3, dom[:2000]
     assert heads[-1] < dom.index("<h2>steel_plate_ci</h2>")

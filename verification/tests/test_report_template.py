@@ -42,7 +42,7 @@ def section(name="plate") -> dict:
             "wavefronts": {"group_velocity_figure": fig, "snapshots_figure": fig, "differences_figure": None,
                            "table": table},
             "speed": {"figure": fig, "max_extrapolation": "3", "table": table},
-            "mps_variants": None,
+            "mps_variants": None, "exact": None,
             "left_out": ["left out: results/cache/x.h5: KeyError: 'C'"],
             "run_settings": table}
 
