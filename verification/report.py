@@ -26,7 +26,8 @@ config.EXACT_SCENE_VARIANTS at the scene's spacing, computes the exact histories
     exact.orders.<series>           spacings, rel_l2.<R> (one per spacing), <R>: the observed order at R
                                     (None with one spacing)
     exact.speed_vs_error, exact.time_to_error   as the scene's own, with rel-L2 at A against the exact solution
-    exact.reference                 goal_A (EXACT_GOAL_A), within_goal_A, statements (the plain
+    exact.reference                 goal_A (EXACT_GOAL_A; None on the CI scene), within_goal_A
+                                    (None without a goal), statements (the plain
                                     sentences), receivers.<R>: rel_l2 (the stored reference vs exact),
                                     peak_rel, shift_s, window_end_s, uncertainty (the stored estimate,
                                     whole run), bounded, uncertainty_in_window (the same recipe over
@@ -256,8 +257,9 @@ def variants_section(name: str, variants: dict, out_dir: Path) -> dict:
 # --- the exact part (scenes with an exact half-space solution, config.EXACT_SCENES) --------------
 
 # The issue's goal for the stored reference of the traction plate: within 0.05 % of the exact
-# solution at A (and within its own estimated uncertainty at every receiver compared).
-EXACT_GOAL_A = 5e-4
+# solution at A (and within its own estimated uncertainty at every receiver compared). The CI
+# variant's coarse reference has no such goal (its uncertainty, 0.6 % at A, says what it is).
+EXACT_GOAL_A = {"steel_plate_traction": 5e-4}
 EXACT_MEASURES = ("rel_l2", "rel_l2_abs", "peak_rel", "shift_s", "window_end_s")
 
 
@@ -279,12 +281,16 @@ def _brief(errors: dict) -> dict:
 def exact_rows(scene_name: str, ex: "exact.ExactFile", extra: list[tuple[RunSpec, RunResults]] = (),
                left_out: list[str] | None = None) -> list[dict]:
     """Every current full-length run of the scene (the cache's and `extra`, the stored reference's
-    levels) against the exact solution in each receiver's window: one row per run."""
+    levels) against the exact solution in each receiver's window: one row per run and spacing (the
+    fastest, as fastest_per_spacing: a level is both in the level cache and in the stored file)."""
     windows = {n: ex.window_end(n) for n in ex.run.receivers}
-    rows = []
+    best: dict = {}
     for spec, r in [*cached_runs(scene_name), *extra]:
-        if spec.end is not None:
-            continue
+        key = (series_name(spec), float(f"{float(r.attrs['spacing']):.9g}"))
+        if spec.end is None and (key not in best or r.attrs["wall_time_s"] < best[key][1].attrs["wall_time_s"]):
+            best[key] = (spec, r)
+    rows = []
+    for spec, r in best.values():
         try:
             errors = window_errors(r, ex.run, windows)
         except (ComparisonError, KeyError) as err:
@@ -317,7 +323,7 @@ def exact_orders(rows: list[dict], receivers: list[str]) -> dict:
     return out
 
 
-def exact_reference_check(table: dict, stored, ex: "exact.ExactFile", goal_a: float = EXACT_GOAL_A) -> dict:
+def exact_reference_check(table: dict, stored, ex: "exact.ExactFile", goal_a: float | None = None) -> dict:
     """The stored numerical reference (and its cross-check, and the finest level of each) against
     the exact solution in each receiver's window, beside its estimated uncertainty: the stored one
     (over the whole run, [0, time.end]) and the same recipe (reference_build.uncertainty_figures)
@@ -352,9 +358,9 @@ def exact_reference_check(table: dict, stored, ex: "exact.ExactFile", goal_a: fl
             "finest_fem_run_rel_l2": fem_err.get(rec, {}).get("rel_l2"),
             "finest_efit_run_rel_l2": efit_err.get(rec, {}).get("rel_l2")}
     a = out["receivers"].get("A")
-    out["within_goal_A"] = None if a is None else bool(a["rel_l2"] <= goal_a)
+    out["within_goal_A"] = None if a is None or goal_a is None else bool(a["rel_l2"] <= goal_a)
     out["statements"] = [exact_statement(rec, r) for rec, r in out["receivers"].items()]
-    if a is not None:
+    if out["within_goal_A"] is not None:
         out["statements"].append(f"The issue's goal at A, {goal_a:.2%}: {'met' if out['within_goal_A'] else 'NOT met'} "
                                  f"({a['rel_l2']:.4%}).")
     return out
@@ -403,7 +409,7 @@ def exact_summary(table: dict, stored, ex: "exact.ExactFile", runs: dict[str, Ru
          "threads": r["threads"], "label": f"{r['spacing'] * 1e3:.3g}mm"} for r in rows if "A" in r["errors"]])
     out["speed_vs_error"] = points
     out["time_to_error"] = time_to_error(points)
-    out["reference"] = exact_reference_check(table, stored, ex)
+    out["reference"] = exact_reference_check(table, stored, ex, EXACT_GOAL_A.get(table["name"]))
     return out
 
 
@@ -447,7 +453,7 @@ def exact_section(name: str, ex: dict, out_dir: Path) -> dict:
             "windows": [{"receiver": rec, "valid_until_us": f"{w['valid_until_s'] * 1e6:.3f}",
                          "window_end_us": f"{w['window_end_s'] * 1e6:.3f}"} for rec, w in ex["receivers"].items()],
             "left_out": [f"{rec}: {why}" for rec, why in ex["left_out"].items()],
-            "goal_a": f"{rc['goal_A']:.2%}",
+            "goal_a": None if rc["goal_A"] is None else f"{rc['goal_A']:.2%}",
             "reference_table": _table(["receiver", "reference vs exact", "estimated uncertainty (whole run)", "bounded",
                                        "same estimate, exact window", "bounded", "cross-check vs exact",
                                        "finest FEM level vs exact", "finest EFIT level vs exact"], ref_rows),

@@ -93,13 +93,13 @@ def test_summary_has_the_exact_keys(ci_report):
     assert x["orders"]["efit:courant=1"]["C"] is not None
     assert x["speed_vs_error"] and set(x["time_to_error"]) >= {"mps", "efit", "fem"}
     ref = x["reference"]
-    assert ref["goal_A"] == 5e-4 and isinstance(ref["within_goal_A"], bool)
+    assert ref["goal_A"] is None and ref["within_goal_A"] is None  # the goal is the full scene's
     for rec in ("A", "C"):
         r = ref["receivers"][rec]
         assert r["rel_l2"] > 0 and r["uncertainty"] > 0 and r["uncertainty_in_window"] > 0
         assert r["bounded"] == (r["rel_l2"] <= r["uncertainty"])
         assert r["crosscheck_rel_l2"] > 0 and r["finest_fem_run_rel_l2"] > 0
-    assert len(ref["statements"]) == 3
+    assert len(ref["statements"]) == 2 and all("bound" in st for st in ref["statements"])
 
 
 def test_every_figure_loads_in_chromium(ci_report):
