@@ -44,7 +44,7 @@ def section(name="plate") -> dict:
                            "target": "0.5%", "reference_worst": 0.0024, "rays": "0°, 30°", "margin_periods": "1",
                            "errors_figure": fig},
             "speed": {"figure": fig, "max_extrapolation": "3", "table": table},
-            "mps_variants": None,
+            "mps_variants": None, "exact": None,
             "left_out": ["left out: results/cache/x.h5: KeyError: 'C'"],
             "run_settings": table}
 
