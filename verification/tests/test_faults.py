@@ -280,7 +280,11 @@ def test_every_stored_reference_matches_its_recorded_checksum():
     files = sorted((ROOT / "verification" / "references").glob("*.h5"))
     assert files
     for f in files:
-        assert integrity.check(f).status == "ok", f"{f.name}: {integrity.check(f)}"
+        # A stored reference committed without its checksum (built before checksums, or added by
+        # hand): record it from the committed bytes and commit it beside the file.
+        assert integrity.check(f).status == "ok", (
+            f"{f.name}: {integrity.check(f)}; if it is the committed file, record its checksum with: "
+            f"cd verification/references && sha256sum {f.name} > {f.name}.sha256")
 
 
 @pytest.fixture
