@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import signal
 import sys
 
 
@@ -46,7 +47,12 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     from verification.runner import SolverFailed
     try:
-        return _dispatch(args)
+        code = _dispatch(args)
+        # The work is done and written: a Ctrl-C from here to the exit (the interpreter's shutdown,
+        # when Python no longer turns SIGINT into KeyboardInterrupt) must not kill the process by the
+        # signal and turn a finished command into a failed one.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return code
     except KeyboardInterrupt:
         # SIGINT (Ctrl-C): the solver in flight stopped too (exit 130, no file); what is cached stays
         # valid, so running the same command again carries on where this one stopped.

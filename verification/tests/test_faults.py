@@ -505,11 +505,37 @@ def test_sigint_while_the_report_is_drawn_then_again_gives_the_same_summary(unin
     shutil.copytree(base, results)
     p = start_report(results, out)
     time.sleep(4.0)
-    running = p.poll() is None
     os.killpg(p.pid, signal.SIGINT)
     _, err = p.communicate(timeout=60)
-    assert p.returncode == (130 if running else 0) and "Traceback" not in err, err[-3000:]
+    # The signal falls where it falls: before the page is written it interrupts (130, the one line),
+    # after it the finished command stands (0). Never death by the signal (-2) nor a traceback.
+    assert p.returncode in (0, 130) and "Traceback" not in err, (p.returncode, err[-3000:])
+    if p.returncode == 130:
+        assert err.strip().splitlines()[-1].startswith("suite report: interrupted"), err[-3000:]
+    else:
+        assert (out / "summary.json").is_file(), err[-3000:]
     assert_same_summary(results, out, expected)
+
+
+def test_sigint_once_the_report_is_written_leaves_it_a_success(uninterrupted, tmp_path):
+    """Every run cached, the signal sent the moment the report says it wrote the page: it falls in
+    the interpreter's shutdown, where Python no longer raises KeyboardInterrupt (CI once saw the
+    report die by the signal there, -2). The page is written: the exit is 0, or 130 if the signal
+    still fell in the last lines of the command; never death by the signal, never a traceback."""
+    _, base = uninterrupted
+    results, out = tmp_path / "results", tmp_path / "report"
+    shutil.copytree(base, results)
+    p = start_report(results, out)
+    lines = []
+    for line in p.stderr:
+        lines.append(line)
+        if line.startswith("[report] wrote"):
+            os.killpg(p.pid, signal.SIGINT)
+            break
+    _, err = p.communicate(timeout=60)
+    err = "".join(lines) + err
+    assert p.returncode in (0, 130) and "Traceback" not in err, (p.returncode, err[-3000:])
+    assert (out / "summary.json").is_file()
 
 
 @pytest.mark.slow
