@@ -149,14 +149,20 @@ wave::StableDt estimate_efit_stable_dt(const Layout& g, const Stiffness& c, doub
     return wave::estimate_stable_dt(n, apply, o);
 }
 
+wave::StableDt homogeneous_grid_stable_dt(const Stiffness& c, double rho, double h, double safety) {
+    const double s = 0.5 * (c.C11 + c.C33) + c.C55, d = 0.5 * (c.C11 - c.C33), x = c.C13 + c.C55;
+    const double lambda = 4.0 / (rho * h * h) * (s + std::sqrt(d * d + x * x));
+    wave::StableDt out = wave::stable_dt_from_lambda(lambda, safety, 0);
+    out.method = "homogeneous_grid_exact";
+    return out;
+}
+
 double estimate_memory_bytes(const wave::Scene& s, bool mirror_x1) {
     const double h = s.efit.spacing;
     const double n1 = std::ceil((mirror_x1 ? 0.5 : 1.0) * s.width / h), n3 = std::ceil(s.height / h);
     const double fields = 2 * n1 * n3 + (n1 + 1) * (n3 + 1) + (n1 + 1) * n3 + n1 * (n3 + 1);
     const double velocities = (n1 + 1) * n3 + n1 * (n3 + 1);
     double bytes = 8.0 * fields;
-    // Power iteration: its own stress fields plus about six vectors of the velocity size.
-    bytes += 8.0 * fields + 8.0 * 6 * velocities;
     if (!s.snapshots.times.empty()) {
         const wave::SnapshotGrid sg = wave::make_snapshot_grid(s);
         const double pts = static_cast<double>(sg.x1.size() * sg.x3.size());
@@ -212,7 +218,7 @@ wave::StableDt EfitSolver::setup() {
     c_ = {m.C11, m.C13, m.C33, m.C55};
     rho_ = m.rho;
 
-    stable_ = estimate_efit_stable_dt(g_, c_, rho_, h_);
+    stable_ = homogeneous_grid_stable_dt(c_, rho_, h_);
 
     auto sz = [](std::int64_t n) { return static_cast<std::size_t>(n); };
     t11_.assign(sz(g_.normal_size()), 0.0);

@@ -233,6 +233,51 @@ TEST(EfitStableDt, CfrpMatchesDispersionRelation) {
     EXPECT_LT(s.dt_limit / bound - 1.0, power_iteration_convergence);
 }
 
+// Materials whose Gamma13 = C13 + C55 is positive, zero and negative (all positive definite).
+struct NamedStiffness {
+    const char* name;
+    Stiffness c;
+    double rho;
+};
+const NamedStiffness stability_materials[] = {
+    {"steel", {282.7e9, 121.1e9, 282.7e9, 80.8e9}, 7850.0},
+    {"cfrp", cfrp, rho_cfrp},
+    {"C13 = -C55", {20e9, -5e9, 30e9, 5e9}, 2000.0},
+    {"C13 + C55 < 0", {40e9, -12e9, 25e9, 4e9}, 3000.0},
+};
+
+// Tier: kernel identity (1e-12). The closed form a run uses is the maximum of the sampled
+// dispersion relation, which includes theta = (pi, pi) where the maximum lies for every sign of
+// C13 + C55 (efit/solver.hpp).
+TEST(EfitStableDt, ClosedFormIsTheDispersionRelationsMaximum) {
+    const double h = 0.1e-3;
+    for (const auto& m : stability_materials) {
+        const wave::StableDt s = efit::homogeneous_grid_stable_dt(m.c, m.rho, h);
+        EXPECT_NEAR(s.dt_limit / symbol_dt_limit(m.c, m.rho, h), 1.0, tiers::kernel) << m.name;
+        EXPECT_NEAR(s.dt_max, 0.99 * s.dt_limit, tiers::kernel * s.dt_max) << m.name;
+        EXPECT_EQ(s.method, "homogeneous_grid_exact");
+    }
+}
+
+// Tier: power_iteration_convergence (1e-3). The closed form errs on the safe side of the bounded
+// grid's own limit, the power iteration's (which approaches lambda_max from below, so its dt_limit
+// lies at or above the grid's): on grids with free faces, and with the mirror plane of --mirror-x1,
+// the closed form's dt_limit is never above the power iteration's and at most 1e-3 below it.
+TEST(EfitStableDt, ClosedFormErrsOnTheSafeSideOfTheBoundedGrid) {
+    const double h = 0.25e-3;
+    for (const auto& m : stability_materials)
+        for (bool mirror : {false, true}) {
+            Layout g{90, 50};
+            g.mirror_x0 = mirror;
+            const wave::StableDt exact = efit::homogeneous_grid_stable_dt(m.c, m.rho, h);
+            const wave::StableDt pi = efit::estimate_efit_stable_dt(g, m.c, m.rho, h);
+            std::printf("%s%s: power iteration / closed form - 1 = %.3g (%d iterations)\n", m.name,
+                        mirror ? ", mirror" : "", pi.dt_limit / exact.dt_limit - 1.0, pi.iterations);
+            EXPECT_LE(exact.dt_limit, pi.dt_limit * (1.0 + tiers::kernel)) << m.name;
+            EXPECT_LT(pi.dt_limit / exact.dt_limit - 1.0, power_iteration_convergence) << m.name;
+        }
+}
+
 // Tier: kernel identity. The face stencil reproduces linear fields exactly, also in the half cell
 // between the outermost nodes and a face (where RegularGrid::stencil would clamp).
 TEST(EfitSampling, FaceStencilIsExactForLinearFields) {

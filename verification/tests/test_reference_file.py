@@ -162,6 +162,11 @@ def test_verify_reruns_the_coarsest_levels_at_the_regression_tier(scene):
 @pytest.mark.slow
 @pytest.mark.parametrize("scene", list(config.REPORT_SCENES))
 def test_verify_seed_plates(scene):
+    _, stale = reference_build.load(scene)
+    if stale:
+        # steel_plate's EFIT levels are numerics version 1 (their dt differs by one step from version
+        # 2's: verification/references/README.md); a rerun differs by design until they are rebuilt.
+        pytest.xfail(f"{scene}: stale ({'; '.join(stale)}); rebuild with ./suite reference build --scene {scene}")
     assert reference_build.verify(scene)
 
 

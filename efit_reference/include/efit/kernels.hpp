@@ -21,7 +21,11 @@ namespace efit {
 
 // The numerics version of these kernels: raise it with any change that moves results beyond
 // the regression tier (what it decides: wave::SolverDescription::numerics_version).
-inline constexpr int numerics_version = 1;
+// 2: the stable dt from the closed-form limit of the homogeneous grid instead of the power
+// iteration (efit/solver.hpp), 1e-4 smaller; kernels unchanged. A version-1 run whose dt is the
+// same under version 2 is a version-2 run bit for bit (the stored references that are so were
+// relabelled, each level's provenance says so; see verification/references/README.md).
+inline constexpr int numerics_version = 2;
 
 struct Layout {
     std::int64_t n1 = 0;  // cells along x1

@@ -21,9 +21,24 @@ namespace efit {
 [[nodiscard]] std::int64_t cells_along(double length, double h, const char* what);
 
 // Power iteration on the discrete operator M^-1 K of the second-order form of the scheme
-// (v'' = M^-1 D C D^T v, what the leap-frog integrates), via wave::estimate_stable_dt.
+// (v'' = M^-1 D C D^T v, what the leap-frog integrates), via wave::estimate_stable_dt. No longer
+// what a run uses (it cost up to half a run: as many operator applications as the run has steps,
+// serially); kept as the oracle of the tests.
 [[nodiscard]] wave::StableDt estimate_efit_stable_dt(const Layout& g, const Stiffness& c, double rho,
                                                     double h);
+
+// The stability limit a run uses: the exact supremum of the homogeneous staggered grid's spectrum.
+// Its dispersion relation is rho omega^2 = eig Gamma(a) with Gamma11 = C11 a1^2 + C55 a3^2,
+// Gamma33 = C55 a1^2 + C33 a3^2, Gamma13 = (C13 + C55) a1 a3 and a_j = (2/h) sin(theta_j/2). For a
+// unit w = (p, q), w.Gamma.w = C11 (p a1)^2 + C33 (q a3)^2 + 2 C13 (p a1)(q a3) + C55 (p a3 + q a1)^2
+// grows with |a1| and |a3| once the sign of q makes p q (C13 + C55) >= 0, so the maximum is at
+// theta = (pi, pi), a_j = 2/h: lambda_max = 4 / (rho h^2) * (s + sqrt(d^2 + (C13 + C55)^2)), with
+// s = (C11 + C33)/2 + C55 and d = (C11 - C33)/2. The plate's grid with its free faces (and its mirror
+// plane) has the mirror-symmetric modes of a larger periodic grid, so its spectrum lies below: the
+// limit errs on the safe side, by 1e-4 of dt on the CI grids (tests/efit: the power iteration on
+// finite grids). `safety` as the power iteration's (0.99), so that a run's dt stays what it was.
+[[nodiscard]] wave::StableDt homogeneous_grid_stable_dt(const Stiffness& c, double rho, double h,
+                                                        double safety = 0.99);
 
 // Bytes a run of `scene` needs: the five fields, the displacement fields while snapshots are
 // pending, and the snapshot storage (on half the plate's width with --mirror-x1).
