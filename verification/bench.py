@@ -146,8 +146,13 @@ def whole_runs(threads_list=(1, 2)) -> dict:
                                "stepping_time_s": loop,
                                "n_unknowns": int(a["n_unknowns"]), "n_steps": int(a["n_steps"]),
                                "unknown_steps_per_s": int(a["n_unknowns"]) * int(a["n_steps"]) / loop}
+            for n in threads_list:
+                r = rec[str(n)]
+                r["setup_share"] = r["setup_time_s"] / r["wall_time_s"]
             if all(str(n) in rec for n in (1, 2)):
+                # The time loop's scaling, and the whole run's (set-up and output included).
                 rec["scaling_1_to_2"] = rec["2"]["unknown_steps_per_s"] / rec["1"]["unknown_steps_per_s"]
+                rec["wall_scaling_1_to_2"] = rec["1"]["wall_time_s"] / rec["2"]["wall_time_s"]
             rec["parallel"] = "MPI ranks" if method == "fem" else "OpenMP threads"
             out[method] = rec
     return out

@@ -968,7 +968,12 @@ def fourier_section(res: Path, summary: dict) -> dict | None:
     from verification.runner import build_dir
     tool = build_dir() / "bin" / "mps_fourier"
     tables, missing = {}, []
-    for v in describe("mps")["choices"]["mps.variant"]:
+    try:
+        variants = describe("mps")["choices"]["mps.variant"]
+    except FileNotFoundError:
+        # No mps_solver built (nor the tool): the tables results/ already holds, if any.
+        variants = sorted(f.name[len("mps_fourier_"):-len("_steel.json")] for f in res.glob("mps_fourier_*_steel.json"))
+    for v in variants:
         path = res / f"mps_fourier_{v}_steel.json"
         why = f"{tool} is not built"
         if not path.exists() and tool.exists():
@@ -1041,7 +1046,15 @@ def extra_sections(out_dir: Path, summary: dict) -> dict:
                             [[k, v.get("updates_per_s"), v.get("bytes_per_update"), v.get("flops_per_update"),
                               v.get("bound_updates_per_s"), v.get("bound_kind"), v.get("ratio"),
                               v.get("scaling_1_to_2")] for k, v in b["solvers"].items() if "missing" not in v]),
-            "missing": [f"missing: {k}: {v['missing']}" for k, v in b["solvers"].items() if "missing" in v]}
+            "missing": [f"missing: {k}: {v['missing']}" for k, v in b["solvers"].items() if "missing" in v],
+            # Whole runs of steel_plate (bench.py: WHOLE_RUN_END): the set-up's share and the run's own
+            # scaling beside the kernels'.
+            "whole_runs": _table(["solver", "parallel", "wall 1 (s)", "wall 2 (s)", "set-up share (2)",
+                                  "time loop 1→2", "whole run 1→2"],
+                                 [[k, v.get("parallel"), v.get("1", {}).get("wall_time_s"),
+                                   v.get("2", {}).get("wall_time_s"), v.get("2", {}).get("setup_share"),
+                                   v.get("scaling_1_to_2"), v.get("wall_scaling_1_to_2")]
+                                  for k, v in b.get("whole_runs", {}).items()]) if b.get("whole_runs") else None}
     stab = out_dir / "stability.html"
     if stab.exists():
         # A fragment stability.py wrote (its cells escaped there): the one pre-built HTML on the page.

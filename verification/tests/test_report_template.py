@@ -122,13 +122,15 @@ def test_page_extra_sections_and_the_one_prebuilt_fragment():
         "convergence": [{"stem": "convergence_x", "figure": None, "table": table,
                          "orders": [{"series": "mps", "order": "2.00"}, {"series": "efit", "order": "needs two spacings"}]}],
         "bench": {"bandwidth_GBps": 10.5, "peak_gflops": None, "peak_assumption": "a<b", "table": table,
-                  "missing": ["missing: fem: bench_fem not built"]},
+                  "missing": ["missing: fem: bench_fem not built"],
+                  "whole_runs": report._table(["set-up share (2)"], [[0.0123]])},
         "stability": Markup("<p>stability <b>table</b></p>")}))
     t = text(html)
     assert "missing: the Fourier table of the MPS variant drp (x)" in t
     assert "Observed order at A: mps: 2.00, efit: needs two spacings" in t
     assert "Triad bandwidth 10.5 GB/s; peak assumed – GFLOP/s (a<b)." in t
     assert "missing: fem: bench_fem not built" in t
+    assert "Whole runs of steel_plate to 5 µs" in t and "set-up share (2)" in t
     assert "<p>stability <b>table</b></p>" in html  # Markup: not escaped
     assert "(a&lt;b)" in html
 
