@@ -25,7 +25,7 @@ configure_file(standard_attributes.hpp.in ${CMAKE_BINARY_DIR}/generated/wave/sta
 add_library(wave_common STATIC
   src/scene.cpp src/material.cpp src/time_function.cpp src/results.cpp src/progress.cpp
   src/stable_dt.cpp src/sampling.cpp src/monitor.cpp src/cli.cpp src/bandwidth.cpp
-  src/time_loop.cpp)
+  src/time_loop.cpp src/checkpoint.cpp)
 add_library(wave::common ALIAS wave_common)
 target_include_directories(wave_common PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(wave_common

@@ -22,7 +22,7 @@ endfunction()
 
 wave_add_gtest(test_common
   SOURCES test_material.cpp test_time_function.cpp test_stable_dt.cpp test_scene.cpp
-          test_results.cpp test_monitor.cpp test_time_loop.cpp
+          test_results.cpp test_monitor.cpp test_time_loop.cpp test_checkpoint.cpp
   LIBS wave::common wave::hdf5)
 
 # A tiny solver driven through the real front end, so the bad-input tests run the real

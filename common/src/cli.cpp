@@ -85,6 +85,17 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     app.add_option("--threads", threads, "OpenMP threads (default: all cores)");
     app.add_flag("--quiet", quiet, "No progress output");
     app.add_flag("--force", force, "Run above the stability limit (courant > 1)");
+    CheckpointSettings ck;
+    app.add_option("--checkpoint", ck.path,
+                   "Write the run's state to FILE (atomically: the previous one stays whole until the new one "
+                   "is complete) every --checkpoint-every seconds and on SIGTERM, which then stops the run with "
+                   "exit code 75");
+    app.add_option("--checkpoint-every", ck.every_s, "Wall seconds between checkpoints (default: only on SIGTERM)");
+    app.add_option("--restart", ck.restart,
+                   "Continue from the checkpoint FILE of the same run (scene, options, spacing, dt, solver, "
+                   "numerics version, threads, processes); the results equal an uninterrupted run's bit for bit");
+    app.add_option("--stop-at-step", ck.stop_at_step,
+                   "Write the checkpoint at step K and stop with exit code 75, as SIGTERM would (for tests)");
     bool describe = false;
     app.add_flag("--describe", describe,
                  "Print the method, numerics version, suite version, spacing key and default and the "
@@ -114,6 +125,13 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
         return bad("--courant: " + std::to_string(courant) + " is above 1; add --force to run it");
     if (app.count("--end") && !(end > 0.0 && std::isfinite(end))) return bad("--end: must be > 0");
     if (threads < 0) return bad("--threads: must be >= 0");
+    if (app.count("--checkpoint-every") && !(ck.every_s > 0.0 && std::isfinite(ck.every_s)))
+        return bad("--checkpoint-every: must be a positive number of seconds");
+    if ((app.count("--checkpoint-every") || app.count("--stop-at-step")) && ck.path.empty())
+        return bad(std::string(app.count("--checkpoint-every") ? "--checkpoint-every" : "--stop-at-step") +
+                   ": needs --checkpoint FILE");
+    if (app.count("--stop-at-step") && ck.stop_at_step < 1) return bad("--stop-at-step: must be >= 1");
+    if (!ck.path.empty() && ck.path == output) return bad("--checkpoint: must not be the results file -o");
 
     Scene scene;
     try {
@@ -161,6 +179,26 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     ctx.threads = omp_get_max_threads();
     ctx.quiet = quiet;
     ctx.force = force;
+    // What a checkpoint must match (the plan adds spacing, dt, step count and processes): every
+    // option given but those that only say where files go or how much is printed.
+    ck.identity["method"] = solver.method;
+    ck.identity["numerics_version"] = std::to_string(solver.numerics_version);
+    ck.identity["scene"] = scene.text;
+    ck.identity["threads"] = std::to_string(ctx.threads);
+    std::string options;
+    for (const CLI::Option* o : app.get_options()) {
+        if (!o->count()) continue;
+        bool skip = false;
+        // (--spacing, --courant and --end are in the identity as the spacing, dt and step count.)
+        for (const char* n : {"scene", "--help", "--output", "--quiet", "--threads", "--checkpoint",
+                              "--checkpoint-every", "--restart", "--stop-at-step", "--spacing", "--courant", "--end"})
+            skip = skip || o->check_name(n);
+        if (skip) continue;
+        options += (options.empty() ? "" : " ") + o->get_name(true, true);
+        for (const std::string& v : o->results()) options += " " + v;
+    }
+    ck.identity["options"] = options;
+    ctx.checkpoint = ck;
     install_interrupt_handler();
 
     Results results;
@@ -172,6 +210,17 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
     } catch (const Interrupted&) {
         std::fprintf(stderr, "%s: interrupted; no results written\n", prog.c_str());
         return exit_interrupted;
+    } catch (const Preempted& e) {
+        if (solver.writes_results)
+            std::fprintf(stderr, "%s: stopped at step %lld of %lld; checkpoint written to %s; continue with --restart %s\n",
+                         prog.c_str(), static_cast<long long>(e.step), static_cast<long long>(e.n_steps),
+                         e.path.c_str(), e.path.c_str());
+        return exit_preempted;
+    } catch (const CheckpointError& e) {
+        return bad(e.what());
+    } catch (const ResultsWriteError& e) {
+        std::fprintf(stderr, "%s: error: %s; no results written\n", prog.c_str(), e.what());
+        return exit_cannot_write;
     } catch (const BadInput& e) {
         return bad(e.what());
     } catch (const SceneError& e) {

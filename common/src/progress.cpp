@@ -32,6 +32,7 @@ void install_interrupt_handler() {
 }
 
 bool interrupt_requested() { return g_signal.load(std::memory_order_relaxed) != 0; }
+int received_signal() { return g_signal.load(std::memory_order_relaxed); }
 
 void check_interrupt() {
     if (interrupt_requested()) throw Interrupted();

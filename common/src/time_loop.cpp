@@ -1,9 +1,13 @@
 #include "wave/time_loop.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <map>
 #include <vector>
 
 #include "wave/monitor.hpp"
@@ -43,6 +47,128 @@ void check_interrupt_everywhere(const SteppedSolver& solver) {
     double flag = interrupt_requested() ? 1.0 : 0.0;
     solver.sum_over_processes(std::span(&flag, 1));
     if (flag > 0.0) throw Interrupted();
+}
+
+std::string exact(double x) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", x);
+    return buf;
+}
+
+// The identity a checkpoint carries and a restart must match: the front end's (method, numerics
+// version, scene text, options, threads) and the plan's.
+std::map<std::string, std::string> run_identity(const SteppedSolver& solver, const RunContext& ctx, double dt,
+                                                std::int64_t n_steps) {
+    auto id = ctx.checkpoint.identity;
+    id["spacing"] = exact(solver.spacing());
+    id["dt"] = exact(dt);
+    id["n_steps"] = std::to_string(n_steps);
+    id["processes"] = std::to_string(solver.process_count());
+    return id;
+}
+
+// Throws CheckpointError on every process if `ok` is false on any (one collective call).
+void agree_or_throw(const SteppedSolver& solver, bool ok, const std::string& why) {
+    double bad = ok ? 0.0 : 1.0;
+    solver.sum_over_processes(std::span(&bad, 1));
+    if (bad > 0.0) throw CheckpointError(ok ? "--restart: another process refused its part of the checkpoint" : why);
+}
+
+// The loop's own state and the solver's at level `step`, one file per process, committed only when
+// every process has written its temporary (so the previous checkpoint stays whole otherwise).
+void write_checkpoint(SteppedSolver& solver, const std::map<std::string, std::string>& identity, std::int64_t step,
+                      const Results& results, const BlowUpMonitor& monitor, const std::string& path) {
+    StateWriter w;
+    for (const auto& [k, v] : identity) w.text("id." + k, v);
+    w.i64("loop.step", step);
+    for (std::size_t k = 0; k < results.receivers.size(); ++k) {
+        const ReceiverTrace& tr = results.receivers[k];
+        const std::string base = "loop.receiver." + std::to_string(k) + ".";
+        w.f64(base + "t", tr.t);
+        w.f64(base + "u1", tr.u1);
+        w.f64(base + "u3", tr.u3);
+    }
+    for (std::size_t k = 0; k < results.snapshots.size(); ++k) {
+        const std::string base = "loop.snapshot." + std::to_string(k) + ".";
+        w.f64(base + "u1", results.snapshots[k].u1);
+        w.f64(base + "u3", results.snapshots[k].u3);
+    }
+    w.f64("loop.energy.t", results.energy.t);
+    w.f64("loop.energy.kinetic", results.energy.kinetic);
+    w.f64("loop.energy.strain", results.energy.strain);
+    w.f64("loop.monitor.peak", monitor.peak());
+    w.i64("loop.monitor.complete", monitor.reference_complete() ? 1 : 0);
+    solver.save_state(w);
+    const std::string part = checkpoint_part_path(path, solver.process_rank());
+    std::string tmp, why;
+    try {
+        tmp = write_checkpoint_temporary(part, w.bytes());
+    } catch (const std::exception& e) {
+        why = e.what();
+    }
+    double failed = why.empty() ? 0.0 : 1.0;
+    solver.sum_over_processes(std::span(&failed, 1));
+    if (failed > 0.0) {
+        if (!tmp.empty()) ::unlink(tmp.c_str());
+        throw ResultsWriteError(part, why.empty() ? "another process could not write its part of the checkpoint"
+                                                  : why + " (the previous checkpoint is kept)");
+    }
+    try {
+        commit_checkpoint(tmp, part);
+    } catch (const std::exception& e) {
+        throw ResultsWriteError(part, e.what());
+    }
+}
+
+// Reads this process's part of the checkpoint into the loop's state and the solver's; returns the
+// step it continues from. Refuses (CheckpointError, on every process) another run's checkpoint.
+std::int64_t read_checkpoint(SteppedSolver& solver, const std::map<std::string, std::string>& identity,
+                             const std::string& path, Results& results, BlowUpMonitor& monitor) {
+    std::int64_t step = 0;
+    std::string why;
+    try {
+        const StateReader r(checkpoint_part_path(path, solver.process_rank()));
+        // The most telling difference first: another solver, version, scene, options, spacing, ...
+        std::vector<std::string> order = {"method", "numerics_version", "scene", "options", "spacing", "dt",
+                                          "n_steps", "processes", "threads"};
+        for (const auto& kv : identity)
+            if (std::find(order.begin(), order.end(), kv.first) == order.end()) order.push_back(kv.first);
+        for (const std::string& k : order) {
+            if (!identity.count(k)) continue;
+            const std::string& v = identity.at(k);
+            const std::string theirs = r.has("id." + k) ? r.text("id." + k) : std::string("(none)");
+            if (theirs == v) continue;
+            if (k == "scene")
+                throw CheckpointError("--restart: " + r.path() + " is a checkpoint of another scene (its scene text differs)");
+            throw CheckpointError("--restart: " + r.path() + " is a checkpoint of another run: its " + k + " is " +
+                                  theirs + ", this run's " + v);
+        }
+        step = r.i64_scalar("loop.step");
+        for (std::size_t k = 0; k < results.receivers.size(); ++k) {
+            ReceiverTrace& tr = results.receivers[k];
+            const std::string base = "loop.receiver." + std::to_string(k) + ".";
+            const auto t = r.f64(base + "t"), u1 = r.f64(base + "u1"), u3 = r.f64(base + "u3");
+            tr.t.assign(t.begin(), t.end());
+            tr.u1.assign(u1.begin(), u1.end());
+            tr.u3.assign(u3.begin(), u3.end());
+        }
+        for (std::size_t k = 0; k < results.snapshots.size(); ++k) {
+            const std::string base = "loop.snapshot." + std::to_string(k) + ".";
+            r.f64_into(base + "u1", results.snapshots[k].u1);
+            r.f64_into(base + "u3", results.snapshots[k].u3);
+        }
+        const auto et = r.f64("loop.energy.t"), ek = r.f64("loop.energy.kinetic"), es = r.f64("loop.energy.strain");
+        results.energy.t.assign(et.begin(), et.end());
+        results.energy.kinetic.assign(ek.begin(), ek.end());
+        results.energy.strain.assign(es.begin(), es.end());
+        monitor.restore(r.f64_scalar("loop.monitor.peak"), r.i64_scalar("loop.monitor.complete") != 0);
+        solver.load_state(r);
+    } catch (const CheckpointError& e) {
+        why = e.what();
+    }
+    agree_or_throw(solver, why.empty(), why);
+    solver.after_restart();
+    return step;
 }
 
 }  // namespace
@@ -89,11 +215,25 @@ Results run_time_loop(SteppedSolver& solver, const Scene& scene, const RunContex
     }
     std::vector<double> u1(n_rec), u3(n_rec);
     solver.start(plan);
+
+    const CheckpointSettings& ck = ctx.checkpoint;
+    const bool checkpointing = !ck.path.empty();
+    if ((checkpointing || !ck.restart.empty()) && !solver.can_checkpoint())
+        throw BadInput("--checkpoint / --restart: the " + method + " solver cannot checkpoint its state");
+    const auto identity = run_identity(solver, ctx, dt, n_steps);
+    BlowUpMonitor monitor(scene.source.time_function.support_end());
+    std::int64_t first = 0;
+    if (!ck.restart.empty()) {
+        first = read_checkpoint(solver, identity, ck.restart, results, monitor);
+        if (first < 0 || first > n_steps)
+            throw CheckpointError("--restart: " + ck.restart + ": step " + std::to_string(first) + " is not in 0.." +
+                                  std::to_string(n_steps));
+    }
     const auto t_loop = Clock::now();
+    auto last_checkpoint = t_loop;
 
     Progress progress(method, n_steps, scene.time.end, ctx.quiet);
-    BlowUpMonitor monitor(scene.source.time_function.support_end());
-    for (std::int64_t n = 0;; ++n) {
+    for (std::int64_t n = first;; ++n) {
         const double t = static_cast<double>(n) * dt;
         if (n % rint == 0 || n == n_steps) {
             solver.sample_receivers(u1, u3);
@@ -111,11 +251,15 @@ Results run_time_loop(SteppedSolver& solver, const Scene& scene, const RunContex
         }
         StepEnergy e;
         const bool have = solver.advance(dt, e);
-        // One collective call per step: the energy (for the history and the monitor) and the
-        // interrupt flag, so that every process stops at the same step with the same exit code.
-        double sums[4] = {e.kinetic, e.strain, e.norm, interrupt_requested() ? 1.0 : 0.0};
+        // One collective call per step: the energy (for the history and the monitor), the signals
+        // and whether a checkpoint is due, so that every process stops or writes at the same step.
+        const int sig = received_signal();
+        const bool due = checkpointing && ck.every_s > 0.0 &&
+                         seconds_between(last_checkpoint, Clock::now()) >= ck.every_s;
+        double sums[6] = {e.kinetic, e.strain, e.norm, sig != 0 && sig != SIGTERM ? 1.0 : 0.0,
+                          sig == SIGTERM ? 1.0 : 0.0, due ? 1.0 : 0.0};
         solver.sum_over_processes(sums);
-        if (sums[3] > 0.0) throw Interrupted();
+        if (sums[3] > 0.0 || (sums[4] > 0.0 && !checkpointing)) throw Interrupted();
         if (have) {
             if (scene.output.energy && n % eint == 0) {
                 results.energy.t.push_back(t);
@@ -123,6 +267,15 @@ Results run_time_loop(SteppedSolver& solver, const Scene& scene, const RunContex
                 results.energy.strain.push_back(sums[1]);
             }
             monitor.check(n, t, sums[2]);
+        }
+        // The state is that of level n + 1 now, before its samples: a restart begins there.
+        if (sums[4] > 0.0 || n + 1 == ck.stop_at_step) {
+            write_checkpoint(solver, identity, n + 1, results, monitor, ck.path);
+            throw Preempted(n + 1, n_steps, ck.path);
+        }
+        if (sums[5] > 0.0 && n + 1 < n_steps) {
+            write_checkpoint(solver, identity, n + 1, results, monitor, ck.path);
+            last_checkpoint = Clock::now();
         }
         progress.update(n + 1, t + dt);
     }

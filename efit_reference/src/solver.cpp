@@ -352,6 +352,42 @@ void EfitSolver::sample_snapshot(std::span<double> u1, std::span<double> u3) {
     if (++snapshots_taken_ == plan_.snapshot_steps.size()) track_fields_ = false;
 }
 
+void EfitSolver::save_state(wave::StateWriter& w) const {
+    w.f64("efit.t11", t11_);
+    w.f64("efit.t33", t33_);
+    w.f64("efit.t13", t13_);
+    w.f64("efit.v1", v1_);
+    w.f64("efit.v3", v3_);
+    w.i64("efit.track_fields", track_fields_ ? 1 : 0);
+    if (track_fields_) {
+        w.f64("efit.u1", u1_);
+        w.f64("efit.u3", u3_);
+    }
+    w.f64("efit.rec_u1", rec_u1_);
+    w.f64("efit.rec_u3", rec_u3_);
+    w.i64("efit.step", step_);
+    w.f64("efit.strain_sum", strain_sum_);
+    w.i64("efit.snapshots_taken", static_cast<std::int64_t>(snapshots_taken_));
+}
+
+void EfitSolver::load_state(const wave::StateReader& r) {
+    r.f64_into("efit.t11", t11_);
+    r.f64_into("efit.t33", t33_);
+    r.f64_into("efit.t13", t13_);
+    r.f64_into("efit.v1", v1_);
+    r.f64_into("efit.v3", v3_);
+    track_fields_ = r.i64_scalar("efit.track_fields") != 0;
+    if (track_fields_) {
+        r.f64_into("efit.u1", u1_);
+        r.f64_into("efit.u3", u3_);
+    }
+    r.f64_into("efit.rec_u1", rec_u1_);
+    r.f64_into("efit.rec_u3", rec_u3_);
+    step_ = r.i64_scalar("efit.step");
+    strain_sum_ = r.f64_scalar("efit.strain_sum");
+    snapshots_taken_ = static_cast<std::size_t>(r.i64_scalar("efit.snapshots_taken"));
+}
+
 std::int64_t EfitSolver::n_unknowns() const {
     return 2 * g_.normal_size() + (g_.n1 - 1) * (g_.n3 - 1) + g_.v1_size() + g_.v3_size();
 }

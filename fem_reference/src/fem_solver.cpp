@@ -210,6 +210,17 @@ public:
     [[nodiscard]] double spacing() const override { return h_; }
     void add_attributes(Results& r, const LoopTiming& timing) const override;
     void sum_over_processes(std::span<double> values) const override;
+    // Checkpoint: this rank's owned parts of u^n and u^{n-1} and the step.
+    [[nodiscard]] bool can_checkpoint() const override { return true; }
+    void save_state(StateWriter& w) const override;
+    void load_state(const StateReader& r) override;
+    void after_restart() override;
+    [[nodiscard]] int process_rank() const override {
+        return static_cast<int>(dl::Utilities::MPI::this_mpi_process(comm_));
+    }
+    [[nodiscard]] int process_count() const override {
+        return static_cast<int>(dl::Utilities::MPI::n_mpi_processes(comm_));
+    }
     void assemble_sparse(dl::SparsityPattern& pattern, dl::SparseMatrix<double>& matrix) const;
 
     [[nodiscard]] std::size_t n_dofs() const { return dof_handler_.n_dofs(); }
@@ -562,6 +573,20 @@ void ElasticWaveProblem::sample_snapshot(std::span<double> u1, std::span<double>
         snapshot_points_.evaluate(j, u_, cell_dofs_, u1[j], u3[j]);
     }
 }
+
+void ElasticWaveProblem::save_state(StateWriter& w) const {
+    w.f64("fem.u", owned(u_));
+    w.f64("fem.u_prev", owned(u_prev_));
+    w.i64("fem.step", step_);
+}
+
+void ElasticWaveProblem::load_state(const StateReader& r) {
+    r.f64_into("fem.u", owned(u_));
+    r.f64_into("fem.u_prev", owned(u_prev_));
+    step_ = r.i64_scalar("fem.step");
+}
+
+void ElasticWaveProblem::after_restart() { u_.update_ghost_values(); }
 
 void ElasticWaveProblem::sum_over_processes(std::span<double> values) const {
     if (!values.empty() && dl::Utilities::MPI::n_mpi_processes(comm_) > 1)

@@ -211,6 +211,22 @@ bool Solver::advance(double dt, StepEnergy& energy) {
     return true;
 }
 
+void Solver::save_state(StateWriter& w) const {
+    w.f64("mps.u1", u1_);
+    w.f64("mps.u3", u3_);
+    w.f64("mps.v1", v1_);
+    w.f64("mps.v3", v3_);
+    w.i64("mps.step", step_);
+}
+
+void Solver::load_state(const StateReader& r) {
+    r.f64_into("mps.u1", u1_);
+    r.f64_into("mps.u3", u3_);
+    r.f64_into("mps.v1", v1_);
+    r.f64_into("mps.v3", v3_);
+    step_ = r.i64_scalar("mps.step");
+}
+
 void Solver::sample_receivers(std::span<double> u1, std::span<double> u3) {
     for (std::size_t k = 0; k < u1.size(); ++k) {
         u1[k] = receivers_.apply(k, u1_);

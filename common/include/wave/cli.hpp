@@ -3,14 +3,18 @@
 //            [--quiet] [--force] + the solver's own options.
 //   <solver> --describe   prints {"method", "numerics_version", "version", "spacing_key",
 //                         "default_spacing", "choices": {"mps.variant": [...], ...}} (JSON)
+//            [--checkpoint FILE [--checkpoint-every S]] [--restart FILE]   (wave/checkpoint.hpp)
 // Exit codes: 0 done, 2 bad input, 3 blew up, 4 the results could not be written (disk full,
-// quota, file-size limit, I/O error: one line naming the file and the cause), 130 interrupted.
-// A run that does not finish leaves no results file (nor a temporary).
+// quota, file-size limit, I/O error: one line naming the file and the cause), 75 stopped by
+// SIGTERM with a checkpoint written (continue with --restart), 130 interrupted (SIGINT, or SIGTERM
+// without --checkpoint). A run that does not finish leaves no results file (nor a temporary).
 #pragma once
 
 #include <functional>
 #include <stdexcept>
 #include <string>
+
+#include "wave/checkpoint.hpp"
 
 namespace CLI {
 class App;
@@ -26,6 +30,7 @@ enum ExitCode : int {
     exit_bad_input = 2,
     exit_blew_up = 3,
     exit_cannot_write = 4,
+    exit_preempted = 75,  // EX_TEMPFAIL: stopped with a checkpoint, to be continued
     exit_interrupted = 130
 };
 
@@ -40,6 +45,7 @@ struct RunContext {
     int threads = 1;     // OpenMP threads in use
     bool quiet = false;
     bool force = false;  // run above the stability limit / courant > 1
+    CheckpointSettings checkpoint;
 };
 
 struct SolverDescription {

@@ -22,6 +22,10 @@ public:
         : source_end_(source_end), factor_(factor) {}
     // Throws BlowUp. `energy` may be any positive norm-like measure of the state.
     void check(std::int64_t step, double t, double energy);
+    // Its state, for a checkpoint: the reference so far and whether it is complete.
+    [[nodiscard]] double peak() const { return peak_; }
+    [[nodiscard]] bool reference_complete() const { return reference_complete_; }
+    void restore(double peak, bool reference_complete) { peak_ = peak, reference_complete_ = reference_complete; }
 
 private:
     double source_end_;

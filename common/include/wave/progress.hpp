@@ -36,6 +36,8 @@ public:
 
 void install_interrupt_handler();
 [[nodiscard]] bool interrupt_requested();
+// The signal that arrived (SIGINT, SIGTERM), 0 if none.
+[[nodiscard]] int received_signal();
 // Throws Interrupted if a signal arrived.
 void check_interrupt();
 

@@ -14,6 +14,7 @@
 #include <span>
 #include <string>
 
+#include "wave/checkpoint.hpp"
 #include "wave/cli.hpp"
 #include "wave/results.hpp"
 #include "wave/stable_dt.hpp"
@@ -63,6 +64,19 @@ public:
     // Sums `values` over the processes of a distributed run, in place, on every process (a
     // collective call: every process makes the same calls in the same order). One process: none.
     virtual void sum_over_processes(std::span<double> values) const { (void)values; }
+
+    // Checkpoint and restart (wave/checkpoint.hpp): the solver's state at the current level, all
+    // of it that the steps from here read (fields, running integrals, counters), this process's
+    // part. A solver that cannot leaves can_checkpoint() false: --checkpoint and --restart are
+    // then refused (exit 2).
+    [[nodiscard]] virtual bool can_checkpoint() const { return false; }
+    virtual void save_state(StateWriter& w) const { (void)w; }
+    virtual void load_state(const StateReader& r) { (void)r; }
+    // Called on every process once all have loaded their state (collective: e.g. a ghost update).
+    virtual void after_restart() {}
+    // This process's rank and the number of processes of a distributed run.
+    [[nodiscard]] virtual int process_rank() const { return 0; }
+    [[nodiscard]] virtual int process_count() const { return 1; }
 };
 
 struct TimeLoopOptions {

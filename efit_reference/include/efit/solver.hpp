@@ -76,6 +76,11 @@ public:
     [[nodiscard]] std::int64_t n_unknowns() const override;
     [[nodiscard]] double spacing() const override { return h_; }
     void add_attributes(wave::Results& r, const wave::LoopTiming& timing) const override;
+    // Checkpoint: the five fields, the displacement fields while snapshots are pending, the
+    // receivers' running integrals and the counters.
+    [[nodiscard]] bool can_checkpoint() const override { return true; }
+    void save_state(wave::StateWriter& w) const override;
+    void load_state(const wave::StateReader& r) override;
 
     [[nodiscard]] const wave::StableDt& stable() const { return stable_; }
     [[nodiscard]] const wave::TimePlan& plan() const { return plan_; }

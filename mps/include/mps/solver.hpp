@@ -57,6 +57,10 @@ public:
     [[nodiscard]] std::int64_t n_unknowns() const override { return 2 * op_->size(); }
     [[nodiscard]] double spacing() const override { return ms_.l0; }
     void add_attributes(Results& r, const LoopTiming& timing) const override;
+    // Checkpoint: displacements, velocities and the step (the accelerations are recomputed from u).
+    [[nodiscard]] bool can_checkpoint() const override { return true; }
+    void save_state(StateWriter& w) const override;
+    void load_state(const StateReader& r) override;
 
     [[nodiscard]] Operator& model() { return *op_; }
 
