@@ -108,7 +108,7 @@ def run_bench(exe: Path, min_time: float | None) -> list[dict]:
 
 
 # The kernel each solver's row of the table stands for (the others are listed beside it).
-HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0/variant:0", "fem": "BM_fem_step/p:4/sparse:0"}
+HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0/variant:0/fused:0", "fem": "BM_fem_step/p:4/sparse:0"}
 
 # Whole runs for the 1 -> 2 thread scaling of the real programs (FEM scales by MPI ranks: its
 # matrix-free operator runs one thread per rank). steel_plate at the scene resolutions, 5 us.
@@ -155,8 +155,9 @@ def whole_runs(threads_list=(1, 2)) -> dict:
 
 # Benchmarks whose kernels are compiled for the baseline, AVX2 + FMA and AVX-512 and picked by the
 # CPU at run time (GCC target_clones): the MPS stencil passes of the seed and of the variants
-# (mps/src/kernels.cpp); the list path's are baseline code.
-MULTIVERSIONED = {f"bm_step/list:0/variant:{v}" for v in range(4)}
+# (mps/src/kernels.cpp), unfused (fused:0) and fused (fused:1, Operator::step); the list path's are
+# baseline code.
+MULTIVERSIONED = {f"bm_step/list:0/variant:{v}/fused:{f}" for v in range(4) for f in (0, 1)}
 
 # SPECFEM2D's throughput on this kind of machine: ~35 M GLL points per second per core (its
 # published 2-D spectral-element figures; the yardstick for the FEM's matrix-free kernel).

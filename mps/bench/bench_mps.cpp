@@ -33,6 +33,22 @@
 //    flops  pass 1 (du once per pair, then axis pairs 2 basis terms, diagonal 5, x 2 components
 //           x FMA) 8 x 10 + 4 x 22 = 168; finalisation (C = rhs M^-1 100, strain/stress 40, Y 60)
 //           200; pass 2 8 axis pairs x 20 (2 basis terms) + 4 diagonal x 38 = 312; update 16 = 696
+//
+// fused:1 (kernels.hpp "Fused passes", what the solver runs): Operator::step, the passes in tiles of
+// T = kDefaultTileRows rows whose intermediate (Y) stays in a per-thread buffer, the update fused
+// into the force (u^{n+1} into a second array, swapped each step). Counted the same way (each array
+// from memory once per step; the tile's halo rows of u, cls and its Y buffer from cache):
+//  seed       read u1 u3 A^-1 (3) v1 v3, write v1 v3 un1 un3 (rotation, stress in the tile) =  88 B
+//  corrected  read u1 u3 B (3) v1 v3, write v1 v3 un1 un3                              =  88 B
+//  drp        the same + the class array                                                =  96 B
+//  flops      + the halo's pass 1 (2R = 4 rows per tile of 16): + 1/4 of pass 1 and its finalisation
+//             corrected + (88 + 76) / 4 = 41 -> 389; drp + (56 + 76) / 4 = 33 -> 297; the seed's
+//             rotation over T + 4R rows, stress over T + 2R: + (88 + 20) / 2 + (128 + 6) / 4 -> 583.
+// Not in these counts (nor in the unfused ones): the write-allocate reads of arrays written without
+// being read first (unfused: Y 4 + a 2 = +48 B, the seed's cm1 sn P1 P3 a1 a3 +48 B, lsmps's Y 10 + a 2
+// = +96 B; fused: un 2 = +16 B), and the band of
+// particles within R + 1 of a face that the fused step updates in a second, indexed loop (~1.8 % of
+// 1000 x 500). The counter bytes_with_write_allocate adds the former.
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -67,16 +83,19 @@ const double peak_flops_per_core = [] {
 
 struct VariantCounts {
     Variant v;
-    double bytes, flops;
+    double bytes, flops;              // unfused
+    double write_allocate;            // unfused: the arrays written without being read first
+    double fused_bytes, fused_flops;  // fused (0: the variant has no fused step)
+    double fused_write_allocate;
 };
-constexpr VariantCounts kVariantCounts[] = {{Variant::seed, bytes_stencil, flops_stencil},
-                                            {Variant::corrected, 216.0, 348.0},
-                                            {Variant::drp, 232.0, 264.0},
-                                            {Variant::lsmps, 292.0, 696.0}};
+constexpr VariantCounts kVariantCounts[] = {{Variant::seed, bytes_stencil, flops_stencil, 48.0, 88.0, 583.0, 16.0},
+                                            {Variant::corrected, 216.0, 348.0, 48.0, 88.0, 389.0, 16.0},
+                                            {Variant::drp, 232.0, 264.0, 48.0, 96.0, 297.0, 16.0},
+                                            {Variant::lsmps, 292.0, 696.0, 96.0, 0.0, 0.0, 0.0}};
 
-ModelSettings steel(NeighbourPath path, Variant v = Variant::seed) {
+ModelSettings steel(NeighbourPath path, Variant v = Variant::seed, bool fused = false) {
     ModelSettings s;
-    s.n1 = 1000, s.n3 = 500, s.l0 = 1e-4, s.re_over_l0 = 2.1, s.path = path, s.variant = v;
+    s.n1 = 1000, s.n3 = 500, s.l0 = 1e-4, s.re_over_l0 = 2.1, s.path = path, s.variant = v, s.fused = fused;
     s.material = wave::Material{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
     return s;
 }
@@ -91,32 +110,44 @@ void bm_step(benchmark::State& state) {
     const auto path = state.range(0) == 0 ? NeighbourPath::stencil : NeighbourPath::list;
     const int threads = static_cast<int>(state.range(1));
     const VariantCounts vc = kVariantCounts[state.range(2)];
+    const bool fused = state.range(3) != 0;
     if (vc.v != Variant::seed && path == NeighbourPath::list) {
         state.SkipWithError("the variants run on the stencil path only");
         return;
     }
+    if (fused && (vc.fused_bytes == 0.0 || path == NeighbourPath::list)) {
+        state.SkipWithError("no fused step for this variant and path");
+        return;
+    }
     omp_set_num_threads(threads);
-    Operator op(steel(path, vc.v));
+    Operator op(steel(path, vc.v, fused));
     const auto n = static_cast<std::size_t>(op.size());
-    std::vector<double> u1(n), u3(n), v1(n, 0.0), v3(n, 0.0), a1(n), a3(n);
+    std::vector<double> u1(n), u3(n), v1(n, 0.0), v3(n, 0.0), a1(n), a3(n), un1(n), un3(n);
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> d(-1e-10, 1e-10);
     for (std::size_t p = 0; p < n; ++p) u1[p] = d(rng), u3[p] = d(rng);
     const double dt = 1e-12;  // tiny: the state stays a small perturbation over all iterations
     const auto t0 = std::chrono::steady_clock::now();
     for (auto _ : state) {
-        op.acceleration(u1, u3, a1, a3);
-        auto s = symplectic_euler(dt, a1, a3, v1, v3, u1, u3);
-        benchmark::DoNotOptimize(s);
+        if (fused) {  // the solver's step: passes and update fused, u^{n+1} into the other array
+            auto s = op.step(dt, u1, u3, v1, v3, un1, un3, a1, a3);
+            u1.swap(un1), u3.swap(un3);
+            benchmark::DoNotOptimize(s);
+        } else {  // the unfused passes, then the update over the arrays
+            op.acceleration(u1, u3, a1, a3);
+            auto s = symplectic_euler(dt, a1, a3, v1, v3, u1, u3);
+            benchmark::DoNotOptimize(s);
+        }
     }
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double bw = triad_bandwidth(threads);
     const double pairs = static_cast<double>(op.n_pairs()) / static_cast<double>(n);
-    const double bytes = vc.bytes + (path == NeighbourPath::list ? 3.0 * pairs * 36.0 : 0.0);
+    const double bytes = (fused ? vc.fused_bytes : vc.bytes) + (path == NeighbourPath::list ? 3.0 * pairs * 36.0 : 0.0);
+    state.counters["bytes_with_write_allocate"] = bytes + (fused ? vc.fused_write_allocate : vc.write_allocate);
     const double steps = static_cast<double>(state.iterations()) * static_cast<double>(n);
     state.counters["particle_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
     state.counters["bytes_per_particle_step"] = bytes;
-    const double flops = path == NeighbourPath::list ? flops_list : vc.flops;
+    const double flops = path == NeighbourPath::list ? flops_list : fused ? vc.fused_flops : vc.flops;
     state.counters["flops_per_particle_step"] = flops;
     // The suite's common counter names (verification/bench.py).
     state.counters["updates_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
@@ -130,15 +161,19 @@ void bm_step(benchmark::State& state) {
     state.counters["threads"] = threads;
     const double bound = std::min(bw / bytes, threads * peak_flops_per_core / flops);
     state.counters["ratio_to_bound"] = steps / secs / bound;
-    state.SetLabel(std::string(path == NeighbourPath::stencil ? "stencil" : "list") + " " + to_string(vc.v));
+    state.SetLabel(std::string(path == NeighbourPath::stencil ? "stencil" : "list") + " " + to_string(vc.v) +
+                   (fused ? " fused" : ""));
 }
 
 }  // namespace
 
-// variant: 0 seed, 1 corrected, 2 drp, 3 lsmps (kVariantCounts); the variants on the stencil path.
-BENCHMARK(bm_step)->ArgsProduct({{0, 1}, {1, 2}, {0}})->ArgNames({"list", "threads", "variant"})
+// variant: 0 seed, 1 corrected, 2 drp, 3 lsmps (kVariantCounts); the variants on the stencil path;
+// fused: 0 the unfused passes + update (before), 1 Operator::step with the fused passes (after).
+BENCHMARK(bm_step)->ArgsProduct({{0, 1}, {1, 2}, {0}, {0}})->ArgNames({"list", "threads", "variant", "fused"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
-BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {1, 2, 3}})->ArgNames({"list", "threads", "variant"})
+BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {1, 2, 3}, {0}})->ArgNames({"list", "threads", "variant", "fused"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {0, 1, 2}, {1}})->ArgNames({"list", "threads", "variant", "fused"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 BENCHMARK_MAIN();

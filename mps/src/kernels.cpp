@@ -2,6 +2,10 @@
 // seed_kernels.cpp, variational_kernels.cpp and lsmps_kernels.cpp.
 #include "mps/kernels.hpp"
 
+#include <omp.h>
+
+#include <algorithm>
+
 namespace wave::mps {
 
 UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<const double> a3,
@@ -20,6 +24,59 @@ UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<con
         u3[p] += dt * v3[p];
     }
     return {v2, ua};
+}
+
+UpdateSums symplectic_euler_range(double dt, const double* __restrict a1, const double* __restrict a3,
+                                  double* __restrict v1, double* __restrict v3, const double* __restrict u1,
+                                  const double* __restrict u3, double* __restrict un1, double* __restrict un3,
+                                  std::int64_t count) {
+    double v2 = 0.0, ua = 0.0;
+#pragma omp simd reduction(+ : v2, ua)
+    for (std::int64_t p = 0; p < count; ++p) {
+        ua += u1[p] * a1[p] + u3[p] * a3[p];
+        const double w1 = v1[p] + dt * a1[p], w3 = v3[p] + dt * a3[p];  // (S13)
+        v2 += v1[p] * w1 + v3[p] * w3;
+        v1[p] = w1;
+        v3[p] = w3;
+        un1[p] = u1[p] + dt * w1;  // (S14)
+        un3[p] = u3[p] + dt * w3;
+    }
+    return {v2, ua};
+}
+
+UpdateSums symplectic_euler_to(double dt, std::span<const double> a1, std::span<const double> a3,
+                               std::span<double> v1, std::span<double> v3, std::span<const double> u1,
+                               std::span<const double> u3, std::span<double> un1, std::span<double> un3) {
+    const auto n = static_cast<std::int64_t>(u1.size());
+    double v2 = 0.0, ua = 0.0;
+#pragma omp parallel reduction(+ : v2, ua)
+    {
+        // Contiguous blocks of whole cache lines per thread.
+        const std::int64_t nt = omp_get_num_threads(), t = omp_get_thread_num();
+        const std::int64_t b = (n * t / nt) & ~std::int64_t{7}, e = t + 1 == nt ? n : (n * (t + 1) / nt) & ~std::int64_t{7};
+        const UpdateSums s = symplectic_euler_range(dt, a1.data() + b, a3.data() + b, v1.data() + b, v3.data() + b,
+                                                    u1.data() + b, u3.data() + b, un1.data() + b, un3.data() + b, e - b);
+        v2 += s.v2, ua += s.ua;
+    }
+    return {v2, ua};
+}
+
+UpdateSums symplectic_euler_indexed(double dt, std::span<const std::int64_t> index, std::span<const double> a1,
+                                    std::span<const double> a3, std::span<double> v1, std::span<double> v3,
+                                    std::span<const double> u1, std::span<const double> u3, std::span<double> un1,
+                                    std::span<double> un3) {
+    double v2 = 0.0, ua = 0.0;
+    for (const std::int64_t p : index) {
+        const UpdateSums s = symplectic_euler_range(dt, &a1[p], &a3[p], &v1[p], &v3[p], &u1[p], &u3[p], &un1[p],
+                                                    &un3[p], 1);
+        v2 += s.v2, ua += s.ua;
+    }
+    return {v2, ua};
+}
+
+void reserve_tiles(TileScratch& ts, std::int64_t rows, std::size_t doubles, int threads) {
+    ts.rows = rows;
+    ts.thread.assign(static_cast<std::size_t>(std::max(1, threads)), std::vector<double>(doubles, 0.0));
 }
 
 }  // namespace wave::mps

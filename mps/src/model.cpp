@@ -1,5 +1,7 @@
 #include "mps/model.hpp"
 
+#include <omp.h>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
@@ -204,11 +206,43 @@ NeighbourList stencil_neighbour_list(const Stencil& st) {
     return nl;
 }
 
+namespace {
+// The fused passes' band (FusedUpdate::band = R + 1): the particles within it of a face, ascending.
+std::int64_t band_of(const Stencil& st, std::vector<std::int64_t>& band) {
+    int R = 0;
+    for (const Offset& o : st.offsets) R = std::max({R, std::abs(o.di), std::abs(o.dk)});
+    const std::int64_t D = R + 1;
+    band.clear();
+    for (std::int64_t k = 0; k < st.n3; ++k)
+        for (std::int64_t i = 0; i < st.n1; ++i)
+            if (k < D || k >= st.n3 - D || i < D || i >= st.n1 - D || st.n1 <= 2 * D) band.push_back(k * st.n1 + i);
+    return D;
+}
+}  // namespace
+
 SeedOperator::SeedOperator(NeighbourPath path, Rotation rotation, Stencil st, NeighbourList nl, Geometry g,
-                           Coefficients c)
+                           Coefficients c, std::int64_t tile_rows)
     : path_(path), rotation_(rotation), st_(std::move(st)), nl_(std::move(nl)), g_(std::move(g)), c_(c) {
     const std::size_t n = g_.n.size();
     cm1_.assign(n, 0.0), sn_.assign(n, 0.0), p1_.assign(n, 0.0), p3_.assign(n, 0.0);
+    if (tile_rows > 0 && path_ == NeighbourPath::stencil) {
+        // The tile buffers once, for as many threads as OpenMP may give a parallel region.
+        reserve_tiles(tiles_, tile_rows, seed_tile_doubles(st_, tile_rows), omp_get_max_threads());
+        band_width_ = band_of(st_, band_);
+    }
+}
+
+UpdateSums SeedOperator::step(double dt, std::span<const double> u1, std::span<const double> u3,
+                              std::span<double> v1, std::span<double> v3, std::span<double> un1,
+                              std::span<double> un3, std::span<double> a1, std::span<double> a3, StepHook* hook) {
+    if (tiles_.rows == 0) return VariantOperator::step(dt, u1, u3, v1, v3, un1, un3, a1, a3, hook);
+    // The fused passes update every particle but the band; the band's a (in a1, a3) gets the
+    // hook's terms, then its update.
+    const FusedUpdate up{dt, v1, v3, un1, un3, band_width_};
+    const UpdateSums inner = seed_fused_stencil(st_, rotation_, g_, c_, tiles_, u1, u3, a1, a3, &up);
+    if (hook) hook->before_update(a1, a3);
+    const UpdateSums outer = symplectic_euler_indexed(dt, band_, a1, a3, v1, v3, u1, u3, un1, un3);
+    return {inner.v2 + outer.v2, inner.ua + outer.ua};
 }
 
 void SeedOperator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
@@ -226,17 +260,47 @@ void SeedOperator::acceleration(std::span<const double> u1, std::span<const doub
 }
 
 VariationalOperator::VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp,
-                                         FaceVolumes fv)
+                                         FaceVolumes fv, std::int64_t tile_rows)
     : st_(std::move(st)), g_(std::move(g)), vp_(vp), fv_(std::move(fv)) {
     const std::size_t n = g_.cls.size();
     y11_.assign(n, 0.0), y13_.assign(n, 0.0), y31_.assign(n, 0.0), y33_.assign(n, 0.0);
+    if (tile_rows > 0) {
+        // The tile buffers once, for as many threads as OpenMP may give a parallel region.
+        reserve_tiles(tiles_, tile_rows, variational_tile_doubles(st_, tile_rows), omp_get_max_threads());
+        band_width_ = band_of(st_, band_);
+    }
 }
 
 void VariationalOperator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                                        std::span<double> a3) {
-    variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_);
-    variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
+    if (tiles_.rows > 0) {
+        const bool face = !fv_.index.empty();
+        const std::span<double> none;
+        (void)variational_fused_stencil(st_, vp_, g_, tiles_, u1, u3, a1, a3, nullptr, face ? y11_ : none,
+                                        face ? y13_ : none, face ? y31_ : none, face ? y33_ : none);
+    } else {
+        variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_);
+        variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
+    }
     if (!fv_.index.empty()) variational_face_volumes(st_, vp_, g_, fv_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
+}
+
+UpdateSums VariationalOperator::step(double dt, std::span<const double> u1, std::span<const double> u3,
+                                     std::span<double> v1, std::span<double> v3, std::span<double> un1,
+                                     std::span<double> un3, std::span<double> a1, std::span<double> a3,
+                                     StepHook* hook) {
+    if (tiles_.rows == 0) return VariantOperator::step(dt, u1, u3, v1, v3, un1, un3, a1, a3, hook);
+    // The fused passes update every particle but the band; the band's a (in a1, a3) gets the face
+    // volumes' correction and the hook's terms, then its update.
+    const bool face = !fv_.index.empty();
+    const std::span<double> none;
+    const FusedUpdate up{dt, v1, v3, un1, un3, band_width_};
+    const UpdateSums inner = variational_fused_stencil(st_, vp_, g_, tiles_, u1, u3, a1, a3, &up, face ? y11_ : none,
+                                                       face ? y13_ : none, face ? y31_ : none, face ? y33_ : none);
+    if (face) variational_face_volumes(st_, vp_, g_, fv_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
+    if (hook) hook->before_update(a1, a3);
+    const UpdateSums outer = symplectic_euler_indexed(dt, band_, a1, a3, v1, v3, u1, u3, un1, un3);
+    return {inner.v2 + outer.v2, inner.ua + outer.ua};
 }
 
 LsmpsOperator::LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp, FaceVolumes fv)
@@ -395,7 +459,8 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
         c.q33 = m.C33 - 2.0 * m.C55;
         c.c55x2 = 2.0 * m.C55;
         c.rotation = s.rotation;
-        op_ = std::make_unique<SeedOperator>(s.path, s.rotation, std::move(st), std::move(nl), std::move(g), c);
+        op_ = std::make_unique<SeedOperator>(s.path, s.rotation, std::move(st), std::move(nl), std::move(g), c,
+                                             s.fused ? (s.tile_rows > 0 ? s.tile_rows : kDefaultTileRows) : 0);
         return;
     }
     const std::vector<Offset> vo = variant_offsets(s);
@@ -413,7 +478,8 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     if (s.variant == Variant::lsmps)
         op_ = std::make_unique<LsmpsOperator>(std::move(st), make_lsmps_geometry(s, vo, R), vp, fv_);
     else
-        op_ = std::make_unique<VariationalOperator>(std::move(st), std::move(vg), vp, fv_);
+        op_ = std::make_unique<VariationalOperator>(std::move(st), std::move(vg), vp, fv_,
+                                                    s.fused ? (s.tile_rows > 0 ? s.tile_rows : kDefaultTileRows) : 0);
 }
 
 std::int64_t Operator::n_pairs() const {

@@ -2,7 +2,11 @@
 // acceleration (S12 with S4/S5), each on the stencil path and the neighbour-list path. Every pass
 // is one pair term of pair_terms.hpp summed over the particle's neighbours; the stencil path sums
 // it in registers (stencil_plan.hpp).
+#include <omp.h>
+
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "mps/kernels.hpp"
 #include "pair_terms.hpp"
@@ -134,22 +138,30 @@ WAVE_MPS_CLONES void accel_row(const Plan& pl, std::int64_t pb, std::int64_t pe,
     });
 }
 
-}  // namespace
-
-void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
-                      std::span<const double> u3, RotationView out) {
-    const std::int64_t n1 = st.n1;
-    if (rot == Rotation::none) {
-#pragma omp parallel for schedule(static)
-        for (std::int64_t p = 0; p < n1 * st.n3; ++p) out.cm1[p] = out.sn[p] = 0.0;
-        return;
+// How a pass visits the rows: all of them, shared among the threads (the unfused passes), or the
+// rows [kb, ke) on the calling thread (a tile of the fused passes).
+struct AllRows {
+    template <class Body>
+    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
+        for_each_row(st, pl, body);
     }
+};
+struct RowRange {
+    std::int64_t kb, ke;
+    template <class Body>
+    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
+        for (std::int64_t k = kb; k < ke; ++k) row_parts(st, pl, k, body);
+    }
+};
+
+// The three passes' stencil arithmetic on the rows `loop` visits, the fields at the particles'
+// indices of the pointers given (whole arrays, or tile buffers shifted by their first row).
+template <class Loop>
+void rotation_pass(const Stencil& st, Rotation rot, const Geometry& g, const double* U1, const double* U3,
+                   double* cm1, double* sn, const Loop& loop) {
+    const std::int64_t n1 = st.n1;
     const Plan pl = make_plan(st);
     const int nall = pl.size();
-    const double* __restrict U1 = u1.data();
-    const double* __restrict U3 = u3.data();
-    double* __restrict cm1 = out.cm1.data();
-    double* __restrict sn = out.sn.data();
     const double* __restrict A11 = g.ainv11.data();
     const double* __restrict A13 = g.ainv13.data();
     const double* __restrict A33 = g.ainv33.data();
@@ -170,7 +182,7 @@ void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::s
         }
         store_rotation(carg, sarg, cm1[p], sn[p]);
     };
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+    loop(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
         const std::int64_t row = k * n1;
         // bond: the vectorised loop on the full-stencil rows only (rows next to a face: per particle).
         if (rp == nullptr || (rot != Rotation::polar && rp != &pl)) {
@@ -200,6 +212,79 @@ void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::s
             }
         }
     });
+}
+
+template <class Loop>
+void stress_pass(const Stencil& st, const Coefficients& c, const double* U1, const double* U3, const double* CM,
+                 const double* SN, double* P1, double* P3, const Loop& loop) {
+    const std::int64_t n1 = st.n1;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    double wdx[Plan::kMax], wdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o) wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o];
+    const double ds = c.div_scale, q11 = c.q11, q13 = c.q13, q33 = c.q33;
+    loop(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+        const std::int64_t row = k * n1;
+        if (rp == nullptr) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double e11 = 0.0, e33 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
+                    strain_pair(U1[j] - U1[p], U3[j] - U3[p], pl.dx[o], pl.dz[o], wdx[o], wdz[o], CM[p] + CM[j],
+                                SN[p] + SN[j], e11, e33);
+                }
+                particle_stress(ds, q11, q13, q33, e11, e33, P1[p], P3[p]);
+            }
+            return;
+        }
+        stress_row(*rp, row + ib, row + ie, U1, U3, CM, SN, P1, P3, ds, q11, q13, q33);
+    });
+}
+
+template <class Loop>
+void acceleration_pass(const Stencil& st, const Coefficients& c, const double* U1, const double* U3,
+                       const double* CM, const double* SN, const double* P1, const double* P3, double* A1,
+                       double* A3, const Loop& loop) {
+    const std::int64_t n1 = st.n1;
+    const Plan pl = make_plan(st);
+    const int nall = pl.size();
+    double wlg[Plan::kMax], hwdx[Plan::kMax], hwdz[Plan::kMax];
+    for (int o = 0; o < nall; ++o)
+        wlg[o] = pl.wl[o] * c.c55x2, hwdx[o] = 0.5 * pl.wl[o] * pl.dx[o], hwdz[o] = 0.5 * pl.wl[o] * pl.dz[o];
+    const double as = c.acc_scale;
+    loop(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+        const std::int64_t row = k * n1;
+        if (rp == nullptr) {
+            for (std::int64_t i = ib; i < ie; ++i) {
+                const std::int64_t p = row + i;
+                double f1 = 0.0, f3 = 0.0;
+                for (int o = 0; o < nall; ++o) {
+                    if (!exists(st, pl, o, i, k)) continue;
+                    const std::int64_t j = p + pl.off[o];
+                    force_pair(U1[j] - U1[p], U3[j] - U3[p], pl.dx[o], pl.dz[o], hwdx[o], hwdz[o], wlg[o],
+                               CM[p] + CM[j], SN[p] + SN[j], P1[p], P1[j], P3[p], P3[j], f1, f3);
+                }
+                A1[p] = as * f1;
+                A3[p] = as * f3;
+            }
+            return;
+        }
+        accel_row(*rp, row + ib, row + ie, U1, U3, CM, SN, P1, P3, A1, A3, c.c55x2, as);
+    });
+}
+
+}  // namespace
+
+void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
+                      std::span<const double> u3, RotationView out) {
+    if (rot == Rotation::none) {
+#pragma omp parallel for schedule(static)
+        for (std::int64_t p = 0; p < st.n1 * st.n3; ++p) out.cm1[p] = out.sn[p] = 0.0;
+        return;
+    }
+    rotation_pass(st, rot, g, u1.data(), u3.data(), out.cm1.data(), out.sn.data(), AllRows{});
 }
 
 void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std::span<const double> u1,
@@ -232,36 +317,7 @@ void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std
 void stress_stencil(const Stencil& st, const Coefficients& c, std::span<const double> u1,
                     std::span<const double> u3, std::span<const double> cm1, std::span<const double> sn,
                     std::span<double> p1, std::span<double> p3) {
-    const std::int64_t n1 = st.n1;
-    const Plan pl = make_plan(st);
-    const int nall = pl.size();
-    const double* __restrict U1 = u1.data();
-    const double* __restrict U3 = u3.data();
-    const double* __restrict CM = cm1.data();
-    const double* __restrict SN = sn.data();
-    double* __restrict P1 = p1.data();
-    double* __restrict P3 = p3.data();
-    double wdx[Plan::kMax], wdz[Plan::kMax];
-    for (int o = 0; o < nall; ++o) wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o];
-    const double ds = c.div_scale, q11 = c.q11, q13 = c.q13, q33 = c.q33;
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
-        const std::int64_t row = k * n1;
-        if (rp == nullptr) {
-            for (std::int64_t i = ib; i < ie; ++i) {
-                const std::int64_t p = row + i;
-                double e11 = 0.0, e33 = 0.0;
-                for (int o = 0; o < nall; ++o) {
-                    if (!exists(st, pl, o, i, k)) continue;
-                    const std::int64_t j = p + pl.off[o];
-                    strain_pair(U1[j] - U1[p], U3[j] - U3[p], pl.dx[o], pl.dz[o], wdx[o], wdz[o], CM[p] + CM[j],
-                                SN[p] + SN[j], e11, e33);
-                }
-                particle_stress(ds, q11, q13, q33, e11, e33, P1[p], P3[p]);
-            }
-            return;
-        }
-        stress_row(*rp, row + ib, row + ie, U1, U3, CM, SN, P1, P3, ds, q11, q13, q33);
-    });
+    stress_pass(st, c, u1.data(), u3.data(), cm1.data(), sn.data(), p1.data(), p3.data(), AllRows{});
 }
 
 void stress_list(const NeighbourList& nl, const Coefficients& c, std::span<const double> u1,
@@ -284,40 +340,74 @@ void acceleration_stencil(const Stencil& st, const Coefficients& c, std::span<co
                           std::span<const double> u3, std::span<const double> cm1,
                           std::span<const double> sn, std::span<const double> p1,
                           std::span<const double> p3, std::span<double> a1, std::span<double> a3) {
-    const std::int64_t n1 = st.n1;
-    const Plan pl = make_plan(st);
-    const int nall = pl.size();
-    const double* __restrict U1 = u1.data();
-    const double* __restrict U3 = u3.data();
-    const double* __restrict CM = cm1.data();
-    const double* __restrict SN = sn.data();
-    const double* __restrict P1 = p1.data();
-    const double* __restrict P3 = p3.data();
-    double* __restrict A1 = a1.data();
-    double* __restrict A3 = a3.data();
-    double wlg[Plan::kMax], hwdx[Plan::kMax], hwdz[Plan::kMax];
-    for (int o = 0; o < nall; ++o)
-        wlg[o] = pl.wl[o] * c.c55x2, hwdx[o] = 0.5 * pl.wl[o] * pl.dx[o], hwdz[o] = 0.5 * pl.wl[o] * pl.dz[o];
-    const double as = c.acc_scale;
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
-        const std::int64_t row = k * n1;
-        if (rp == nullptr) {
-            for (std::int64_t i = ib; i < ie; ++i) {
-                const std::int64_t p = row + i;
-                double f1 = 0.0, f3 = 0.0;
-                for (int o = 0; o < nall; ++o) {
-                    if (!exists(st, pl, o, i, k)) continue;
-                    const std::int64_t j = p + pl.off[o];
-                    force_pair(U1[j] - U1[p], U3[j] - U3[p], pl.dx[o], pl.dz[o], hwdx[o], hwdz[o], wlg[o],
-                               CM[p] + CM[j], SN[p] + SN[j], P1[p], P1[j], P3[p], P3[j], f1, f3);
-                }
-                A1[p] = as * f1;
-                A3[p] = as * f3;
+    acceleration_pass(st, c, u1.data(), u3.data(), cm1.data(), sn.data(), p1.data(), p3.data(), a1.data(), a3.data(),
+                      AllRows{});
+}
+
+std::size_t seed_tile_doubles(const Stencil& st, std::int64_t rows) {
+    const std::int64_t R = make_plan(st).R;
+    return static_cast<std::size_t>((2 * (rows + 4 * R) + 2 * (rows + 2 * R) + 2 * rows) * st.n1);
+}
+
+UpdateSums seed_fused_stencil(const Stencil& st, Rotation rot, const Geometry& g, const Coefficients& c,
+                              TileScratch& ts, std::span<const double> u1, std::span<const double> u3,
+                              std::span<double> a1, std::span<double> a3, const FusedUpdate* up) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, R = make_plan(st).R, T = ts.rows;
+    if (T < 1 || ts.thread.empty() || ts.thread.front().size() < seed_tile_doubles(st, T))
+        throw std::logic_error("mps: tile buffers not reserved for this stencil and tile height");
+    const std::int64_t tiles = (n3 + T - 1) / T;
+    const std::int64_t rot_rows = T + 4 * R, str_rows = T + 2 * R;
+    const std::int64_t D = up ? up->band : 0;
+    const int threads = std::min(omp_get_max_threads(), static_cast<int>(ts.thread.size()));
+    const double* U1 = u1.data();
+    const double* U3 = u3.data();
+    double v2 = 0.0, ua = 0.0;
+#pragma omp parallel num_threads(threads) reduction(+ : v2, ua)
+    {
+        double* buf = ts.thread[static_cast<std::size_t>(omp_get_thread_num())].data();
+#pragma omp for schedule(static)
+        for (std::int64_t t = 0; t < tiles; ++t) {
+            // Tile rows [k0, k1): the rotation of rows [kr0, kr1) (2R either side), the stress of
+            // rows [ks0, ks1) (R either side) from it, the acceleration of the tile's rows from both,
+            // all in the thread's buffer (index = particle index - the buffer's first row x n1).
+            const std::int64_t k0 = t * T, k1 = std::min(n3, k0 + T);
+            const std::int64_t kr0 = std::max<std::int64_t>(0, k0 - 2 * R), kr1 = std::min(n3, k1 + 2 * R);
+            const std::int64_t ks0 = std::max<std::int64_t>(0, k0 - R), ks1 = std::min(n3, k1 + R);
+            double* CM = buf - kr0 * n1;
+            double* SN = buf + rot_rows * n1 - kr0 * n1;
+            double* P1 = buf + 2 * rot_rows * n1 - ks0 * n1;
+            double* P3 = buf + (2 * rot_rows + str_rows) * n1 - ks0 * n1;
+            double* ab = buf + (2 * rot_rows + 2 * str_rows) * n1;
+            double* A1 = up ? ab - k0 * n1 : a1.data();
+            double* A3 = up ? ab + T * n1 - k0 * n1 : a3.data();
+            if (rot == Rotation::none) {
+                for (std::int64_t p = kr0 * n1; p < kr1 * n1; ++p) CM[p] = SN[p] = 0.0;
+            } else {
+                rotation_pass(st, rot, g, U1, U3, CM, SN, RowRange{kr0, kr1});
             }
-            return;
+            stress_pass(st, c, U1, U3, CM, SN, P1, P3, RowRange{ks0, ks1});
+            acceleration_pass(st, c, U1, U3, CM, SN, P1, P3, A1, A3, RowRange{k0, k1});
+            if (!up) continue;
+            // The band within D of a face: a into a1, a3, no update (the caller's terms come first).
+            for (std::int64_t k = k0; k < k1; ++k) {
+                const std::int64_t row = k * n1;
+                auto copy = [&](std::int64_t i0, std::int64_t i1) {
+                    for (std::int64_t p = row + i0; p < row + i1; ++p) a1[p] = A1[p], a3[p] = A3[p];
+                };
+                if (k < D || k >= n3 - D || n1 <= 2 * D) {
+                    copy(0, n1);
+                    continue;
+                }
+                copy(0, D), copy(n1 - D, n1);
+                const std::int64_t p = row + D, m = n1 - 2 * D;
+                const UpdateSums sums =
+                    symplectic_euler_range(up->dt, A1 + p, A3 + p, up->v1.data() + p, up->v3.data() + p, U1 + p,
+                                           U3 + p, up->un1.data() + p, up->un3.data() + p, m);
+                v2 += sums.v2, ua += sums.ua;
+            }
         }
-        accel_row(*rp, row + ib, row + ie, U1, U3, CM, SN, P1, P3, A1, A3, c.c55x2, as);
-    });
+    }
+    return {v2, ua};
 }
 
 void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span<const double> u1,

@@ -106,7 +106,7 @@ StableDt Solver::setup() {
     op_ = std::make_unique<Operator>(ms_);
     const auto n = static_cast<std::size_t>(op_->size());
     u1_.assign(n, 0.0), u3_.assign(n, 0.0), v1_.assign(n, 0.0), v3_.assign(n, 0.0);
-    a1_.assign(n, 0.0), a3_.assign(n, 0.0);
+    a1_.assign(n, 0.0), a3_.assign(n, 0.0), un1_.assign(n, 0.0), un3_.assign(n, 0.0);
 
     // Source particles: the top row's particles whose centre lies on the patch.
     for (std::int64_t i = 0; i < ms_.n1; ++i) {
@@ -172,29 +172,40 @@ void Solver::impose_source(double t) {
     }
 }
 
-bool Solver::advance(double dt, StepEnergy& energy) {
-    const double t = static_cast<double>(step_) * dt;
-    op_->acceleration(u1_, u3_, a1_, a3_);
+void Solver::before_update(std::span<double> a1, std::span<double> a3) {
+    const double t = step_t_;
     if (scene_.source.kind == SourceKind::traction) {
         // sigma33 = -p on the patch of the face x3 = 0 (outward normal -e3): the traction on the
         // body is +p e3, a force p l0 per unit thickness on each patch particle of mass rho l0^2.
         const double g = scene_.source.time_function.value(t) / (scene_.material.rho * ms_.l0);
         if (traction_weight_.empty())
-            for (std::size_t e = 0; e < source_index_.size(); ++e) a3_[source_index_[e]] += g * source_profile_[e];
+            for (std::size_t e = 0; e < source_index_.size(); ++e) a3[source_index_[e]] += g * source_profile_[e];
         else
             for (std::size_t e = 0; e < source_index_.size(); ++e)
-                a3_[source_index_[e]] += g * source_profile_[e] * traction_weight_[e];
+                a3[source_index_[e]] += g * source_profile_[e] * traction_weight_[e];
     }
-    // The face lattice's masses rho v_i l0^2: the sums below count every particle with v = 1, so
+    // The face lattice's masses rho v_i l0^2: the step's sums count every particle with v = 1, so
     // the particles with v < 1 give back their deficit (of u.a now, of v_old.v_new after the update).
     const FaceVolumes& fv = op_->volumes();
-    double d_ua = 0.0, d_v2 = 0.0;
+    d_ua_ = 0.0;
     for (std::size_t e = 0; e < fv.index.size(); ++e) {
         const std::int64_t p = fv.index[e];
-        d_ua += fv.deficit[e] * (u1_[p] * a1_[p] + u3_[p] * a3_[p]);
+        d_ua_ += fv.deficit[e] * (u1_[p] * a1[p] + u3_[p] * a3[p]);
         old_v1_[e] = v1_[p], old_v3_[e] = v3_[p];
     }
-    const UpdateSums sums = symplectic_euler(dt, a1_, a3_, v1_, v3_, u1_, u3_);
+}
+
+bool Solver::advance(double dt, StepEnergy& energy) {
+    const double t = static_cast<double>(step_) * dt;
+    // a(u^n), the hook (source, bookkeeping; before_update), the update into u^{n+1}: fused into
+    // the operator's passes where the variant has them (kernels.hpp "Fused passes"). The source
+    // particles and the face particles lie in the band the fused passes leave to the hook.
+    step_t_ = t;
+    const UpdateSums sums = op_->step(dt, u1_, u3_, v1_, v3_, un1_, un3_, a1_, a3_, this);
+    u1_.swap(un1_), u3_.swap(un3_);
+    const FaceVolumes& fv = op_->volumes();
+    const double d_ua = d_ua_;
+    double d_v2 = 0.0;
     for (std::size_t e = 0; e < fv.index.size(); ++e) {
         const std::int64_t p = fv.index[e];
         d_v2 += fv.deficit[e] * (old_v1_[e] * v1_[p] + old_v3_[e] * v3_[p]);

@@ -78,27 +78,32 @@ inline Plan row_plan(const Plan& pl, std::int64_t k, std::int64_t n3) {
     return rp;
 }
 
-// Each row k in three parts: `body(k, i_begin, i_end, plan)` with plan = nullptr on the R columns
-// next to each side face (every offset checked there), else the row's plan, every offset of which
-// exists on columns R <= i < n1 - R (the full plan itself on the rows R <= k < n3 - R).
+// Row k in three parts: `body(k, i_begin, i_end, plan)` with plan = nullptr on the R columns next
+// to each side face (every offset checked there), else the row's plan, every offset of which exists
+// on columns R <= i < n1 - R (the full plan itself on the rows R <= k < n3 - R).
+template <class Body>
+[[gnu::always_inline]] inline void row_parts(const Stencil& st, const Plan& pl, std::int64_t k, Body&& body) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R;
+    if (n1 <= 2 * R) {
+        body(k, std::int64_t{0}, n1, static_cast<const Plan*>(nullptr));
+        return;
+    }
+    body(k, std::int64_t{0}, R, static_cast<const Plan*>(nullptr));
+    if (k < R || k >= n3 - R) {
+        const Plan rp = row_plan(pl, k, n3);
+        body(k, R, n1 - R, &rp);
+    } else {
+        body(k, R, n1 - R, &pl);
+    }
+    body(k, n1 - R, n1, static_cast<const Plan*>(nullptr));
+}
+
+// Every row in its three parts (row_parts), the rows shared among the OpenMP threads: an unfused
+// pass over the whole lattice.
 template <class Body>
 void for_each_row(const Stencil& st, const Plan& pl, Body&& body) {
-    const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R;
 #pragma omp parallel for schedule(static)
-    for (std::int64_t k = 0; k < n3; ++k) {
-        if (n1 <= 2 * R) {
-            body(k, std::int64_t{0}, n1, static_cast<const Plan*>(nullptr));
-            continue;
-        }
-        body(k, std::int64_t{0}, R, static_cast<const Plan*>(nullptr));
-        if (k < R || k >= n3 - R) {
-            const Plan rp = row_plan(pl, k, n3);
-            body(k, R, n1 - R, &rp);
-        } else {
-            body(k, R, n1 - R, &pl);
-        }
-        body(k, n1 - R, n1, static_cast<const Plan*>(nullptr));
-    }
+    for (std::int64_t k = 0; k < st.n3; ++k) row_parts(st, pl, k, body);
 }
 
 inline bool exists(const Stencil& st, const Plan& pl, int o, std::int64_t i, std::int64_t k) {

@@ -3,6 +3,11 @@
 // summed in registers, one vectorised loop per row over the full-stencil columns, the edges with
 // each offset checked for existence. A banded offset carries W_o cls_i: its terms are multiplied by
 // the class of the particle (and, in the force, of its neighbour) exactly as (V1, V5) are written.
+#include <omp.h>
+
+#include <algorithm>
+#include <stdexcept>
+
 #include "mps/kernels.hpp"
 #include "pair_terms.hpp"
 #include "stencil_plan.hpp"
@@ -95,32 +100,30 @@ WAVE_MPS_CLONES void vforce_row(const Plan& pl, std::int64_t pb, std::int64_t pe
     });
 }
 
-}  // namespace
-
-void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
-                                  std::span<const double> u1, std::span<const double> u3,
-                                  std::span<double> y11, std::span<double> y13, std::span<double> y31,
-                                  std::span<double> y33) {
-    const std::int64_t n1 = st.n1;
-    const Plan pl = make_plan(st);
-    const int nall = pl.size();
-    const double* __restrict U1 = u1.data();
-    const double* __restrict U3 = u3.data();
-    const double* __restrict CL = g.cls.data();
-    const double* __restrict B11 = g.binv11.data();
-    const double* __restrict B13 = g.binv13.data();
-    const double* __restrict B33 = g.binv33.data();
-    double* __restrict Y11 = y11.data();
-    double* __restrict Y13 = y13.data();
-    double* __restrict Y31 = y31.data();
-    double* __restrict Y33 = y33.data();
+// The gradient pass (V1, V2, V5) on the columns [ib, ie) of row k (row_parts' body): Y at the
+// particles' indices into Y11..Y33, which point at whole arrays or at a tile buffer shifted by its
+// first row (the fused pass). The full-stencil columns of the inner rows by vgrad_row (vectorised,
+// multi-versioned); the rows next to the top and bottom faces and the side columns per particle,
+// every offset checked.
+struct GradientRows {
+    const Stencil& st;
+    const Plan& pl;
+    VariationalParams v;
+    const double *U1, *U3, *CL, *B11, *B13, *B33;
+    double *Y11 = nullptr, *Y13 = nullptr, *Y31 = nullptr, *Y33 = nullptr;
     double wdx[Plan::kMax], wdz[Plan::kMax];
-    for (int o = 0; o < nall; ++o) wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o];
-    const VariationalParams v = vp;
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+
+    GradientRows(const Stencil& s, const Plan& p, const VariationalParams& vp, const VariationalGeometry& g,
+                 std::span<const double> u1, std::span<const double> u3)
+        : st(s), pl(p), v(vp), U1(u1.data()), U3(u3.data()), CL(g.cls.data()), B11(g.binv11.data()),
+          B13(g.binv13.data()), B33(g.binv33.data()) {
+        for (int o = 0; o < pl.size(); ++o) wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o];
+    }
+    void operator()(std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) const {
         const bool full = rp == &pl;  // the rows next to the top and bottom faces: per particle
-        const std::int64_t row = k * n1;
+        const std::int64_t row = k * st.n1;
         if (!full) {
+            const int nall = pl.size();
             for (std::int64_t i = ib; i < ie; ++i) {
                 const std::int64_t p = row + i;
                 double m11 = 0.0, m13 = 0.0, m31 = 0.0, m33 = 0.0;
@@ -136,34 +139,31 @@ void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp
             return;
         }
         vgrad_row(pl, row + ib, row + ie, U1, U3, CL, B11, B13, B33, Y11, Y13, Y31, Y33, wdx, wdz, v);
-    });
-}
+    }
+};
 
-void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
-                               std::span<const double> u1, std::span<const double> u3,
-                               std::span<const double> y11, std::span<const double> y13,
-                               std::span<const double> y31, std::span<const double> y33,
-                               std::span<double> a1, std::span<double> a3) {
-    const std::int64_t n1 = st.n1;
-    const Plan pl = make_plan(st);
-    const int nall = pl.size();
-    const double* __restrict U1 = u1.data();
-    const double* __restrict U3 = u3.data();
-    const double* __restrict CL = g.cls.data();
-    const double* __restrict Y11 = y11.data();
-    const double* __restrict Y13 = y13.data();
-    const double* __restrict Y31 = y31.data();
-    const double* __restrict Y33 = y33.data();
-    double* __restrict A1 = a1.data();
-    double* __restrict A3 = a3.data();
-    const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho
+// The force pass (V5) on the columns [ib, ie) of row k, reading Y at the particles' indices from
+// Y11..Y33 and writing a at them into A1, A3 (whole arrays or tile buffers, as GradientRows).
+struct ForceRows {
+    const Stencil& st;
+    const Plan& pl;
+    const double *U1, *U3, *CL;
+    const double *Y11 = nullptr, *Y13 = nullptr, *Y31 = nullptr, *Y33 = nullptr;
+    double *A1 = nullptr, *A3 = nullptr;
     double wdx[Plan::kMax], wdz[Plan::kMax], wc[Plan::kMax];
-    for (int o = 0; o < nall; ++o)
-        wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], wc[o] = pl.wl[o] * c2;
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+
+    ForceRows(const Stencil& s, const Plan& p, const VariationalParams& vp, const VariationalGeometry& g,
+              std::span<const double> u1, std::span<const double> u3)
+        : st(s), pl(p), U1(u1.data()), U3(u3.data()), CL(g.cls.data()) {
+        const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho
+        for (int o = 0; o < pl.size(); ++o)
+            wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], wc[o] = pl.wl[o] * c2;
+    }
+    void operator()(std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) const {
         const bool full = rp == &pl;  // the rows next to the top and bottom faces: per particle
-        const std::int64_t row = k * n1;
+        const std::int64_t row = k * st.n1;
         if (!full) {
+            const int nall = pl.size();
             for (std::int64_t i = ib; i < ie; ++i) {
                 const std::int64_t p = row + i;
                 double f1 = 0.0, f3 = 0.0;
@@ -184,7 +184,104 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
             return;
         }
         vforce_row(pl, row + ib, row + ie, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc);
-    });
+    }
+};
+
+}  // namespace
+
+void variational_gradient_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
+                                  std::span<const double> u1, std::span<const double> u3,
+                                  std::span<double> y11, std::span<double> y13, std::span<double> y31,
+                                  std::span<double> y33) {
+    const Plan pl = make_plan(st);
+    GradientRows gr(st, pl, vp, g, u1, u3);
+    gr.Y11 = y11.data(), gr.Y13 = y13.data(), gr.Y31 = y31.data(), gr.Y33 = y33.data();
+    for_each_row(st, pl, gr);
+}
+
+void variational_force_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
+                               std::span<const double> u1, std::span<const double> u3,
+                               std::span<const double> y11, std::span<const double> y13,
+                               std::span<const double> y31, std::span<const double> y33,
+                               std::span<double> a1, std::span<double> a3) {
+    const Plan pl = make_plan(st);
+    ForceRows fr(st, pl, vp, g, u1, u3);
+    fr.Y11 = y11.data(), fr.Y13 = y13.data(), fr.Y31 = y31.data(), fr.Y33 = y33.data();
+    fr.A1 = a1.data(), fr.A3 = a3.data();
+    for_each_row(st, pl, fr);
+}
+
+std::size_t variational_tile_doubles(const Stencil& st, std::int64_t rows) {
+    const std::int64_t R = make_plan(st).R;
+    return static_cast<std::size_t>((4 * (rows + 2 * R) + 2 * rows) * st.n1);
+}
+
+UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
+                                     TileScratch& ts, std::span<const double> u1, std::span<const double> u3,
+                                     std::span<double> a1, std::span<double> a3, const FusedUpdate* up,
+                                     std::span<double> y11, std::span<double> y13, std::span<double> y31,
+                                     std::span<double> y33) {
+    const Plan pl = make_plan(st);
+    const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R, T = ts.rows;
+    if (T < 1 || ts.thread.empty() || ts.thread.front().size() < variational_tile_doubles(st, T))
+        throw std::logic_error("mps: tile buffers not reserved for this stencil and tile height");
+    const GradientRows gr0(st, pl, vp, g, u1, u3);
+    const ForceRows fr0(st, pl, vp, g, u1, u3);
+    const std::int64_t tiles = (n3 + T - 1) / T;
+    const std::int64_t halo_rows = T + 2 * R;
+    const bool band_y = !y11.empty();
+    const std::int64_t D = up ? up->band : (band_y ? R + 1 : 0);
+    const int threads = std::min(omp_get_max_threads(), static_cast<int>(ts.thread.size()));
+    double v2 = 0.0, ua = 0.0;
+#pragma omp parallel num_threads(threads) reduction(+ : v2, ua)
+    {
+        double* buf = ts.thread[static_cast<std::size_t>(omp_get_thread_num())].data();
+        GradientRows gr = gr0;
+        ForceRows fr = fr0;
+#pragma omp for schedule(static)
+        for (std::int64_t t = 0; t < tiles; ++t) {
+            // Tile rows [k0, k1): Y of rows [kb, ke) (the tile and R rows either side) into the
+            // thread's buffer, the force of the tile's rows from it, while both are in cache.
+            const std::int64_t k0 = t * T, k1 = std::min(n3, k0 + T);
+            const std::int64_t kb = std::max<std::int64_t>(0, k0 - R), ke = std::min(n3, k1 + R);
+            const std::int64_t shift = kb * n1;  // buffer index = particle index - shift
+            double* yb = buf;
+            gr.Y11 = yb - shift, gr.Y13 = yb + halo_rows * n1 - shift;
+            gr.Y31 = yb + 2 * halo_rows * n1 - shift, gr.Y33 = yb + 3 * halo_rows * n1 - shift;
+            for (std::int64_t k = kb; k < ke; ++k) row_parts(st, pl, k, gr);
+            fr.Y11 = gr.Y11, fr.Y13 = gr.Y13, fr.Y31 = gr.Y31, fr.Y33 = gr.Y33;
+            const std::int64_t ashift = k0 * n1;
+            double* ab = buf + 4 * halo_rows * n1;
+            fr.A1 = up ? ab - ashift : a1.data();
+            fr.A3 = up ? ab + T * n1 - ashift : a3.data();
+            for (std::int64_t k = k0; k < k1; ++k) row_parts(st, pl, k, fr);
+            // The band within D of a face: its Y (for the face-volume pass) and, with an update,
+            // its a into a1, a3 and no update here (the caller's corrections come first).
+            for (std::int64_t k = k0; k < k1; ++k) {
+                const std::int64_t row = k * n1;
+                const bool band_row = k < D || k >= n3 - D || n1 <= 2 * D;
+                auto copy = [&](std::int64_t i0, std::int64_t i1) {
+                    for (std::int64_t p = row + i0; p < row + i1; ++p) {
+                        if (band_y) y11[p] = gr.Y11[p], y13[p] = gr.Y13[p], y31[p] = gr.Y31[p], y33[p] = gr.Y33[p];
+                        if (up) a1[p] = fr.A1[p], a3[p] = fr.A3[p];
+                    }
+                };
+                if (band_row) {
+                    copy(0, n1);
+                    continue;
+                }
+                copy(0, D), copy(n1 - D, n1);
+                if (up) {
+                    const std::int64_t p = row + D, m = n1 - 2 * D;
+                    const UpdateSums s = symplectic_euler_range(up->dt, fr.A1 + p, fr.A3 + p, up->v1.data() + p,
+                                                                up->v3.data() + p, u1.data() + p, u3.data() + p,
+                                                                up->un1.data() + p, up->un3.data() + p, m);
+                    v2 += s.v2, ua += s.ua;
+                }
+            }
+        }
+    }
+    return {v2, ua};
 }
 
 void variational_gradient_list(const NeighbourList& nl, const VariationalParams& vp, const VariationalGeometry& g,

@@ -2,7 +2,10 @@
 // linear momentum through a run of the real kernels.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 
 #include "mps/model.hpp"
@@ -322,4 +325,145 @@ TEST(MpsKernels, StencilPathsEqualListPathForEveryVariant) {
         std::printf("[ info ] %s: stencil vs list, worst max |d| / max |list| over the passes %.2e\n", what.c_str(),
                     worst);
     }
+}
+
+// The fused passes (kernels.hpp "Fused passes": tiles of rows, pass 1's intermediate in a per-thread
+// buffer, the update fused into the force) against the unfused stencil passes, bit for bit (each
+// particle's pairs are summed by the same code in the same order), and against the list path at
+// kStencilListTolerance; on both lattices (the face lattice's volume pass reads the band's Y), with
+// tile heights that do not divide the row count (and one taller than the lattice), on 1 and 2
+// threads. The update's sums are cross-particle sums in another order: equal to round-off.
+namespace {
+
+struct ScriptedHook final : StepHook {
+    // As the solver's traction: adds to a3 of a few top-row particles; records what it saw.
+    std::vector<std::int64_t> at;
+    double seen = 0.0;
+    void before_update(std::span<double> a1, std::span<double> a3) override {
+        seen = 0.0;
+        for (const std::int64_t p : at) seen += a1[p], a3[p] += 1e3;
+    }
+};
+
+bool bit_equal(std::span<const double> a, std::span<const double> b) {
+    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](double x, double y) {
+               return std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>(y);
+           });
+}
+
+}  // namespace
+
+TEST(MpsKernels, FusedPassesEqualUnfusedAndListPath) {
+    const int saved = omp_get_max_threads();
+    for (Variant v : {Variant::corrected, Variant::drp}) {
+        for (Boundary b : {Boundary::cell, Boundary::face}) {
+            for (int threads : {1, 2}) {
+                for (std::int64_t rows : {1, 3, 7, 40}) {
+                    omp_set_num_threads(threads);
+                    ModelSettings s = lattice(37, 29, NeighbourPath::stencil);
+                    s.variant = v, s.boundary = b, s.tile_rows = rows;
+                    ModelSettings su = s;
+                    su.fused = false;
+                    Operator fused(s), unfused(su);
+                    const std::string what = std::string(to_string(v)) + " " + to_string(b) + " lattice, " +
+                                             std::to_string(threads) + " thread(s), tiles of " + std::to_string(rows);
+                    const auto n = static_cast<std::size_t>(fused.size());
+                    std::vector<double> u1(n), u3(n), v1(n), v3(n);
+                    random_field(u1, 1e-8, 3), random_field(u3, 1e-8, 4);
+                    random_field(v1, 1e-3, 5), random_field(v3, 1e-3, 6);
+
+                    // Acceleration only.
+                    std::vector<double> af1(n), af3(n), au1(n), au3(n), al1(n), al3(n);
+                    fused.acceleration(u1, u3, af1, af3);
+                    unfused.acceleration(u1, u3, au1, au3);
+                    EXPECT_TRUE(bit_equal(af1, au1) && bit_equal(af3, au3)) << what << ": a fused vs unfused";
+                    const NeighbourList nl = stencil_neighbour_list(fused.stencil());
+                    const VariationalParams& vp = fused.variational();
+                    const VariationalGeometry& g = fused.variational_geometry();
+                    std::vector<double> y[4];
+                    for (auto& f : y) f.resize(n);
+                    variational_gradient_list(nl, vp, g, u1, u3, y[0], y[1], y[2], y[3]);
+                    variational_force_list(nl, vp, g, u1, u3, y[0], y[1], y[2], y[3], al1, al3);
+                    if (b == Boundary::face)
+                        variational_face_volumes(fused.stencil(), vp, g, fused.volumes(), u1, u3, y[0], y[1], y[2],
+                                                 y[3], al1, al3);
+                    EXPECT_LE(relative_difference(af1, al1), kStencilListTolerance) << what << ": a1 vs list";
+                    EXPECT_LE(relative_difference(af3, al3), kStencilListTolerance) << what << ": a3 vs list";
+                    EXPECT_GT(max_abs(al1), 0.0);
+
+                    // A whole step with a hook: u^{n+1}, v^{n+1} and the band's a bit for bit.
+                    std::vector<double> fv1 = v1, fv3 = v3, uv1 = v1, uv3 = v3;
+                    std::vector<double> fn1(n), fn3(n), un1(n), un3(n);
+                    ScriptedHook hf, hu;
+                    for (std::int64_t i = 3; i < 9; ++i) hf.at.push_back(i), hu.at.push_back(i);
+                    const UpdateSums sf = fused.step(1e-9, u1, u3, fv1, fv3, fn1, fn3, af1, af3, &hf);
+                    const UpdateSums su_ = unfused.step(1e-9, u1, u3, uv1, uv3, un1, un3, au1, au3, &hu);
+                    EXPECT_TRUE(bit_equal(fn1, un1) && bit_equal(fn3, un3)) << what << ": u^{n+1}";
+                    EXPECT_TRUE(bit_equal(fv1, uv1) && bit_equal(fv3, uv3)) << what << ": v^{n+1}";
+                    EXPECT_EQ(hf.seen, hu.seen) << what << ": the hook's a";
+                    EXPECT_NEAR(sf.v2, su_.v2, 1e-13 * std::abs(su_.v2)) << what;
+                    double ua_scale = 0.0;  // sum |u a|: the round-off scale of the cross-particle sum
+                    for (std::size_t p = 0; p < n; ++p) ua_scale += std::abs(u1[p] * au1[p]) + std::abs(u3[p] * au3[p]);
+                    EXPECT_NEAR(sf.ua, su_.ua, 1e-13 * ua_scale) << what;
+                    // The unfused step is the update of symplectic_euler itself (au: a with the hook's terms).
+                    std::vector<double> w1 = v1, w3 = v3, x1 = u1, x3 = u3;
+                    (void)symplectic_euler(1e-9, au1, au3, w1, w3, x1, x3);
+                    EXPECT_TRUE(bit_equal(x1, un1) && bit_equal(x3, un3)) << what << ": vs symplectic_euler";
+                }
+            }
+        }
+    }
+    omp_set_num_threads(saved);
+}
+
+// The seed's fused passes (rotation over T + 4R rows and stress over T + 2R rows in the tile
+// buffer, the acceleration and the update of the tile's rows): the acceleration alone against the
+// unfused stencil passes bit for bit and the list passes at kStencilListTolerance; the step against
+// the unfused step bit for bit. Every rotation option, tile heights that do not divide the 29 rows,
+// 1 and 2 threads.
+TEST(MpsKernels, FusedSeedPassesEqualUnfusedAndListPath) {
+    const int saved = omp_get_max_threads();
+    for (Rotation rot : {Rotation::polar, Rotation::bond, Rotation::none}) {
+        for (int threads : {1, 2}) {
+            for (std::int64_t rows : {1, 3, 7, 40}) {
+                omp_set_num_threads(threads);
+                ModelSettings s = lattice(37, 29, NeighbourPath::stencil, rot);
+                s.tile_rows = rows;
+                ModelSettings su = s;
+                su.fused = false;
+                Operator fused(s), unfused(su);
+                const std::string what = std::string(to_string(rot)) + ", " + std::to_string(threads) +
+                                         " thread(s), tiles of " + std::to_string(rows);
+                const auto n = static_cast<std::size_t>(fused.size());
+                std::vector<double> u1(n), u3(n), v1(n), v3(n);
+                random_field(u1, 1e-8, 3), random_field(u3, 1e-8, 4);
+                random_field(v1, 1e-3, 5), random_field(v3, 1e-3, 6);
+                const Stencil& st = fused.stencil();
+                TileScratch ts;
+                reserve_tiles(ts, rows, seed_tile_doubles(st, rows), threads);
+                std::vector<double> af1(n), af3(n), au1(n), au3(n), al1(n), al3(n);
+                (void)seed_fused_stencil(st, rot, fused.geometry(), fused.coefficients(), ts, u1, u3, af1, af3, nullptr);
+                unfused.acceleration(u1, u3, au1, au3);
+                EXPECT_TRUE(bit_equal(af1, au1) && bit_equal(af3, au3)) << what << ": a fused vs unfused";
+                const NeighbourList nl = stencil_neighbour_list(st);
+                std::vector<double> cm(n), sn(n), p1(n), p3(n);
+                rotation_list(nl, rot, fused.geometry(), u1, u3, RotationView{cm, sn});
+                stress_list(nl, fused.coefficients(), u1, u3, cm, sn, p1, p3);
+                acceleration_list(nl, fused.coefficients(), u1, u3, cm, sn, p1, p3, al1, al3);
+                EXPECT_LE(relative_difference(af1, al1), kStencilListTolerance) << what << ": a1 vs list";
+                EXPECT_LE(relative_difference(af3, al3), kStencilListTolerance) << what << ": a3 vs list";
+
+                std::vector<double> fv1 = v1, fv3 = v3, uv1 = v1, uv3 = v3;
+                std::vector<double> fn1(n), fn3(n), un1(n), un3(n);
+                ScriptedHook hf, hu;
+                for (std::int64_t i = 3; i < 9; ++i) hf.at.push_back(i), hu.at.push_back(i);
+                (void)fused.step(1e-9, u1, u3, fv1, fv3, fn1, fn3, af1, af3, &hf);
+                (void)unfused.step(1e-9, u1, u3, uv1, uv3, un1, un3, au1, au3, &hu);
+                EXPECT_TRUE(bit_equal(fn1, un1) && bit_equal(fn3, un3)) << what << ": u^{n+1}";
+                EXPECT_TRUE(bit_equal(fv1, uv1) && bit_equal(fv3, uv3)) << what << ": v^{n+1}";
+                EXPECT_EQ(hf.seen, hu.seen) << what << ": the hook's a";
+            }
+        }
+    }
+    omp_set_num_threads(saved);
 }

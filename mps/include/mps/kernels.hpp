@@ -18,6 +18,12 @@ inline constexpr int numerics_version = 1;
 
 enum class Rotation { polar, bond, none };
 
+// The sums of the update over its particles (symplectic_euler below).
+struct UpdateSums {
+    double v2 = 0.0;
+    double ua = 0.0;
+};
+
 // (S1): w(r) = re/r - 1 for 0 < r <= re, else 0.
 [[nodiscard]] inline double weight(double r, double re) { return (r > 0.0 && r <= re) ? re / r - 1.0 : 0.0; }
 
@@ -117,6 +123,16 @@ void acceleration_list(const NeighbourList& nl, const Coefficients& c, std::span
                        std::span<const double> sn, std::span<const double> p1,
                        std::span<const double> p3, std::span<double> a1, std::span<double> a3);
 
+// The seed's three passes fused in tiles (kernels.hpp "Fused passes" below): per tile of T rows the
+// rotation of T + 4R rows and the stress of T + 2R rows into the thread's buffer
+// (seed_tile_doubles), the acceleration of the T rows from them, and with `up` the update.
+struct TileScratch;
+struct FusedUpdate;
+[[nodiscard]] std::size_t seed_tile_doubles(const Stencil& st, std::int64_t rows);
+UpdateSums seed_fused_stencil(const Stencil& st, Rotation rot, const Geometry& g, const Coefficients& c,
+                              TileScratch& ts, std::span<const double> u1, std::span<const double> u3,
+                              std::span<double> a1, std::span<double> a3, const FusedUpdate* up);
+
 // ---------------------------------------------------------------------------------------------
 // Variational variants (corrected, drp: an operator whose force is the gradient of one energy, so
 // that the linearised operator is symmetric and rigid motions give no force, which the seed's
@@ -155,6 +171,47 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
                                std::span<const double> y11, std::span<const double> y13,
                                std::span<const double> y31, std::span<const double> y33,
                                std::span<double> a1, std::span<double> a3);
+
+// ---------------------------------------------------------------------------------------------
+// Fused passes (issue #21 "MPS in fewer passes"). The unfused passes above each stream the particle
+// arrays through memory; the fused ones work on tiles of T rows [k0, k1) that stay in cache: pass
+// 1's intermediate (Y for the variational variants) for the rows [k0 - R, k1 + R) into a small
+// per-thread buffer, then the force of the rows [k0, k1) from it and, with a FusedUpdate, the
+// symplectic Euler update of those rows while their a is in cache. Each particle's pairs are summed
+// by the same code in the same order as in the unfused passes, so a and u are bit-identical to
+// theirs (the R halo rows of pass 1 are computed by both tiles that need them: 2R / T more pass-1
+// work instead of a second trip through memory).
+// Per-thread tile buffers, allocated once (reserve_tiles) and reused every step.
+struct TileScratch {
+    std::int64_t rows = 0;                   // T
+    std::vector<std::vector<double>> thread; // one per OpenMP thread
+};
+// Buffers for `threads` threads of `doubles` each (the family's *_tile_doubles for T = rows).
+void reserve_tiles(TileScratch& ts, std::int64_t rows, std::size_t doubles, int threads);
+
+// The update fused into the force pass: u^{n+1} into un (u^n stays in u: the neighbours of the next
+// tiles read it), v in place. Particles within `band` rows or columns of a face are not updated:
+// their a goes into a1, a3 for the caller's corrections (face volumes, traction source), and the
+// caller updates them afterwards (symplectic_euler_indexed). band >= R + 1 covers the face-volume
+// pass's particles and neighbours.
+struct FusedUpdate {
+    double dt = 0.0;
+    std::span<double> v1, v3;
+    std::span<double> un1, un3;
+    std::int64_t band = 0;
+};
+
+// The variational variants' two passes fused in tiles (ts.rows rows; buffers of
+// variational_tile_doubles). up == nullptr: a of every particle into a1, a3 (acceleration only);
+// else the update as FusedUpdate says, returning its sums over the updated particles. y11..y33
+// non-empty (the face lattice): Y / rho of the particles within max(band, R + 1) of a face into them
+// (what variational_face_volumes reads); the rest of them is not written.
+[[nodiscard]] std::size_t variational_tile_doubles(const Stencil& st, std::int64_t rows);
+UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
+                                     TileScratch& ts, std::span<const double> u1, std::span<const double> u3,
+                                     std::span<double> a1, std::span<double> a3, const FusedUpdate* up,
+                                     std::span<double> y11, std::span<double> y13, std::span<double> y31,
+                                     std::span<double> y33);
 
 // The same two passes on a neighbour list (stencil_neighbour_list of the variant's stencil: the
 // entries' `banded` flags and the class array as on the stencil).
@@ -229,12 +286,21 @@ void lsmps_face_volumes(const Stencil& st, const VariationalParams& vp, const Ls
 // (S13-S14) symplectic Euler, v <- v + dt a; u <- u + dt v. Returns, for the energy history, the
 // sums over particles of v_old . v_new (v^{n-1/2} . v^{n+1/2}: with the strain energy at u^n this is
 // the energy the leap-frog conserves exactly for a symmetric linear operator) and of u.a.
-struct UpdateSums {
-    double v2 = 0.0;
-    double ua = 0.0;
-};
 UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<const double> a3,
                             std::span<double> v1, std::span<double> v3, std::span<double> u1,
                             std::span<double> u3);
+// The same update with u^{n+1} written to un (u keeps u^n): on `count` particles from the given
+// pointers (the fused passes' tiles), on whole arrays, and on the listed particles (the band the
+// fused passes leave to the caller). The same arithmetic per particle as symplectic_euler, so u^{n+1}
+// and v^{n+1} are bit-identical to its; the sums differ in the order of summation only.
+UpdateSums symplectic_euler_range(double dt, const double* a1, const double* a3, double* v1, double* v3,
+                                  const double* u1, const double* u3, double* un1, double* un3, std::int64_t count);
+UpdateSums symplectic_euler_to(double dt, std::span<const double> a1, std::span<const double> a3,
+                               std::span<double> v1, std::span<double> v3, std::span<const double> u1,
+                               std::span<const double> u3, std::span<double> un1, std::span<double> un3);
+UpdateSums symplectic_euler_indexed(double dt, std::span<const std::int64_t> index, std::span<const double> a1,
+                                    std::span<const double> a3, std::span<double> v1, std::span<double> v3,
+                                    std::span<const double> u1, std::span<const double> u3, std::span<double> un1,
+                                    std::span<double> un3);
 
 }  // namespace wave::mps

@@ -38,6 +38,10 @@ inline constexpr double kDrpKappaOverC55 = 1.331;
 // interior P branch is the seed's).
 inline constexpr double kCorrectedKappaOverC55 = 2.0;
 
+// Rows per tile of the fused passes: the tile's intermediate (Y: 4 arrays over T + 2R rows), its a
+// and the u rows it reads stay within a core's L2 / L3 at the scenes' widths (~1000 particles).
+inline constexpr std::int64_t kDefaultTileRows = 16;
+
 struct ModelSettings {
     std::int64_t n1 = 0;     // particles along x1
     std::int64_t n3 = 0;     // particles along x3 (depth)
@@ -52,6 +56,11 @@ struct ModelSettings {
     Boundary boundary = Boundary::cell;
     double drp_w2 = kDrpW2;                 // drp only (tests vary it)
     double drp_kappa_over_c55 = kDrpKappaOverC55;
+    // The fused passes (kernels.hpp "Fused passes") where the variant has them, in tiles of
+    // tile_rows rows (0: kDefaultTileRows); false: the unfused passes (the benchmark's before, a
+    // test oracle).
+    bool fused = true;
+    std::int64_t tile_rows = 0;
     Material material;
 };
 
@@ -85,6 +94,15 @@ struct ModelSettings {
 [[nodiscard]] NeighbourList build_neighbour_list(std::span<const double> x1, std::span<const double> x3,
                                                  double re);
 
+// What the time loop adds to a between the operator's force and the update (Operator::step): the
+// traction source, the face lattice's energy bookkeeping. Called once per step with a valid on
+// the particles within `band` of a face (all particles when the operator has no fused step).
+class StepHook {
+public:
+    virtual ~StepHook() = default;
+    virtual void before_update(std::span<double> a1, std::span<double> a3) = 0;
+};
+
 // The interface of every variant's operator: a = acceleration of the displacement field u, on the
 // particles of the model that built it. Each variant's type holds its own state only.
 class VariantOperator {
@@ -92,6 +110,15 @@ public:
     virtual ~VariantOperator() = default;
     virtual void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                               std::span<double> a3) = 0;
+    // One step: a = a(u^n), hook, then (S13-S14) v += dt a, un = u^n + dt v. This default runs the
+    // passes and then the update over the arrays; a variant with fused passes overrides it.
+    virtual UpdateSums step(double dt, std::span<const double> u1, std::span<const double> u3, std::span<double> v1,
+                            std::span<double> v3, std::span<double> un1, std::span<double> un3, std::span<double> a1,
+                            std::span<double> a3, StepHook* hook) {
+        acceleration(u1, u3, a1, a3);
+        if (hook) hook->before_update(a1, a3);
+        return symplectic_euler_to(dt, a1, a3, v1, v3, u1, u3, un1, un3);
+    }
     // The stencil of the variant's passes (its offsets; on the list path the lattice's).
     [[nodiscard]] virtual const Stencil& stencil() const = 0;
 };
@@ -99,9 +126,15 @@ public:
 // seed (formulation.md §2): passes S6-S7, S3, S12 with S4/S5 on the stencil or the neighbour list.
 class SeedOperator final : public VariantOperator {
 public:
-    SeedOperator(NeighbourPath path, Rotation rotation, Stencil st, NeighbourList nl, Geometry g, Coefficients c);
+    // tile_rows > 0 (stencil path): step() runs the fused passes in tiles of that many rows.
+    // acceleration() always runs the unfused passes, which keep the intermediate fields below.
+    SeedOperator(NeighbourPath path, Rotation rotation, Stencil st, NeighbourList nl, Geometry g, Coefficients c,
+                 std::int64_t tile_rows = 0);
     void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                       std::span<double> a3) override;
+    UpdateSums step(double dt, std::span<const double> u1, std::span<const double> u3, std::span<double> v1,
+                    std::span<double> v3, std::span<double> un1, std::span<double> un3, std::span<double> a1,
+                    std::span<double> a3, StepHook* hook) override;
     [[nodiscard]] const Stencil& stencil() const override { return st_; }
     [[nodiscard]] const NeighbourList& list() const { return nl_; }
     [[nodiscard]] const Geometry& geometry() const { return g_; }
@@ -120,14 +153,22 @@ private:
     Geometry g_;
     Coefficients c_;
     std::vector<double> cm1_, sn_, p1_, p3_;
+    TileScratch tiles_;               // fused step: per-thread tile buffers (rows 0: unfused)
+    std::int64_t band_width_ = 0;     // fused step: R + 1
+    std::vector<std::int64_t> band_;  // fused step: the particles within band_width_ of a face
 };
 
 // corrected and drp (V1-V5): gradient and force passes on the variant's stencil.
 class VariationalOperator final : public VariantOperator {
 public:
-    VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp, FaceVolumes fv = {});
+    // tile_rows > 0: the fused passes (kernels.hpp) in tiles of that many rows; 0: the unfused.
+    VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp, FaceVolumes fv = {},
+                        std::int64_t tile_rows = 0);
     void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                       std::span<double> a3) override;
+    UpdateSums step(double dt, std::span<const double> u1, std::span<const double> u3, std::span<double> v1,
+                    std::span<double> v3, std::span<double> un1, std::span<double> un3, std::span<double> a1,
+                    std::span<double> a3, StepHook* hook) override;
     [[nodiscard]] const Stencil& stencil() const override { return st_; }
     [[nodiscard]] const VariationalGeometry& geometry() const { return g_; }
     [[nodiscard]] const VariationalParams& params() const { return vp_; }
@@ -137,7 +178,10 @@ private:
     VariationalGeometry g_;
     VariationalParams vp_;
     FaceVolumes fv_;
-    std::vector<double> y11_, y13_, y31_, y33_;  // Y / rho (V5)
+    std::vector<double> y11_, y13_, y31_, y33_;  // Y / rho (V5); fused: on the band only
+    TileScratch tiles_;                          // fused: per-thread tile buffers (rows 0: unfused)
+    std::int64_t band_width_ = 0;                // fused: R + 1
+    std::vector<std::int64_t> band_;             // fused: the particles within band_width_ of a face
 };
 
 // lsmps (L1-L2): fit and force passes on the lattice stencil.
@@ -168,6 +212,13 @@ public:
     void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                       std::span<double> a3) {
         op_->acceleration(u1, u3, a1, a3);
+    }
+    // One time step (VariantOperator::step): u^n in u, u^{n+1} into un, v in place; a holds a(u^n)
+    // where the hook saw it valid.
+    UpdateSums step(double dt, std::span<const double> u1, std::span<const double> u3, std::span<double> v1,
+                    std::span<double> v3, std::span<double> un1, std::span<double> un3, std::span<double> a1,
+                    std::span<double> a3, StepHook* hook = nullptr) {
+        return op_->step(dt, u1, u3, v1, v3, un1, un3, a1, a3, hook);
     }
 
     [[nodiscard]] const ModelSettings& settings() const { return s_; }

@@ -39,7 +39,7 @@ struct SolverOptions {
     bool source_at_face = false;
 };
 
-class Solver final : public SteppedSolver {
+class Solver final : public SteppedSolver, private StepHook {
 public:
     Solver(const Scene& scene, const RunContext& ctx, SolverOptions opt = {});
 
@@ -62,6 +62,9 @@ public:
 
 private:
     void impose_source(double t);
+    // StepHook: the traction source on a(u^n) and the face lattice's u.a and v^n bookkeeping,
+    // between the operator's force and the update (Operator::step).
+    void before_update(std::span<double> a1, std::span<double> a3) override;
 
     const Scene& scene_;
     RunContext ctx_;
@@ -69,6 +72,8 @@ private:
     ModelSettings ms_;
     std::unique_ptr<Operator> op_;
     std::vector<double> u1_, u3_, v1_, v3_, a1_, a3_;
+    std::vector<double> un1_, un3_;  // u^{n+1} of a step, then swapped with u1_, u3_
+    double step_t_ = 0.0, d_ua_ = 0.0;
     std::vector<std::int64_t> source_index_;
     std::vector<double> source_profile_;
     std::vector<double> traction_weight_;  // face lattice: patch length / (v l0) per source particle
