@@ -24,3 +24,6 @@ endif()
 # sqrt without errno (nothing here reads errno) lets the rotation pass's row loop vectorise.
 set_source_files_properties(src/kernels.cpp src/seed_kernels.cpp src/variational_kernels.cpp src/lsmps_kernels.cpp
                             PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+# The update's clones (kernels.cpp symplectic_euler_range) must round as the baseline update does:
+# no FMA contraction there.
+set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off")

@@ -35,19 +35,21 @@
 //           200; pass 2 8 axis pairs x 20 (2 basis terms) + 4 diagonal x 38 = 312; update 16 = 696
 //
 // fused:1 (kernels.hpp "Fused passes", what the solver runs): Operator::step, the passes in tiles of
-// T = kDefaultTileRows rows whose intermediate (Y) stays in a per-thread buffer, the update fused
-// into the force (u^{n+1} into a second array, swapped each step). Counted the same way (each array
-// from memory once per step; the tile's halo rows of u, cls and its Y buffer from cache):
+// T = kDefaultTileRows rows whose intermediates stay in a per-thread buffer (each thread's tiles
+// consecutive, the halo rows shared with the previous tile slid to the buffer's front, not computed
+// again), the update fused into the force (u^{n+1} into a second array, swapped each step). Counted
+// the same way: each array from memory once per step; u's halo rows, cls and the buffers from cache
+// (a tile's window, ~(T + 4R) rows x 1000 x (16 B u + 32 B Y + ...), fits L2 / L3):
 //  seed       read u1 u3 A^-1 (3) v1 v3, write v1 v3 un1 un3 (rotation, stress in the tile) =  88 B
 //  corrected  read u1 u3 B (3) v1 v3, write v1 v3 un1 un3                              =  88 B
 //  drp        the same + the class array                                                =  96 B
-//  flops      + the halo's pass 1 (2R = 4 rows per tile of 16): + 1/4 of pass 1 and its finalisation
-//             corrected + (88 + 76) / 4 = 41 -> 389; drp + (56 + 76) / 4 = 33 -> 297; the seed's
-//             rotation over T + 4R rows, stress over T + 2R: + (88 + 20) / 2 + (128 + 6) / 4 -> 583.
+//  lsmps      read u1 u3 type (4 B) v1 v3, write v1 v3 un1 un3                          =  68 B
+//  flops      as unfused (no pass is computed twice); the slide moves 2R (seed: 4R and 2R) rows of
+//             the buffer per tile, in cache (no flops).
 // Not in these counts (nor in the unfused ones): the write-allocate reads of arrays written without
 // being read first (unfused: Y 4 + a 2 = +48 B, the seed's cm1 sn P1 P3 a1 a3 +48 B, lsmps's Y 10 + a 2
-// = +96 B; fused: un 2 = +16 B), and the band of
-// particles within R + 1 of a face that the fused step updates in a second, indexed loop (~1.8 % of
+// = +96 B; fused: un 2 = +16 B), and the band of particles within R + 1 of a face that the fused step
+// updates in a second, indexed loop (~1.8 % of
 // 1000 x 500). The counter bytes_with_write_allocate adds the former.
 #include <benchmark/benchmark.h>
 #include <omp.h>
@@ -55,6 +57,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
@@ -88,14 +91,16 @@ struct VariantCounts {
     double fused_bytes, fused_flops;  // fused (0: the variant has no fused step)
     double fused_write_allocate;
 };
-constexpr VariantCounts kVariantCounts[] = {{Variant::seed, bytes_stencil, flops_stencil, 48.0, 88.0, 583.0, 16.0},
-                                            {Variant::corrected, 216.0, 348.0, 48.0, 88.0, 389.0, 16.0},
-                                            {Variant::drp, 232.0, 264.0, 48.0, 96.0, 297.0, 16.0},
-                                            {Variant::lsmps, 292.0, 696.0, 96.0, 0.0, 0.0, 0.0}};
+constexpr VariantCounts kVariantCounts[] = {{Variant::seed, bytes_stencil, flops_stencil, 48.0, 88.0, flops_stencil, 16.0},
+                                            {Variant::corrected, 216.0, 348.0, 48.0, 88.0, 348.0, 16.0},
+                                            {Variant::drp, 232.0, 264.0, 48.0, 96.0, 264.0, 16.0},
+                                            {Variant::lsmps, 292.0, 696.0, 96.0, 68.0, 696.0, 16.0}};
 
 ModelSettings steel(NeighbourPath path, Variant v = Variant::seed, bool fused = false) {
     ModelSettings s;
     s.n1 = 1000, s.n3 = 500, s.l0 = 1e-4, s.re_over_l0 = 2.1, s.path = path, s.variant = v, s.fused = fused;
+    // The fused passes' tile height (default kDefaultTileRows): BENCH_MPS_TILE_ROWS to try others.
+    if (const char* e = std::getenv("BENCH_MPS_TILE_ROWS")) s.tile_rows = std::atoll(e);
     s.material = wave::Material{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
     return s;
 }
@@ -173,7 +178,7 @@ BENCHMARK(bm_step)->ArgsProduct({{0, 1}, {1, 2}, {0}, {0}})->ArgNames({"list", "
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {1, 2, 3}, {0}})->ArgNames({"list", "threads", "variant", "fused"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
-BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {0, 1, 2}, {1}})->ArgNames({"list", "threads", "variant", "fused"})
+BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {0, 1, 2, 3}, {1}})->ArgNames({"list", "threads", "variant", "fused"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 BENCHMARK_MAIN();

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 
+#include "stencil_plan.hpp"
+
 namespace wave::mps {
 
 UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<const double> a3,
@@ -26,7 +28,10 @@ UpdateSums symplectic_euler(double dt, std::span<const double> a1, std::span<con
     return {v2, ua};
 }
 
-UpdateSums symplectic_euler_range(double dt, const double* __restrict a1, const double* __restrict a3,
+// Multi-versioned like the stencil rows (stencil_plan.hpp), so the fused tiles' update runs in
+// the CPU's widest vectors; this file is compiled with -ffp-contract=off, so that no clone contracts
+// v + dt a into an FMA: every clone rounds as the baseline symplectic_euler does.
+WAVE_MPS_CLONES UpdateSums symplectic_euler_range(double dt, const double* __restrict a1, const double* __restrict a3,
                                   double* __restrict v1, double* __restrict v3, const double* __restrict u1,
                                   const double* __restrict u3, double* __restrict un1, double* __restrict un3,
                                   std::int64_t count) {

@@ -3,6 +3,11 @@
 // makes zero (passed as Zero). The full-stencil columns all have the same neighbourhood type (every
 // offset present), so a row segment whose types agree reads one M^-1 (broadcast); any other segment
 // takes the per-particle loop.
+#include <omp.h>
+
+#include <algorithm>
+#include <stdexcept>
+
 #include "mps/kernels.hpp"
 #include "pair_terms.hpp"
 #include "stencil_plan.hpp"
@@ -106,19 +111,33 @@ template <class Body>
     else body(Diagonal{});
 }
 
-}  // namespace
+// How a pass visits the rows (as seed_kernels.cpp): all of them, shared among the threads, or the
+// rows [kb, ke) on the calling thread (a tile of the fused passes).
+struct AllRows {
+    template <class Body>
+    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
+        for_each_row(st, pl, body);
+    }
+};
+struct RowRange {
+    std::int64_t kb, ke;
+    template <class Body>
+    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
+        for (std::int64_t k = kb; k < ke; ++k) row_parts(st, pl, k, body);
+    }
+};
 
-void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
-                       std::span<const double> u1, std::span<const double> u3, std::span<double> y) {
-    const std::int64_t n1 = st.n1, n = st.n1 * st.n3;
+// The two passes on the rows `loop` visits; Y's ten fields at Y[b n + p] (n: the whole arrays'
+// size, or a tile buffer's field stride with Y shifted by its first row).
+template <class Loop>
+void lsmps_fit_pass(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg, const double* U1,
+                    const double* U3, double* Y, std::int64_t n, const Loop& loop) {
+    const std::int64_t n1 = st.n1;
     const Plan pl = make_plan(st);
     const int nall = pl.size();
     const double il = 1.0 / lg.l0;
-    const double* __restrict U1 = u1.data();
-    const double* __restrict U3 = u3.data();
     const std::int32_t* __restrict T = lg.type.data();
     const double* MINV = lg.minv.data();
-    double* __restrict Y = y.data();
     // W phi(r0) (L1)
     double ph[5 * Plan::kMax];
     for (int o = 0; o < nall; ++o) {
@@ -143,7 +162,7 @@ void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const Lsm
         }
         lsmps_y(v, MINV + 25 * static_cast<std::size_t>(T[p]), r, Y, n, p);
     };
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+    loop(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
         const bool full = rp == &pl;  // the rows next to the top and bottom faces: per particle
         const std::int64_t row = k * n1;
         bool uniform = full;
@@ -156,18 +175,13 @@ void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const Lsm
     });
 }
 
-void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
-                         std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
-                         std::span<double> a1, std::span<double> a3) {
-    const std::int64_t n1 = st.n1, n = st.n1 * st.n3;
+template <class Loop>
+void lsmps_force_pass(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg, const double* U1,
+                      const double* U3, const double* Y, std::int64_t n, double* A1, double* A3, const Loop& loop) {
+    const std::int64_t n1 = st.n1;
     const Plan pl = make_plan(st);
     const int nall = pl.size();
     const double c4 = 2.0 * vp.two_c * vp.inv_rho, il = 1.0 / lg.l0;
-    const double* __restrict U1 = u1.data();
-    const double* __restrict U3 = u3.data();
-    const double* __restrict Y = y.data();
-    double* __restrict A1 = a1.data();
-    double* __restrict A3 = a3.data();
     double lq[6 * Plan::kMax];
     for (int o = 0; o < nall; ++o) {
         const double dx = pl.dx[o], dz = pl.dz[o];
@@ -175,7 +189,7 @@ void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const L
         lq[3 * Plan::kMax + o] = 0.5 * dx * dx * il, lq[4 * Plan::kMax + o] = dx * dz * il;
         lq[5 * Plan::kMax + o] = 0.5 * dz * dz * il;
     }
-    for_each_row(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
+    loop(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
         const bool full = rp == &pl;  // the rows next to the top and bottom faces: per particle
         const std::int64_t row = k * n1;
         if (!full) {
@@ -200,6 +214,82 @@ void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const L
         }
         lforce_row(pl, row + ib, row + ie, U1, U3, Y, n, A1, A3, lq, c4);
     });
+}
+
+}  // namespace
+
+void lsmps_fit_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                       std::span<const double> u1, std::span<const double> u3, std::span<double> y) {
+    lsmps_fit_pass(st, vp, lg, u1.data(), u3.data(), y.data(), st.n1 * st.n3, AllRows{});
+}
+
+void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                         std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
+                         std::span<double> a1, std::span<double> a3) {
+    lsmps_force_pass(st, vp, lg, u1.data(), u3.data(), y.data(), st.n1 * st.n3, a1.data(), a3.data(), AllRows{});
+}
+
+std::size_t lsmps_tile_doubles(const Stencil& st, std::int64_t rows) {
+    const std::int64_t R = make_plan(st).R;
+    return static_cast<std::size_t>((10 * (rows + 2 * R) + 2 * rows) * st.n1);
+}
+
+UpdateSums lsmps_fused_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                               TileScratch& ts, std::span<const double> u1, std::span<const double> u3,
+                               std::span<double> a1, std::span<double> a3, const FusedUpdate* up,
+                               std::span<double> y) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, n = n1 * n3, R = make_plan(st).R, T = ts.rows;
+    if (T < 1 || ts.thread.empty() || ts.thread.front().size() < lsmps_tile_doubles(st, T))
+        throw std::logic_error("mps: tile buffers not reserved for this stencil and tile height");
+    const std::int64_t tiles = (n3 + T - 1) / T, cap = T + 2 * R, stride = cap * n1;
+    const bool band_y = !y.empty();
+    const std::int64_t D = up ? up->band : (band_y ? R + 1 : 0);
+    const int threads = std::min(omp_get_max_threads(), static_cast<int>(ts.thread.size()));
+    const double* U1 = u1.data();
+    const double* U3 = u3.data();
+    double v2 = 0.0, ua = 0.0;
+#pragma omp parallel num_threads(threads) reduction(+ : v2, ua)
+    {
+        double* buf = ts.thread[static_cast<std::size_t>(omp_get_thread_num())].data();
+        std::int64_t t0, t1, hb = 0, he = 0;
+        thread_block(tiles, omp_get_thread_num(), omp_get_num_threads(), t0, t1);
+        for (std::int64_t t = t0; t < t1; ++t) {
+            // Tile rows [k0, k1): Y of rows [kb, ke) (R either side; those shared with the thread's
+            // previous tile slid to the front) in the buffer, then the force of the tile's rows.
+            const std::int64_t k0 = t * T, k1 = std::min(n3, k0 + T);
+            const std::int64_t kb = std::max<std::int64_t>(0, k0 - R), ke = std::min(n3, k1 + R);
+            const std::int64_t from = slide_window(buf, 10, cap, n1, hb, he, kb, ke);
+            double* Y = buf - kb * n1;
+            lsmps_fit_pass(st, vp, lg, U1, U3, Y, stride, RowRange{from, ke});
+            double* ab = buf + 10 * stride;
+            double* A1 = up ? ab - k0 * n1 : a1.data();
+            double* A3 = up ? ab + T * n1 - k0 * n1 : a3.data();
+            lsmps_force_pass(st, vp, lg, U1, U3, Y, stride, A1, A3, RowRange{k0, k1});
+            for (std::int64_t k = k0; k < k1; ++k) {
+                const std::int64_t row = k * n1;
+                auto copy = [&](std::int64_t i0, std::int64_t i1) {
+                    for (std::int64_t p = row + i0; p < row + i1; ++p) {
+                        if (band_y)
+                            for (int b = 0; b < 10; ++b) y[b * n + p] = Y[b * stride + p];
+                        if (up) a1[p] = A1[p], a3[p] = A3[p];
+                    }
+                };
+                if (k < D || k >= n3 - D || n1 <= 2 * D) {
+                    copy(0, n1);
+                    continue;
+                }
+                copy(0, D), copy(n1 - D, n1);
+                if (up) {
+                    const std::int64_t p = row + D, m = n1 - 2 * D;
+                    const UpdateSums sums =
+                        symplectic_euler_range(up->dt, A1 + p, A3 + p, up->v1.data() + p, up->v3.data() + p, U1 + p,
+                                               U3 + p, up->un1.data() + p, up->un3.data() + p, m);
+                    v2 += sums.v2, ua += sums.ua;
+                }
+            }
+        }
+    }
+    return {v2, ua};
 }
 
 // phi(r0) = (dx, dz, dx^2 / 2 l0, dx dz / l0, dz^2 / 2 l0) of list entry e (L2).

@@ -303,16 +303,40 @@ UpdateSums VariationalOperator::step(double dt, std::span<const double> u1, std:
     return {inner.v2 + outer.v2, inner.ua + outer.ua};
 }
 
-LsmpsOperator::LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp, FaceVolumes fv)
+LsmpsOperator::LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp, FaceVolumes fv,
+                             std::int64_t tile_rows)
     : st_(std::move(st)), lg_(std::move(lg)), vp_(vp), fv_(std::move(fv)) {
     y_.assign(10 * lg_.type.size(), 0.0);
+    if (tile_rows > 0) {
+        reserve_tiles(tiles_, tile_rows, lsmps_tile_doubles(st_, tile_rows), omp_get_max_threads());
+        band_width_ = band_of(st_, band_);
+    }
 }
 
 void LsmpsOperator::acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                                  std::span<double> a3) {
-    lsmps_fit_stencil(st_, vp_, lg_, u1, u3, y_);
-    lsmps_force_stencil(st_, vp_, lg_, u1, u3, y_, a1, a3);
+    if (tiles_.rows > 0) {
+        (void)lsmps_fused_stencil(st_, vp_, lg_, tiles_, u1, u3, a1, a3, nullptr,
+                                  fv_.index.empty() ? std::span<double>() : std::span<double>(y_));
+    } else {
+        lsmps_fit_stencil(st_, vp_, lg_, u1, u3, y_);
+        lsmps_force_stencil(st_, vp_, lg_, u1, u3, y_, a1, a3);
+    }
     if (!fv_.index.empty()) lsmps_face_volumes(st_, vp_, lg_, fv_, u1, u3, y_, a1, a3);
+}
+
+UpdateSums LsmpsOperator::step(double dt, std::span<const double> u1, std::span<const double> u3,
+                               std::span<double> v1, std::span<double> v3, std::span<double> un1,
+                               std::span<double> un3, std::span<double> a1, std::span<double> a3, StepHook* hook) {
+    if (tiles_.rows == 0) return VariantOperator::step(dt, u1, u3, v1, v3, un1, un3, a1, a3, hook);
+    const bool face = !fv_.index.empty();
+    const FusedUpdate up{dt, v1, v3, un1, un3, band_width_};
+    const UpdateSums inner = lsmps_fused_stencil(st_, vp_, lg_, tiles_, u1, u3, a1, a3, &up,
+                                                 face ? std::span<double>(y_) : std::span<double>());
+    if (face) lsmps_face_volumes(st_, vp_, lg_, fv_, u1, u3, y_, a1, a3);
+    if (hook) hook->before_update(a1, a3);
+    const UpdateSums outer = symplectic_euler_indexed(dt, band_, a1, a3, v1, v3, u1, u3, un1, un3);
+    return {inner.v2 + outer.v2, inner.ua + outer.ua};
 }
 
 namespace {
@@ -476,7 +500,8 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     st.offsets = vo;
     fv_ = face_volumes(s);
     if (s.variant == Variant::lsmps)
-        op_ = std::make_unique<LsmpsOperator>(std::move(st), make_lsmps_geometry(s, vo, R), vp, fv_);
+        op_ = std::make_unique<LsmpsOperator>(std::move(st), make_lsmps_geometry(s, vo, R), vp, fv_,
+                                              s.fused ? (s.tile_rows > 0 ? s.tile_rows : kDefaultTileRows) : 0);
     else
         op_ = std::make_unique<VariationalOperator>(std::move(st), std::move(vg), vp, fv_,
                                                     s.fused ? (s.tile_rows > 0 ? s.tile_rows : kDefaultTileRows) : 0);

@@ -365,27 +365,33 @@ UpdateSums seed_fused_stencil(const Stencil& st, Rotation rot, const Geometry& g
 #pragma omp parallel num_threads(threads) reduction(+ : v2, ua)
     {
         double* buf = ts.thread[static_cast<std::size_t>(omp_get_thread_num())].data();
-#pragma omp for schedule(static)
-        for (std::int64_t t = 0; t < tiles; ++t) {
+        std::int64_t t0, t1, rb = 0, re = 0, sb = 0, se = 0;
+        thread_block(tiles, omp_get_thread_num(), omp_get_num_threads(), t0, t1);
+        for (std::int64_t t = t0; t < t1; ++t) {
             // Tile rows [k0, k1): the rotation of rows [kr0, kr1) (2R either side), the stress of
             // rows [ks0, ks1) (R either side) from it, the acceleration of the tile's rows from both,
-            // all in the thread's buffer (index = particle index - the buffer's first row x n1).
+            // all in the thread's buffer (index = particle index - the buffer's first row x n1; the
+            // rows shared with the thread's previous tile slid to the front, not computed again).
             const std::int64_t k0 = t * T, k1 = std::min(n3, k0 + T);
             const std::int64_t kr0 = std::max<std::int64_t>(0, k0 - 2 * R), kr1 = std::min(n3, k1 + 2 * R);
             const std::int64_t ks0 = std::max<std::int64_t>(0, k0 - R), ks1 = std::min(n3, k1 + R);
-            double* CM = buf - kr0 * n1;
-            double* SN = buf + rot_rows * n1 - kr0 * n1;
-            double* P1 = buf + 2 * rot_rows * n1 - ks0 * n1;
-            double* P3 = buf + (2 * rot_rows + str_rows) * n1 - ks0 * n1;
+            double* rot_buf = buf;
+            double* str_buf = buf + 2 * rot_rows * n1;
+            const std::int64_t rfrom = slide_window(rot_buf, 2, rot_rows, n1, rb, re, kr0, kr1);
+            const std::int64_t sfrom = slide_window(str_buf, 2, str_rows, n1, sb, se, ks0, ks1);
+            double* CM = rot_buf - kr0 * n1;
+            double* SN = rot_buf + rot_rows * n1 - kr0 * n1;
+            double* P1 = str_buf - ks0 * n1;
+            double* P3 = str_buf + str_rows * n1 - ks0 * n1;
             double* ab = buf + (2 * rot_rows + 2 * str_rows) * n1;
             double* A1 = up ? ab - k0 * n1 : a1.data();
             double* A3 = up ? ab + T * n1 - k0 * n1 : a3.data();
             if (rot == Rotation::none) {
-                for (std::int64_t p = kr0 * n1; p < kr1 * n1; ++p) CM[p] = SN[p] = 0.0;
+                for (std::int64_t p = rfrom * n1; p < kr1 * n1; ++p) CM[p] = SN[p] = 0.0;
             } else {
-                rotation_pass(st, rot, g, U1, U3, CM, SN, RowRange{kr0, kr1});
+                rotation_pass(st, rot, g, U1, U3, CM, SN, RowRange{rfrom, kr1});
             }
-            stress_pass(st, c, U1, U3, CM, SN, P1, P3, RowRange{ks0, ks1});
+            stress_pass(st, c, U1, U3, CM, SN, P1, P3, RowRange{sfrom, ks1});
             acceleration_pass(st, c, U1, U3, CM, SN, P1, P3, A1, A3, RowRange{k0, k1});
             if (!up) continue;
             // The band within D of a face: a into a1, a3, no update (the caller's terms come first).

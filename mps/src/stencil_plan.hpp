@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 
 #include "mps/kernels.hpp"
@@ -104,6 +105,32 @@ template <class Body>
 void for_each_row(const Stencil& st, const Plan& pl, Body&& body) {
 #pragma omp parallel for schedule(static)
     for (std::int64_t k = 0; k < st.n3; ++k) row_parts(st, pl, k, body);
+}
+
+// The fused passes' tile buffers hold an intermediate on a window of rows, `fields` arrays of
+// `cap` rows each (index = particle index - first row x n1). The next tile's window [kb, ke) of
+// the same thread overlaps the last one's [hb, he) by the halo: those rows are moved to the front
+// instead of computed again (the same values: each is one particle's sum). Returns the first row
+// still to compute; the window becomes [kb, ke).
+inline std::int64_t slide_window(double* buf, int fields, std::int64_t cap, std::int64_t n1, std::int64_t& hb,
+                                 std::int64_t& he, std::int64_t kb, std::int64_t ke) {
+    std::int64_t from = kb;
+    if (hb <= kb && kb < he) {
+        const std::size_t bytes = static_cast<std::size_t>((he - kb) * n1) * sizeof(double);
+        for (int f = 0; f < fields; ++f) {
+            double* a = buf + f * cap * n1;
+            std::memmove(a, a + (kb - hb) * n1, bytes);
+        }
+        from = he;
+    }
+    hb = kb, he = ke;
+    return from;
+}
+
+// The contiguous block of [0, count) that thread t of nt takes (as schedule(static)), so that its
+// tiles follow each other and each slides its window.
+inline void thread_block(std::int64_t count, int t, int nt, std::int64_t& b, std::int64_t& e) {
+    b = count * t / nt, e = count * (t + 1) / nt;
 }
 
 inline bool exists(const Stencil& st, const Plan& pl, int o, std::int64_t i, std::int64_t k) {

@@ -238,17 +238,20 @@ UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams&
         double* buf = ts.thread[static_cast<std::size_t>(omp_get_thread_num())].data();
         GradientRows gr = gr0;
         ForceRows fr = fr0;
-#pragma omp for schedule(static)
-        for (std::int64_t t = 0; t < tiles; ++t) {
-            // Tile rows [k0, k1): Y of rows [kb, ke) (the tile and R rows either side) into the
-            // thread's buffer, the force of the tile's rows from it, while both are in cache.
+        std::int64_t t0, t1, hb = 0, he = 0;
+        thread_block(tiles, omp_get_thread_num(), omp_get_num_threads(), t0, t1);
+        for (std::int64_t t = t0; t < t1; ++t) {
+            // Tile rows [k0, k1): Y of rows [kb, ke) (the tile and R rows either side; those shared
+            // with the thread's previous tile slid to the front) in the thread's buffer, the force of
+            // the tile's rows from it, while both are in cache.
             const std::int64_t k0 = t * T, k1 = std::min(n3, k0 + T);
             const std::int64_t kb = std::max<std::int64_t>(0, k0 - R), ke = std::min(n3, k1 + R);
             const std::int64_t shift = kb * n1;  // buffer index = particle index - shift
             double* yb = buf;
+            const std::int64_t from = slide_window(yb, 4, halo_rows, n1, hb, he, kb, ke);
             gr.Y11 = yb - shift, gr.Y13 = yb + halo_rows * n1 - shift;
             gr.Y31 = yb + 2 * halo_rows * n1 - shift, gr.Y33 = yb + 3 * halo_rows * n1 - shift;
-            for (std::int64_t k = kb; k < ke; ++k) row_parts(st, pl, k, gr);
+            for (std::int64_t k = from; k < ke; ++k) row_parts(st, pl, k, gr);
             fr.Y11 = gr.Y11, fr.Y13 = gr.Y13, fr.Y31 = gr.Y31, fr.Y33 = gr.Y33;
             const std::int64_t ashift = k0 * n1;
             double* ab = buf + 4 * halo_rows * n1;

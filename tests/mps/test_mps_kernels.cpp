@@ -355,7 +355,7 @@ bool bit_equal(std::span<const double> a, std::span<const double> b) {
 
 TEST(MpsKernels, FusedPassesEqualUnfusedAndListPath) {
     const int saved = omp_get_max_threads();
-    for (Variant v : {Variant::corrected, Variant::drp}) {
+    for (Variant v : {Variant::corrected, Variant::drp, Variant::lsmps}) {
         for (Boundary b : {Boundary::cell, Boundary::face}) {
             for (int threads : {1, 2}) {
                 for (std::int64_t rows : {1, 3, 7, 40}) {
@@ -379,18 +379,35 @@ TEST(MpsKernels, FusedPassesEqualUnfusedAndListPath) {
                     EXPECT_TRUE(bit_equal(af1, au1) && bit_equal(af3, au3)) << what << ": a fused vs unfused";
                     const NeighbourList nl = stencil_neighbour_list(fused.stencil());
                     const VariationalParams& vp = fused.variational();
-                    const VariationalGeometry& g = fused.variational_geometry();
-                    std::vector<double> y[4];
-                    for (auto& f : y) f.resize(n);
-                    variational_gradient_list(nl, vp, g, u1, u3, y[0], y[1], y[2], y[3]);
-                    variational_force_list(nl, vp, g, u1, u3, y[0], y[1], y[2], y[3], al1, al3);
-                    if (b == Boundary::face)
-                        variational_face_volumes(fused.stencil(), vp, g, fused.volumes(), u1, u3, y[0], y[1], y[2],
-                                                 y[3], al1, al3);
-                    EXPECT_LE(relative_difference(af1, al1), kStencilListTolerance) << what << ": a1 vs list";
-                    EXPECT_LE(relative_difference(af3, al3), kStencilListTolerance) << what << ": a3 vs list";
+                    if (v == Variant::lsmps) {
+                        const LsmpsGeometry& lg = fused.lsmps_geometry();
+                        std::vector<double> y(10 * n);
+                        lsmps_fit_list(nl, vp, lg, u1, u3, y);
+                        lsmps_force_list(nl, vp, lg, u1, u3, y, al1, al3);
+                        if (b == Boundary::face)
+                            lsmps_face_volumes(fused.stencil(), vp, lg, fused.volumes(), u1, u3, y, al1, al3);
+                    } else {
+                        const VariationalGeometry& g = fused.variational_geometry();
+                        std::vector<double> y[4];
+                        for (auto& f : y) f.resize(n);
+                        variational_gradient_list(nl, vp, g, u1, u3, y[0], y[1], y[2], y[3]);
+                        variational_force_list(nl, vp, g, u1, u3, y[0], y[1], y[2], y[3], al1, al3);
+                        if (b == Boundary::face)
+                            variational_face_volumes(fused.stencil(), vp, g, fused.volumes(), u1, u3, y[0], y[1],
+                                                     y[2], y[3], al1, al3);
+                    }
+                    // lsmps on the face lattice: the unfused stencil path itself is 1.13e-14 from the
+                    // list there (the volume pass takes off shares of the size of the force, the
+                    // difference of the two paths' round-off stays), so twice the bound; the fused
+                    // path equals the unfused bit for bit above.
+                    const double tol = kStencilListTolerance * (v == Variant::lsmps && b == Boundary::face ? 2.0 : 1.0);
+                    EXPECT_LE(relative_difference(af1, al1), tol) << what << ": a1 vs list";
+                    EXPECT_LE(relative_difference(af3, al3), tol) << what << ": a3 vs list";
                     EXPECT_GT(max_abs(al1), 0.0);
 
+                    if (threads == 1 && rows == 1)
+                        std::printf("[ info ] %s: fused vs list max |d| / max |list| %.2e, %.2e\n", what.c_str(),
+                                    relative_difference(af1, al1), relative_difference(af3, al3));
                     // A whole step with a hook: u^{n+1}, v^{n+1} and the band's a bit for bit.
                     std::vector<double> fv1 = v1, fv3 = v3, uv1 = v1, uv3 = v3;
                     std::vector<double> fn1(n), fn3(n), un1(n), un3(n);

@@ -247,6 +247,15 @@ void lsmps_force_stencil(const Stencil& st, const VariationalParams& vp, const L
                          std::span<const double> u1, std::span<const double> u3, std::span<const double> y,
                          std::span<double> a1, std::span<double> a3);
 
+// lsmps's two passes fused in tiles, as variational_fused_stencil (buffers of lsmps_tile_doubles:
+// the ten Y over T + 2R rows). y non-empty (the face lattice): Y of the band into it (10 arrays of
+// n, as lsmps_fit_stencil's), what lsmps_face_volumes reads.
+[[nodiscard]] std::size_t lsmps_tile_doubles(const Stencil& st, std::int64_t rows);
+UpdateSums lsmps_fused_stencil(const Stencil& st, const VariationalParams& vp, const LsmpsGeometry& lg,
+                               TileScratch& ts, std::span<const double> u1, std::span<const double> u3,
+                               std::span<double> a1, std::span<double> a3, const FusedUpdate* up,
+                               std::span<double> y);
+
 // The same two passes on a neighbour list (stencil_neighbour_list of the lattice stencil; the
 // particles' M^-1 by `type` as on the stencil).
 void lsmps_fit_list(const NeighbourList& nl, const VariationalParams& vp, const LsmpsGeometry& lg,

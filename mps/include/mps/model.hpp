@@ -187,9 +187,14 @@ private:
 // lsmps (L1-L2): fit and force passes on the lattice stencil.
 class LsmpsOperator final : public VariantOperator {
 public:
-    LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp, FaceVolumes fv = {});
+    // tile_rows > 0: the fused passes (kernels.hpp) in tiles of that many rows; 0: the unfused.
+    LsmpsOperator(Stencil st, LsmpsGeometry lg, const VariationalParams& vp, FaceVolumes fv = {},
+                  std::int64_t tile_rows = 0);
     void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                       std::span<double> a3) override;
+    UpdateSums step(double dt, std::span<const double> u1, std::span<const double> u3, std::span<double> v1,
+                    std::span<double> v3, std::span<double> un1, std::span<double> un3, std::span<double> a1,
+                    std::span<double> a3, StepHook* hook) override;
     [[nodiscard]] const Stencil& stencil() const override { return st_; }
     [[nodiscard]] const LsmpsGeometry& geometry() const { return lg_; }
     [[nodiscard]] const VariationalParams& params() const { return vp_; }
@@ -199,7 +204,10 @@ private:
     LsmpsGeometry lg_;  // M^-1 per neighbourhood type (L1)
     VariationalParams vp_;
     FaceVolumes fv_;
-    std::vector<double> y_;  // Y (10 n)
+    std::vector<double> y_;  // Y (10 n); fused: on the band only
+    TileScratch tiles_;               // fused: per-thread tile buffers (rows 0: unfused)
+    std::int64_t band_width_ = 0;     // fused: R + 1
+    std::vector<std::int64_t> band_;  // fused: the particles within band_width_ of a face
 };
 
 // The model: particles, n0 and the variant's operator (built by the constructor from s.variant).
