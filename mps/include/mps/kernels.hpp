@@ -179,8 +179,9 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
 // per-thread buffer, then the force of the rows [k0, k1) from it and, with a FusedUpdate, the
 // symplectic Euler update of those rows while their a is in cache. Each particle's pairs are summed
 // by the same code in the same order as in the unfused passes, so a and u are bit-identical to
-// theirs (the R halo rows of pass 1 are computed by both tiles that need them: 2R / T more pass-1
-// work instead of a second trip through memory).
+// theirs. Each thread takes a contiguous block of tiles; the halo rows of pass 1 its previous tile
+// computed are moved to the front of its buffer, not computed again (only a thread's first tile
+// computes its upper halo).
 // Per-thread tile buffers, allocated once (reserve_tiles) and reused every step.
 struct TileScratch {
     std::int64_t rows = 0;                   // T
