@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 
 #include "mps/kernels.hpp"
@@ -78,27 +79,58 @@ inline Plan row_plan(const Plan& pl, std::int64_t k, std::int64_t n3) {
     return rp;
 }
 
-// Each row k in three parts: `body(k, i_begin, i_end, plan)` with plan = nullptr on the R columns
-// next to each side face (every offset checked there), else the row's plan, every offset of which
-// exists on columns R <= i < n1 - R (the full plan itself on the rows R <= k < n3 - R).
+// Row k in three parts: `body(k, i_begin, i_end, plan)` with plan = nullptr on the R columns next
+// to each side face (every offset checked there), else the row's plan, every offset of which exists
+// on columns R <= i < n1 - R (the full plan itself on the rows R <= k < n3 - R).
+template <class Body>
+[[gnu::always_inline]] inline void row_parts(const Stencil& st, const Plan& pl, std::int64_t k, Body&& body) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R;
+    if (n1 <= 2 * R) {
+        body(k, std::int64_t{0}, n1, static_cast<const Plan*>(nullptr));
+        return;
+    }
+    body(k, std::int64_t{0}, R, static_cast<const Plan*>(nullptr));
+    if (k < R || k >= n3 - R) {
+        const Plan rp = row_plan(pl, k, n3);
+        body(k, R, n1 - R, &rp);
+    } else {
+        body(k, R, n1 - R, &pl);
+    }
+    body(k, n1 - R, n1, static_cast<const Plan*>(nullptr));
+}
+
+// Every row in its three parts (row_parts), the rows shared among the OpenMP threads: an unfused
+// pass over the whole lattice.
 template <class Body>
 void for_each_row(const Stencil& st, const Plan& pl, Body&& body) {
-    const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R;
 #pragma omp parallel for schedule(static)
-    for (std::int64_t k = 0; k < n3; ++k) {
-        if (n1 <= 2 * R) {
-            body(k, std::int64_t{0}, n1, static_cast<const Plan*>(nullptr));
-            continue;
+    for (std::int64_t k = 0; k < st.n3; ++k) row_parts(st, pl, k, body);
+}
+
+// The fused passes' tile buffers hold an intermediate on a window of rows, `fields` arrays of
+// `cap` rows each (index = particle index - first row x n1). The next tile's window [kb, ke) of
+// the same thread overlaps the last one's [hb, he) by the halo: those rows are moved to the front
+// instead of computed again (the same values: each is one particle's sum). Returns the first row
+// still to compute; the window becomes [kb, ke).
+inline std::int64_t slide_window(double* buf, int fields, std::int64_t cap, std::int64_t n1, std::int64_t& hb,
+                                 std::int64_t& he, std::int64_t kb, std::int64_t ke) {
+    std::int64_t from = kb;
+    if (hb <= kb && kb < he) {
+        const std::size_t bytes = static_cast<std::size_t>((he - kb) * n1) * sizeof(double);
+        for (int f = 0; f < fields; ++f) {
+            double* a = buf + f * cap * n1;
+            std::memmove(a, a + (kb - hb) * n1, bytes);
         }
-        body(k, std::int64_t{0}, R, static_cast<const Plan*>(nullptr));
-        if (k < R || k >= n3 - R) {
-            const Plan rp = row_plan(pl, k, n3);
-            body(k, R, n1 - R, &rp);
-        } else {
-            body(k, R, n1 - R, &pl);
-        }
-        body(k, n1 - R, n1, static_cast<const Plan*>(nullptr));
+        from = he;
     }
+    hb = kb, he = ke;
+    return from;
+}
+
+// The contiguous block of [0, count) that thread t of nt takes (as schedule(static)), so that its
+// tiles follow each other and each slides its window.
+inline void thread_block(std::int64_t count, int t, int nt, std::int64_t& b, std::int64_t& e) {
+    b = count * t / nt, e = count * (t + 1) / nt;
 }
 
 inline bool exists(const Stencil& st, const Plan& pl, int o, std::int64_t i, std::int64_t k) {
