@@ -111,22 +111,6 @@ template <class Body>
     else body(Diagonal{});
 }
 
-// How a pass visits the rows (as seed_kernels.cpp): all of them, shared among the threads, or the
-// rows [kb, ke) on the calling thread (a tile of the fused passes).
-struct AllRows {
-    template <class Body>
-    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
-        for_each_row(st, pl, body);
-    }
-};
-struct RowRange {
-    std::int64_t kb, ke;
-    template <class Body>
-    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
-        for (std::int64_t k = kb; k < ke; ++k) row_parts(st, pl, k, body);
-    }
-};
-
 // The two passes on the rows `loop` visits; Y's ten fields at Y[b n + p] (n: the whole arrays'
 // size, or a tile buffer's field stride with Y shifted by its first row).
 template <class Loop>

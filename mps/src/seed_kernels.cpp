@@ -138,22 +138,6 @@ WAVE_MPS_CLONES void accel_row(const Plan& pl, std::int64_t pb, std::int64_t pe,
     });
 }
 
-// How a pass visits the rows: all of them, shared among the threads (the unfused passes), or the
-// rows [kb, ke) on the calling thread (a tile of the fused passes).
-struct AllRows {
-    template <class Body>
-    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
-        for_each_row(st, pl, body);
-    }
-};
-struct RowRange {
-    std::int64_t kb, ke;
-    template <class Body>
-    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
-        for (std::int64_t k = kb; k < ke; ++k) row_parts(st, pl, k, body);
-    }
-};
-
 // The three passes' stencil arithmetic on the rows `loop` visits, the fields at the particles'
 // indices of the pointers given (whole arrays, or tile buffers shifted by their first row).
 template <class Loop>

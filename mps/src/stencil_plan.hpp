@@ -107,6 +107,22 @@ void for_each_row(const Stencil& st, const Plan& pl, Body&& body) {
     for (std::int64_t k = 0; k < st.n3; ++k) row_parts(st, pl, k, body);
 }
 
+// How a pass visits the rows: all of them, shared among the threads (the unfused passes), or the
+// rows [kb, ke) on the calling thread (a tile of the fused passes).
+struct AllRows {
+    template <class Body>
+    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
+        for_each_row(st, pl, body);
+    }
+};
+struct RowRange {
+    std::int64_t kb, ke;
+    template <class Body>
+    void operator()(const Stencil& st, const Plan& pl, Body&& body) const {
+        for (std::int64_t k = kb; k < ke; ++k) row_parts(st, pl, k, body);
+    }
+};
+
 // The fused passes' tile buffers hold an intermediate on a window of rows, `fields` arrays of
 // `cap` rows each (index = particle index - first row x n1). The next tile's window [kb, ke) of
 // the same thread overlaps the last one's [hb, he) by the halo: those rows are moved to the front
