@@ -7,7 +7,7 @@ if(NOT deal.II_FOUND)
   wave_missing("deal.II 9.4" "libdeal.ii-dev")
 endif()
 
-add_library(fem_reference STATIC src/elastic_operator.cpp src/fem_solver.cpp)
+add_library(fem_reference STATIC src/elastic_operator.cpp src/cell_kernel.cpp src/fem_solver.cpp)
 target_include_directories(fem_reference PUBLIC include)
 # Release deal.II (libdeal.ii.so, -O2), never the -O0 debug library: the target properties that
 # DEAL_II_SETUP_TARGET would set, chosen explicitly for every build type.

@@ -107,7 +107,9 @@ def run_bench(exe: Path, min_time: float | None) -> list[dict]:
     return json.loads(proc.stdout)["benchmarks"]
 
 
-# The kernel each solver's row of the table stands for (the others are listed beside it).
+# The kernel each solver's row of the table stands for (the others are listed beside it). The FEM's
+# is the solver's default matrix-free kernel (the own cell-batched one); deal.II's MatrixFree is
+# BM_fem_step_dealii, the row "fem:BM_fem_step_dealii/p:4".
 HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0/variant:0", "fem": "BM_fem_step/p:4/sparse:0"}
 
 # Whole runs for the 1 -> 2 thread scaling of the real programs (FEM scales by MPI ranks: its
@@ -155,8 +157,10 @@ def whole_runs(threads_list=(1, 2)) -> dict:
 
 # Benchmarks whose kernels are compiled for the baseline, AVX2 + FMA and AVX-512 and picked by the
 # CPU at run time (GCC target_clones): the MPS stencil passes of the seed and of the variants
-# (mps/src/kernels.cpp); the list path's are baseline code.
-MULTIVERSIONED = {f"bm_step/list:0/variant:{v}" for v in range(4)}
+# (mps/src/kernels.cpp; the list path's are baseline code) and the FEM's own cell-batched stiffness
+# (fem_reference/src/cell_kernel.cpp; deal.II's MatrixFree and the sparse matrix are baseline).
+MULTIVERSIONED = {f"bm_step/list:0/variant:{v}" for v in range(4)} | {
+    f"BM_fem_step/p:{p}/sparse:0" for p in (2, 4)}
 
 # SPECFEM2D's throughput on this kind of machine: ~35 M GLL points per second per core (its
 # published 2-D spectral-element figures; the yardstick for the FEM's matrix-free kernel).
@@ -195,7 +199,9 @@ def gather(min_time: float | None = None, native: bool = False) -> dict:
             build_fl = core * two["threads"] / flops if flops else None
             bound = min(b for b in (bound_bw, bound_fl) if b) if (bound_bw or bound_fl) else None
             bound_build = min(b for b in (bound_bw, build_fl) if b) if (bound_bw or build_fl) else None
-            label = solver if key == HEADLINE[solver] else f"{solver}:{key.split('/', 1)[-1]}"
+            # Another benchmark function than the headline's keeps its name (BM_fem_step_dealii/p:4).
+            same_fn = key.split("/", 1)[0] == HEADLINE[solver].split("/", 1)[0]
+            label = solver if key == HEADLINE[solver] else f"{solver}:{key.split('/', 1)[-1] if same_fn else key}"
             rec = {
                 "benchmark": key, "updates_per_s": two["updates_per_s"],
                 "bytes_per_update": two["bytes_per_update"], "flops_per_update": flops,

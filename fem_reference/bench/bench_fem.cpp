@@ -1,5 +1,8 @@
 // DoF-updates/s of one central-difference step of the FEM reference (formulation.md §4), for
-// p = 2 and 4 at about 1 M DoFs, 1 and 2 threads, matrix-free and assembled sparse stiffness.
+// p = 2 and 4 at about 1 M DoFs, 1 and 2 threads: BM_fem_step with the solver's default
+// matrix-free kernel (sparse:0; the own cell-batched kernel, fem_solver --fem-kernel own) and an
+// assembled sparse stiffness (sparse:1); BM_fem_step_dealii with deal.II's MatrixFree operator
+// (--fem-kernel deal.ii), the kernel the own one replaced.
 // Counters: updates_per_s (DoF-updates/s), bytes_per_update and flops_per_update (counted as below),
 // triad_bytes_per_s (STREAM-like triad in this process, same threads), n_dofs, threads, degree.
 // Run with --benchmark_format=json; `./suite bench` turns them into the ratio to the bound.
@@ -67,11 +70,10 @@ wave::Scene bench_scene(int degree) {
     return s;
 }
 
-void BM_fem_step(benchmark::State& state) {
+void run_step(benchmark::State& state, wave::fem::StepBenchmark::Stiffness stiffness) {
     const int degree = static_cast<int>(state.range(0));
     const int threads = static_cast<int>(state.range(1));
-    const auto stiffness = state.range(2) == 0 ? wave::fem::StepBenchmark::Stiffness::matrix_free
-                                               : wave::fem::StepBenchmark::Stiffness::sparse;
+    const bool sparse = stiffness == wave::fem::StepBenchmark::Stiffness::sparse;
     const wave::Scene scene = bench_scene(degree);
     wave::fem::StepBenchmark bench(scene, stiffness, threads);
     for (auto _ : state) {
@@ -80,7 +82,7 @@ void BM_fem_step(benchmark::State& state) {
     }
     const double n = static_cast<double>(bench.n_dofs());
     double bytes = 0.0, flops = 0.0;
-    cost_per_update(degree, state.range(2) != 0, bytes, flops);
+    cost_per_update(degree, sparse, bytes, flops);
     state.counters["updates_per_s"] =
         benchmark::Counter(n * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
     state.counters["bytes_per_update"] = bytes;
@@ -89,7 +91,17 @@ void BM_fem_step(benchmark::State& state) {
     state.counters["n_dofs"] = n;
     state.counters["threads"] = threads;
     state.counters["degree"] = degree;
-    state.counters["sparse"] = static_cast<double>(state.range(2));
+    state.counters["sparse"] = sparse ? 1.0 : 0.0;
+    state.SetLabel(sparse ? "sparse" : stiffness == wave::fem::StepBenchmark::Stiffness::matrix_free ? "own" : "deal.ii");
+}
+
+void BM_fem_step(benchmark::State& state) {
+    run_step(state, state.range(2) == 0 ? wave::fem::StepBenchmark::Stiffness::matrix_free
+                                        : wave::fem::StepBenchmark::Stiffness::sparse);
+}
+
+void BM_fem_step_dealii(benchmark::State& state) {
+    run_step(state, wave::fem::StepBenchmark::Stiffness::dealii_matrix_free);
 }
 
 }  // namespace
@@ -97,6 +109,12 @@ void BM_fem_step(benchmark::State& state) {
 BENCHMARK(BM_fem_step)
     ->ArgNames({"p", "threads", "sparse"})
     ->ArgsProduct({{2, 4}, {1, 2}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
+BENCHMARK(BM_fem_step_dealii)
+    ->ArgNames({"p", "threads"})
+    ->ArgsProduct({{2, 4}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(2.0);

@@ -1,11 +1,22 @@
-// Matrix-free kernels of the stiffness and the lumped mass, after deal.II's step-48 pattern:
-// FEEvaluation on the Gauss-Lobatto points of each cell, sum factorisation, no matrix stored.
+// Matrix-free kernels of the stiffness and the lumped mass: deal.II's (step-48 pattern:
+// FEEvaluation on the Gauss-Lobatto points of each cell, sum factorisation, no matrix stored) and
+// the project's own cell-batched kernel (cell_kernel.hpp), whose tables are built here from the
+// same MatrixFree object: deal.II keeps the mesh, the DoFs, the partition and the ghost exchange.
 #include "elastic_operator.h"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
+#include <deal.II/base/polynomial.h>
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/fe/fe.h>
 #include <deal.II/matrix_free/fe_evaluation.h>
+
+#include "cell_kernel.hpp"
 
 namespace wave::fem {
 
@@ -82,7 +93,202 @@ private:
     dealii::SymmetricTensor<4, 2, VectorizedArray<double>> c_;
 };
 
+// The cell-batched kernel (cell_kernel.hpp) behind the same interface.
+class CellBatchedElasticOperator final : public ElasticOperator {
+public:
+    CellBatchedElasticOperator(kernel::CellBatches cells, const kernel::Orthotropic& c,
+                               std::shared_ptr<const dealii::Utilities::MPI::Partitioner> partitioner,
+                               int threads)
+        : cells_(std::move(cells)), c_(c), partitioner_(std::move(partitioner)), threads_(threads) {}
+
+    void vmult(Vector& dst, const Vector& src) const override {
+        check(src, "src");
+        check(dst, "dst");
+        // As MatrixFree::cell_loop: ghosts of src read (exchanged here if not set, and zeroed
+        // again after), dst's ghost contributions sent to their owners.
+        const bool ghosted = src.has_ghost_elements();
+        if (!ghosted) src.update_ghost_values();
+        dst = 0.0;  // owned and ghost entries
+        kernel::add_stiffness(cells_, c_, src.begin(), dst.begin(), threads_);
+        dst.compress(dealii::VectorOperation::add);
+        if (!ghosted) src.zero_out_ghost_values();
+    }
+
+    void lumped_mass(Vector& m, double rho) const override {
+        check(m, "m");
+        m = 0.0;
+        kernel::add_lumped_mass(cells_, rho, m.begin());
+        m.compress(dealii::VectorOperation::add);
+    }
+
+private:
+    // The tables hold local indices of the MatrixFree partitioner: a vector on another layout
+    // would be read wrongly, so it is refused.
+    void check(const Vector& v, const char* name) const {
+        if (v.get_partitioner().get() != partitioner_.get() && !partitioner_->is_compatible(*v.get_partitioner()))
+            throw std::invalid_argument(std::string("cell-batched elastic operator: ") + name +
+                                        " is not laid out by the MatrixFree partitioner");
+    }
+
+    kernel::CellBatches cells_;
+    kernel::Orthotropic c_;
+    std::shared_ptr<const dealii::Utilities::MPI::Partitioner> partitioner_;
+    int threads_;
+};
+
+// |a - b| within round-off of the scale s.
+bool close(double a, double b, double s) { return std::abs(a - b) <= 1e-10 * s; }
+
 }  // namespace
+
+std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
+                                                            const dealii::MatrixFree<2, double>& data,
+                                                            const dealii::SymmetricTensor<4, 2>& c,
+                                                            int threads, std::string& why_not) {
+    constexpr int W = kernel::kLanes;
+    if (!kernel::supports_degree(degree)) {
+        why_not = "degree " + std::to_string(degree) + " has no compiled instance";
+        return nullptr;
+    }
+    // Orthotropic in the axes only: C0001 = C1101 = 0 (the kernel has no such terms).
+    if (c[0][0][0][1] != 0.0 || c[1][1][0][1] != 0.0) {
+        why_not = "the stiffness is not orthotropic in the mesh axes";
+        return nullptr;
+    }
+    const kernel::Orthotropic oc{c[0][0][0][0], c[0][0][1][1], c[1][1][1][1], c[0][1][0][1]};
+    if (c[1][1][0][0] != oc.c13) {
+        why_not = "the stiffness lacks the major symmetry C0011 = C1100";
+        return nullptr;
+    }
+    const auto& dof_handler = data.get_dof_handler();
+    const dealii::FiniteElement<2>& fe = dof_handler.get_fe();
+    const int n = degree + 1, N = n * n;
+    if (fe.n_components() != 2 || fe.n_base_elements() != 1 || fe.element_multiplicity(0) != 2 ||
+        static_cast<int>(fe.base_element(0).dofs_per_cell) != N ||
+        static_cast<int>(fe.base_element(0).degree) != degree) {
+        why_not = "the element is not FESystem(FE_Q(" + std::to_string(degree) + "), 2)";
+        return nullptr;
+    }
+
+    // The 1-D Gauss-Lobatto points on [0, 1] (the MatrixFree quadrature and the nodes), their
+    // weights, and the derivative matrix D[a][k] = l_k'(x_a) of the Lagrange basis on them.
+    const dealii::QGaussLobatto<1> gll(static_cast<unsigned>(n));
+    kernel::CellBatches cb;
+    cb.degree = degree;
+    cb.n_nodes = N;
+    const auto basis = dealii::Polynomials::generate_complete_Lagrange_basis(gll.get_points());
+    cb.derivative.resize(static_cast<std::size_t>(N));
+    cb.weight.resize(static_cast<std::size_t>(n));
+    std::vector<double> vd(2);
+    for (int a = 0; a < n; ++a) {
+        cb.weight[a] = gll.weight(static_cast<unsigned>(a));
+        for (int k = 0; k < n; ++k) {
+            basis[static_cast<std::size_t>(k)].value(gll.point(static_cast<unsigned>(a))[0], vd);
+            cb.derivative[static_cast<std::size_t>(a * n + k)] = vd[1];
+        }
+    }
+    // Each scalar shape function's lexicographic node (x1 index fastest), from its support point.
+    const auto& unit = fe.base_element(0).get_unit_support_points();
+    const auto position = [&](double x) {
+        for (int i = 0; i < n; ++i)
+            if (close(x, gll.point(static_cast<unsigned>(i))[0], 1.0)) return i;
+        return -1;
+    };
+    std::vector<int> lex(static_cast<std::size_t>(N));
+    for (int j = 0; j < N; ++j) {
+        const int i1 = position(unit[static_cast<std::size_t>(j)][0]);
+        const int i3 = position(unit[static_cast<std::size_t>(j)][1]);
+        if (i1 < 0 || i3 < 0) {
+            why_not = "the nodes are not the Gauss-Lobatto points";
+            return nullptr;
+        }
+        lex[static_cast<std::size_t>(j)] = i3 * n + i1;
+    }
+
+    // The locally owned cells, their size and their position on the (Cartesian) mesh. Every cell
+    // must be an axis-aligned rectangle of one size: J = diag(hx, hz), the same for all.
+    struct Cell {
+        long i1, i3;
+        dealii::DoFHandler<2>::active_cell_iterator it;
+    };
+    std::vector<Cell> cells;
+    double hx = 0.0, hz = 0.0, x_min = std::numeric_limits<double>::max(), z_min = x_min;
+    for (const auto& cell : dof_handler.active_cell_iterators()) {
+        if (!cell->is_locally_owned()) continue;
+        const dealii::Point<2> v0 = cell->vertex(0), v1 = cell->vertex(1), v2 = cell->vertex(2),
+                               v3 = cell->vertex(3);
+        const double cx = v1[0] - v0[0], cz = v2[1] - v0[1];
+        if (hx == 0.0) hx = cx, hz = cz;
+        const double s = std::max(std::abs(hx), std::abs(hz));
+        if (!(cx > 0.0 && cz > 0.0) || !close(cx, hx, s) || !close(cz, hz, s) || !close(v1[1], v0[1], s) ||
+            !close(v2[0], v0[0], s) || !close(v3[0], v1[0], s) || !close(v3[1], v2[1], s)) {
+            why_not = "the mesh is not of equal axis-aligned rectangles";
+            return nullptr;
+        }
+        x_min = std::min(x_min, v0[0]);
+        z_min = std::min(z_min, v0[1]);
+        cells.push_back({0, 0, cell});
+    }
+    for (Cell& c_ : cells) {
+        c_.i1 = std::lround((c_.it->vertex(0)[0] - x_min) / hx);
+        c_.i3 = std::lround((c_.it->vertex(0)[1] - z_min) / hz);
+    }
+    // Batches: strips of up to W neighbours along x1 in one row (aligned at multiples of W).
+    // Colours: row parity x strip parity; two strips of one colour are a strip or a row apart,
+    // so they share no node.
+    std::sort(cells.begin(), cells.end(),
+              [](const Cell& a, const Cell& b) { return a.i3 != b.i3 ? a.i3 < b.i3 : a.i1 < b.i1; });
+    struct Batch {
+        int colour;
+        std::size_t first, count;
+    };
+    std::vector<Batch> batches;
+    for (std::size_t k = 0; k < cells.size();) {
+        std::size_t e = k + 1;
+        while (e < cells.size() && e - k < static_cast<std::size_t>(W) && cells[e].i3 == cells[k].i3 &&
+               cells[e].i1 / W == cells[k].i1 / W)
+            ++e;
+        const int colour = static_cast<int>((cells[k].i3 & 1) * 2 + ((cells[k].i1 / W) & 1));
+        batches.push_back({colour, k, e - k});
+        k = e;
+    }
+    std::stable_sort(batches.begin(), batches.end(),
+                     [](const Batch& a, const Batch& b) { return a.colour < b.colour; });
+
+    const auto& partitioner = data.get_vector_partitioner();
+    if (partitioner->locally_owned_size() + partitioner->n_ghost_indices() >
+        std::numeric_limits<std::uint32_t>::max()) {
+        why_not = "more local DoFs than 32-bit indices hold";
+        return nullptr;
+    }
+    const std::size_t nb = batches.size();
+    cb.index.assign(nb * 2 * N * W, 0);
+    cb.inv_hx.assign(nb * W, 1.0 / hx);
+    cb.inv_hz.assign(nb * W, 1.0 / hz);
+    cb.jxw.assign(nb * W, 0.0);
+    cb.lanes.assign(nb, 0);
+    for (int colour = 0; colour <= 4; ++colour)
+        cb.colour_begin.push_back(static_cast<std::size_t>(
+            std::find_if(batches.begin(), batches.end(), [&](const Batch& x) { return x.colour >= colour; }) -
+            batches.begin()));
+    std::vector<dealii::types::global_dof_index> dofs(fe.dofs_per_cell);
+    for (std::size_t b = 0; b < nb; ++b) {
+        const Batch& bt = batches[b];
+        cb.lanes[b] = static_cast<std::uint8_t>(bt.count);
+        for (int l = 0; l < W; ++l) {
+            // An empty lane repeats the last cell's indices with zero weight (read, never written).
+            const Cell& cell = cells[bt.first + std::min<std::size_t>(static_cast<std::size_t>(l), bt.count - 1)];
+            if (static_cast<std::size_t>(l) < bt.count) cb.jxw[b * W + l] = hx * hz;
+            cell.it->get_dof_indices(dofs);
+            for (unsigned i = 0; i < fe.dofs_per_cell; ++i) {
+                const auto [comp, j] = fe.system_to_component_index(i);
+                cb.index[((b * 2 + comp) * N + lex[j]) * W + l] =
+                    static_cast<std::uint32_t>(partitioner->global_to_local(dofs[i]));
+            }
+        }
+    }
+    return std::make_unique<CellBatchedElasticOperator>(std::move(cb), oc, partitioner, threads);
+}
 
 std::unique_ptr<ElasticOperator> make_elastic_operator(int degree,
                                                        const dealii::MatrixFree<2, double>& data,

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 
 #include <deal.II/base/symmetric_tensor.h>
 #include <deal.II/lac/la_parallel_vector.h>
@@ -31,5 +32,14 @@ public:
 // The matrix-free operator of degree p (1..6) on `data` (built with QGaussLobatto<1>(p+1)).
 [[nodiscard]] std::unique_ptr<ElasticOperator> make_elastic_operator(
     int degree, const dealii::MatrixFree<2, double>& data, const dealii::SymmetricTensor<4, 2>& c);
+
+// The project's own cell-batched kernel (cell_kernel.hpp) on the cells, DoFs and partition of
+// `data` (the same element and Gauss-Lobatto quadrature), `threads` OpenMP threads. nullptr, with
+// the reason in why_not, where it does not apply: a degree without an instance, a stiffness not
+// orthotropic in the axes, a mesh not of equal axis-aligned rectangles (J not diagonal and
+// constant). The caller then uses make_elastic_operator.
+[[nodiscard]] std::unique_ptr<ElasticOperator> make_cell_batched_operator(
+    int degree, const dealii::MatrixFree<2, double>& data, const dealii::SymmetricTensor<4, 2>& c,
+    int threads, std::string& why_not);
 
 }  // namespace wave::fem

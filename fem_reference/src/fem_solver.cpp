@@ -9,11 +9,13 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 
 #include <deal.II/base/index_set.h>
 #include <deal.II/base/mpi.h>
@@ -181,7 +183,8 @@ struct PointSampler {
 
 class ElasticWaveProblem final : public SteppedSolver {
 public:
-    ElasticWaveProblem(const Scene& scene, int threads, bool mirror_x1 = false)
+    ElasticWaveProblem(const Scene& scene, int threads, bool mirror_x1 = false,
+                       std::string kernel = kFemKernels[0])
         : scene_(scene),
           comm_(MPI_COMM_WORLD),
           threads_(std::max(1, threads)),
@@ -192,7 +195,11 @@ public:
           tria_(comm_),
           fe_(dl::FE_Q<2>(dl::QGaussLobatto<1>(scene.fem.degree + 1)), 2),
           dof_handler_(tria_),
-          mapping_(1) {}
+          mapping_(1),
+          kernel_(std::move(kernel)) {
+        if (std::find(kFemKernels.begin(), kFemKernels.end(), kernel_) == kFemKernels.end())
+            throw BadInput("--fem-kernel: '" + kernel_ + "' is not one of " + join_choices(kFemKernels));
+    }
 
     // The mesh, the DoFs, the matrix-free operator, the lumped mass, the source and the samplers.
     void build_model();
@@ -214,6 +221,7 @@ public:
 
     [[nodiscard]] std::size_t n_dofs() const { return dof_handler_.n_dofs(); }
     [[nodiscard]] const ElasticOperator& op() const { return *op_; }
+    [[nodiscard]] const std::string& kernel() const { return kernel_; }  // the one that runs
     [[nodiscard]] const dl::MatrixFree<2, double>& matrix_free() const { return matrix_free_; }
     [[nodiscard]] const Vector& mass() const { return mass_; }
     [[nodiscard]] const Vector& inv_mass() const { return inv_mass_; }
@@ -241,6 +249,7 @@ private:
     dl::MappingQ<2> mapping_;
     dl::AffineConstraints<double> constraints_;
     dl::MatrixFree<2, double> matrix_free_;
+    std::string kernel_;  // one of kFemKernels: requested, then the one that runs
     std::unique_ptr<ElasticOperator> op_;
     Vector u_, u_prev_, ku_, mass_, inv_mass_, load_;
     bool traction_ = false;
@@ -278,7 +287,22 @@ void ElasticWaveProblem::build_model() {
     matrix_free_.reinit(mapping_, dof_handler_, constraints_, dl::QGaussLobatto<1>(degree_ + 1), data);
 
     const Material& m = scene_.material;
-    op_ = make_elastic_operator(degree_, matrix_free_, orthotropic_stiffness(m.C11, m.C13, m.C33, m.C55));
+    const dl::SymmetricTensor<4, 2> c = orthotropic_stiffness(m.C11, m.C13, m.C33, m.C55);
+    if (kernel_ == "own") {
+        std::string why_not;
+        op_ = make_cell_batched_operator(degree_, matrix_free_, c, threads_, why_not);
+        // Every rank decides alike on the mesh except for a rank without cells: agree on it.
+        const bool everywhere = dl::Utilities::MPI::min(op_ ? 1 : 0, comm_) == 1;
+        if (!everywhere) {
+            if (dl::Utilities::MPI::this_mpi_process(comm_) == 0)
+                std::fprintf(stderr, "fem_solver: the own kernel does not apply (%s): deal.II's "
+                             "MatrixFree operator runs instead\n",
+                             why_not.empty() ? "on another rank" : why_not.c_str());
+            op_.reset();
+            kernel_ = "deal.ii";
+        }
+    }
+    if (!op_) op_ = make_elastic_operator(degree_, matrix_free_, c);
     for (Vector* v : {&u_, &u_prev_, &ku_, &mass_, &inv_mass_, &load_}) matrix_free_.initialize_dof_vector(*v);
     op_->lumped_mass(mass_, m.rho);
     {
@@ -583,6 +607,7 @@ void ElasticWaveProblem::add_attributes(Results& r, const LoopTiming& timing) co
     r.set("n_cells", static_cast<std::int64_t>(tria_.n_global_active_cells()));
     r.set("mpi_ranks", static_cast<std::int64_t>(dl::Utilities::MPI::n_mpi_processes(comm_)));
     r.set("quadrature", std::string("gauss_lobatto"));
+    r.set("fem_kernel", kernel_);
     r.set("symmetry", std::string(mirror_ ? "mirror_x1: the half x1 >= W/2 computed, mirror plane at W/2 (u1 = 0)"
                                           : "none: the whole plate computed"));
     r.set("dof_updates_per_s", timing.stepping_s > 0.0 ? static_cast<double>(dof_handler_.n_dofs()) *
@@ -629,12 +654,12 @@ void ElasticWaveProblem::assemble_sparse(dl::SparsityPattern& pattern,
 // Entry points
 
 Results run(const Scene& scene, const RunContext& ctx, const RunOptions& options) {
-    ElasticWaveProblem problem(scene, ctx.threads, options.mirror_x1);
+    ElasticWaveProblem problem(scene, ctx.threads, options.mirror_x1, options.kernel);
     return problem.run(ctx, options);
 }
 
-StableDt stable_dt(const Scene& scene, int threads) {
-    ElasticWaveProblem problem(scene, threads);
+StableDt stable_dt(const Scene& scene, int threads, const std::string& kernel) {
+    ElasticWaveProblem problem(scene, threads, false, kernel);
     problem.build_model();
     return problem.estimate_stable_dt();
 }
@@ -670,9 +695,48 @@ OperatorComparison compare_matrix_free_with_sparse(const Scene& scene) {
     return r;
 }
 
+KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads) {
+    ElasticWaveProblem own(scene, threads, false, "own");
+    own.build_model();
+    ElasticWaveProblem ref(scene, 1, false, "deal.ii");
+    ref.build_model();
+    KernelComparison r;
+    r.n_dofs = own.n_dofs();
+    r.own_applies = own.kernel() == "own";
+    if (!r.own_applies) {
+        r.why_not = "the own kernel refused the mesh";
+        return r;
+    }
+    // The two problems have the same mesh, partition and DoF numbering (both built from the
+    // scene alike), so vectors of one are vectors of the other.
+    Vector x, y_own, y_ref;
+    ref.matrix_free().initialize_dof_vector(x);
+    ref.matrix_free().initialize_dof_vector(y_ref);
+    own.matrix_free().initialize_dof_vector(y_own);
+    ref.fill_hashed(x);
+    ref.op().vmult(y_ref, x);
+    Vector x_own;
+    own.matrix_free().initialize_dof_vector(x_own);
+    x_own.copy_locally_owned_data_from(x);
+    own.op().vmult(y_own, x_own);
+    const MPI_Comm comm = MPI_COMM_WORLD;
+    const auto relative = [&](const Vector& a, const Vector& b) {
+        double diff = 0.0, scale = 0.0;
+        for (std::size_t i = 0; i < b.locally_owned_size(); ++i) {
+            diff = std::max(diff, std::abs(a.local_element(i) - b.local_element(i)));
+            scale = std::max(scale, std::abs(b.local_element(i)));
+        }
+        return dl::Utilities::MPI::max(diff, comm) / dl::Utilities::MPI::max(scale, comm);
+    };
+    r.stiffness_relative = relative(y_own, y_ref);
+    r.mass_relative = relative(own.mass(), ref.mass());
+    return r;
+}
+
 struct StepBenchmark::Impl {
     Impl(const Scene& scene, Stiffness s, int n_threads)
-        : problem(scene, n_threads), stiffness(s), threads(std::max(1, n_threads)) {
+        : problem(scene, n_threads, false, s == Stiffness::dealii_matrix_free ? "deal.ii" : kFemKernels[0]),
+          stiffness(s), threads(std::max(1, n_threads)) {
         problem.build_model();
         // A fixed, stable step: half the Courant-Friedrichs-Lewy-like bound h / (c p^2); the
         // benchmark measures the cost of a step, not its accuracy.
@@ -698,7 +762,7 @@ struct StepBenchmark::Impl {
         }
     }
     void step() {
-        if (stiffness == Stiffness::matrix_free) {
+        if (stiffness != Stiffness::sparse) {
             problem.op().vmult(ku, u);
             last = central_difference_update(owned(u), owned(ku), owned(problem.mass()),
                                              owned(problem.inv_mass()), {}, 0.0, dt_, owned(prev), threads);

@@ -18,6 +18,7 @@ namespace {
 
 int degree_option = 0;
 bool mirror_option = false;
+std::string kernel_option = "own";  // kFemKernels[0]
 
 bool has_threads_option(int argc, char** argv) {
     for (int i = 1; i < argc; ++i)
@@ -53,6 +54,13 @@ int main(int argc, char** argv) {
         app.add_flag("--mirror-x1", mirror_option,
                      "Compute the half x1 >= W/2 with a mirror plane at W/2 (source centred): "
                      "u1 = 0 there; the same histories at half the DoFs");
+        app.add_option("--fem-kernel", kernel_option,
+                       "Stiffness kernel: " + wave::join_choices(wave::fem::kFemKernels) +
+                           " (default own: the project's cell-batched sum-factorisation kernel, "
+                           "cells in the SIMD lanes, picked for the CPU at run time; deal.ii: "
+                           "deal.II's MatrixFree/FEEvaluation, the oracle; the same operator to "
+                           "round-off)")
+            ->check(CLI::IsMember(wave::fem::kFemKernels));
     };
     d.apply_options = [](wave::Scene& s) {
         if (degree_option != 0) s.fem.degree = degree_option;
@@ -62,6 +70,7 @@ int main(int argc, char** argv) {
     d.run = [](const wave::Scene& s, const wave::RunContext& ctx) {
         wave::fem::RunOptions o;
         o.mirror_x1 = mirror_option;
+        o.kernel = kernel_option;
         return wave::fem::run(s, ctx, o);
     };
     // Rank 0 writes the results file; every rank runs the same checks and the run.

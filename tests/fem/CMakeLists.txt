@@ -11,7 +11,7 @@ wave_add_gtest(test_fem_kernel
 wave_add_gtest(test_fem_cli
   SOURCES test_fem_cli.cpp
   LIBS wave::common wave::hdf5)
-add_dependencies(test_fem_cli fem_solver)
+add_dependencies(test_fem_cli fem_solver test_fem_kernel)  # OwnKernelOnTwoRanks runs test_fem_kernel under mpirun
 
 # The spatial convergence order for p = 1, 2 against a p = 6 reference (about a minute).
 wave_add_gtest(test_fem_studies

@@ -44,6 +44,23 @@ struct ResultsFile {
         if (status < 0) throw std::runtime_error("results file " + file + ": cannot read attribute " + name + " as a number");
         return v;
     }
+    // A variable-length string root attribute (as the results writer stores them); throws like
+    // attribute() when it is missing.
+    [[nodiscard]] std::string string_attribute(const std::string& name) const {
+        if (id < 0 || H5Aexists(id, name.c_str()) <= 0)
+            throw std::runtime_error("results file " + file + " has no root attribute " + name);
+        const hid_t a = H5Aopen(id, name.c_str(), H5P_DEFAULT);
+        const hid_t type = H5Tcopy(H5T_C_S1);
+        H5Tset_size(type, H5T_VARIABLE);
+        char* text = nullptr;
+        const herr_t status = a < 0 ? -1 : H5Aread(a, type, &text);
+        std::string out = status >= 0 && text ? text : "";
+        if (text) H5free_memory(text);
+        H5Tclose(type);
+        if (a >= 0) H5Aclose(a);
+        if (status < 0) throw std::runtime_error("results file " + file + ": cannot read attribute " + name + " as a string");
+        return out;
+    }
     hid_t id;
     std::string file;
 };

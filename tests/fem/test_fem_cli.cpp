@@ -220,6 +220,50 @@ TEST(FemCli, OneRankEqualsTwoRanks) {
     fs::remove(two);
 }
 
+// Tier: kernel identity (the in-process test's own_vs_dealii). FemKernel.OwnKernelEqualsDealii
+// under mpirun -np 2: the own kernel on a mesh split between two ranks (ghost values read,
+// ghost contributions sent to their owners) equals deal.II's MatrixFree operator.
+TEST(FemCli, OwnKernelOnTwoRanks) {
+    const std::string test_exe = std::string(WAVE_BIN_DIR) + "/../tests/test_fem_kernel";
+    const auto r = run_command("mpirun --allow-run-as-root --oversubscribe -np 2 " + test_exe +
+                               " --gtest_filter=FemKernel.OwnKernelEqualsDealii");
+    EXPECT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("[  PASSED  ] 1 test"), std::string::npos) << r.output;
+}
+
+// Tier: regression (tiers::regression). The whole solver with either kernel (--fem-kernel) on two
+// ranks: the same histories up to summation order, and the attribute fem_kernel says which ran.
+TEST(FemCli, KernelsAgreeOnTwoRanks) {
+    const std::string own = out_path("kernel_own"), ref = out_path("kernel_dealii");
+    const std::string args = scene_path("steel_plate_ci.toml").string() + " --quiet --threads 1 --end 6e-6 -o ";
+    const std::string mpirun = "mpirun --allow-run-as-root --oversubscribe -np 2 " + executable("fem_solver") + " ";
+    const auto r1 = run_command(mpirun + args + own + " --fem-kernel own");
+    ASSERT_EQ(r1.code, 0) << r1.output;
+    const auto r2 = run_command(mpirun + args + ref + " --fem-kernel deal.ii");
+    ASSERT_EQ(r2.code, 0) << r2.output;
+    ResultsFile a(own), b(ref);
+    ASSERT_EQ(a.attribute("n_steps"), b.attribute("n_steps"));
+    EXPECT_NEAR(a.attribute("dt") / b.attribute("dt"), 1.0, tiers::kernel);
+    double worst = 0.0;
+    for (const char* name : {"A", "B", "C"}) {
+        const std::string base = std::string("/receivers/") + name + "/";
+        const double peak = std::max(max_abs(b.dataset(base + "u1")), max_abs(b.dataset(base + "u3")));
+        for (const char* c : {"u1", "u3"}) {
+            const auto x = a.dataset(base + c), y = b.dataset(base + c);
+            ASSERT_EQ(x.size(), y.size());
+            double diff = 0.0;
+            for (std::size_t i = 0; i < x.size(); ++i) diff = std::max(diff, std::abs(x[i] - y[i]));
+            EXPECT_LT(diff / peak, tiers::regression) << name << " " << c;
+            worst = std::max(worst, diff / peak);
+        }
+    }
+    std::printf("own against deal.II kernel, 2 ranks, steel_plate_ci 6 us: worst receiver difference %.3e\n", worst);
+    EXPECT_EQ(a.string_attribute("fem_kernel"), "own");
+    EXPECT_EQ(b.string_attribute("fem_kernel"), "deal.ii");
+    fs::remove(own);
+    fs::remove(ref);
+}
+
 // Tier: kernel identity (tiers::kernel). The report's reference levels run on the mirror half under
 // mpirun -np 2 (fem_solver --mirror-x1): the mirror plane's u1 DoFs are held on whichever rank
 // owns them, so two ranks on the half give the whole plate's histories (both sides of the plane,

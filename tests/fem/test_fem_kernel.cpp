@@ -20,6 +20,11 @@ namespace {
 namespace tiers = wave::tiers;
 using wave::testing_support::scene_path;
 
+// The own cell-batched kernel and deal.II's MatrixFree apply the same sums in another order: their
+// K u agree to this fraction of max |K u| (a few ulps of the largest terms), far inside
+// tiers::kernel.
+constexpr double own_vs_dealii = 1e-14;
+
 // Halving h halves the Lanczos stability limit up to what the finer mesh's extra near-degenerate
 // modes add at the top of the spectrum: this fraction of the ratio 0.5.
 constexpr double limit_scaling_with_h = 0.005;
@@ -44,6 +49,44 @@ TEST(FemKernel, MatrixFreeEqualsSparseAndIsSymmetric) {
         EXPECT_LT(c.relative, tiers::kernel) << "p = " << p;
         EXPECT_LT(c.asymmetry, tiers::kernel) << "p = " << p;
     }
+}
+
+// Tier: kernel identity (own_vs_dealii, within tiers::kernel). The project's cell-batched kernel
+// (cells in the SIMD lanes, run-time dispatch) equals deal.II's MatrixFree operator, its oracle:
+// K u on a random vector and the lumped mass, for every degree, on steel and on CFRP-like
+// (strongly orthotropic) stiffness, with 1 and 2 threads (the colouring of the batches). The mesh
+// (20 x 10 cells) leaves the last batch of each row partly filled. Under mpirun -np 2 (as
+// FemCli.OwnKernelOnTwoRanks runs it) the same on a mesh split in two: ghosts read and sent.
+TEST(FemKernel, OwnKernelEqualsDealii) {
+    struct Stiffness {
+        const char* name;
+        double rho, c11, c13, c33, c55;
+    };
+    const Stiffness materials[] = {{"steel", 7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9},
+                                   {"cfrp", 1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9}};
+    double worst = 0.0, worst_mass = 0.0;
+    for (const Stiffness& m : materials) {
+        for (int p = 1; p <= 6; ++p) {
+            wave::Scene s = small_scene(p);
+            s.material.rho = m.rho;
+            s.material.C11 = m.c11;
+            s.material.C13 = m.c13;
+            s.material.C33 = m.c33;
+            s.material.C55 = m.c55;
+            for (int threads : {1, 2}) {
+                const wave::fem::KernelComparison c = wave::fem::compare_own_kernel_with_dealii(s, threads);
+                ASSERT_TRUE(c.own_applies) << c.why_not;
+                EXPECT_LT(c.stiffness_relative, own_vs_dealii) << m.name << " p = " << p << " threads " << threads;
+                EXPECT_LT(c.mass_relative, own_vs_dealii) << m.name << " p = " << p << " threads " << threads;
+                worst = std::max(worst, c.stiffness_relative);
+                worst_mass = std::max(worst_mass, c.mass_relative);
+                std::printf("%s p = %d threads %d n_dofs = %zu: |K_own u - K_dealii u|/|K u| = %.3e, "
+                            "mass %.3e\n", m.name, p, threads, c.n_dofs, c.stiffness_relative, c.mass_relative);
+            }
+        }
+    }
+    std::printf("own kernel against deal.II: worst K u %.3e, worst mass %.3e\n", worst, worst_mass);
+    static_assert(own_vs_dealii <= tiers::kernel);
 }
 
 // Tier: limit_scaling_with_h (a 0.5 % bound). The stability limit from the Lanczos estimate follows the mesh:

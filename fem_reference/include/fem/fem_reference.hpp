@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "wave/cli.hpp"
@@ -41,7 +42,17 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+// The stiffness kernels (fem_solver --fem-kernel): "own", the project's cell-batched kernel
+// (sum factorisation with kLanes cells in the SIMD lanes, compiled for baseline / AVX2 / AVX-512
+// and picked at run time; equal axis-aligned rectangular cells), the default; "deal.ii",
+// deal.II's MatrixFree / FEEvaluation (scalar in Debian's build, which has no SIMD width), kept as
+// the oracle. Both apply the same discrete operator: results differ by summation order only.
+inline const std::vector<std::string> kFemKernels{"own", "deal.ii"};
+
 struct RunOptions {
+    // One of kFemKernels. "own" falls back to "deal.ii" (with a message on stderr) where it does
+    // not apply; the results attribute fem_kernel names the one that ran.
+    std::string kernel = "own";
     // > 0: use this time step instead of courant * dt_max (it must still fit the end time: the
     // step count is rounded up and dt shrunk to land on it). For convergence studies that keep
     // the time error equal across meshes.
@@ -73,7 +84,8 @@ struct MeshSize {
 
 // The stability estimate alone (collective): Lanczos on M^-1 K (M inner product) with the
 // patch's u3 DoFs held (the operator the time loop actually advances).
-[[nodiscard]] StableDt stable_dt(const Scene& scene, int threads = 1);
+[[nodiscard]] StableDt stable_dt(const Scene& scene, int threads = 1,
+                                 const std::string& kernel = kFemKernels[0]);
 
 // K u through the matrix-free operator and through an assembled sparse matrix (same quadrature)
 // on a random vector; one rank only.
@@ -87,11 +99,25 @@ struct OperatorComparison {
 };
 [[nodiscard]] OperatorComparison compare_matrix_free_with_sparse(const Scene& scene);
 
-// One central-difference time step of the scene's mesh, for the benchmark: the matrix-free or the
+// The own cell-batched kernel against deal.II's MatrixFree operator on the same mesh and DoFs
+// (collective: any number of MPI ranks, `threads` threads for the own kernel): K u on a random
+// vector (partition-independent), and the lumped mass. Max norms over all ranks.
+struct KernelComparison {
+    std::size_t n_dofs = 0;
+    bool own_applies = false;       // false: the own kernel refused the mesh (why_not)
+    std::string why_not;
+    double stiffness_relative = 0.0;  // max |K_own u - K_dealii u| / max |K_dealii u|
+    double mass_relative = 0.0;       // max |m_own - m_dealii| / max |m_dealii|
+};
+[[nodiscard]] KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads = 1);
+
+// One central-difference time step of the scene's mesh, for the benchmark: a matrix-free or the
 // sparse-matrix stiffness (sparse: one rank only). No sampling, no source.
 class StepBenchmark {
 public:
-    enum class Stiffness { matrix_free, sparse };
+    // matrix_free: the solver's default kernel (kFemKernels[0]); dealii_matrix_free: deal.II's
+    // MatrixFree operator; sparse: an assembled matrix.
+    enum class Stiffness { matrix_free, sparse, dealii_matrix_free };
     StepBenchmark(const Scene& scene, Stiffness stiffness, int threads);
     ~StepBenchmark();
     StepBenchmark(const StepBenchmark&) = delete;

@@ -1,0 +1,203 @@
+// The cell-batched stiffness kernel (cell_kernel.hpp): one template body per degree, inlined into
+// a plain function per degree that carries the target_clones attribute (GCC clones plain
+// functions reliably; the threads are started outside the clones, so every thread runs the
+// clone the CPU picked).
+#include "cell_kernel.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+
+// Compiled for three instruction sets and picked at run time by the CPU (GCC function
+// multi-versioning, as mps/src/stencil_plan.hpp's WAVE_MPS_CLONES): portable x86-64 baseline
+// (SSE2), AVX2 + FMA, AVX-512. FMA contraction moves the last bits between CPUs, far below the
+// regression tier. An attribute, not code: a macro only because it exists on GCC/x86-64 alone.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define WAVE_FEM_CLONES __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
+#else
+#define WAVE_FEM_CLONES
+#endif
+
+namespace wave::fem::kernel {
+
+namespace {
+
+constexpr int W = kLanes;
+
+// K u on one batch of kLanes cells of degree p: gather, d/dxi and d/deta by the 1-D derivative
+// matrix (sum factorisation; the points are the nodes), sigma = C eps times w_q |J|, the
+// transposed derivatives, scatter-add lane by lane (cells of a batch may share nodes).
+template <int p>
+[[gnu::always_inline]] inline void stiffness_batch(const CellBatches& cb, const Orthotropic& c,
+                                                   std::size_t batch, const double* __restrict src,
+                                                   double* __restrict dst) {
+    constexpr int n = p + 1, N = n * n;
+    double d[n][n], wq[n];
+    for (int a = 0; a < n; ++a) {
+        wq[a] = cb.weight[a];
+        for (int k = 0; k < n; ++k) d[a][k] = cb.derivative[a * n + k];
+    }
+    const std::uint32_t* __restrict idx = cb.index.data() + batch * (2 * N * W);
+    const double* __restrict rx = cb.inv_hx.data() + batch * W;
+    const double* __restrict rz = cb.inv_hz.data() + batch * W;
+    const double* __restrict jw = cb.jxw.data() + batch * W;
+
+    alignas(64) double u[2][N][W];
+    alignas(64) double gx[2][N][W];
+    alignas(64) double gz[2][N][W];
+    for (int comp = 0; comp < 2; ++comp)
+        for (int i = 0; i < N; ++i) {
+            const std::uint32_t* ix = idx + (comp * N + i) * W;
+#pragma omp simd
+            for (int l = 0; l < W; ++l) u[comp][i][l] = src[ix[l]];
+        }
+
+    // Reference derivatives at every point (b, a) = node b n + a.
+    for (int comp = 0; comp < 2; ++comp)
+        for (int b = 0; b < n; ++b)
+            for (int a = 0; a < n; ++a) {
+                double sx[W], sz[W];
+#pragma omp simd
+                for (int l = 0; l < W; ++l) sx[l] = sz[l] = 0.0;
+                for (int k = 0; k < n; ++k) {
+                    const double dak = d[a][k], dbk = d[b][k];
+#pragma omp simd
+                    for (int l = 0; l < W; ++l) {
+                        sx[l] += dak * u[comp][b * n + k][l];
+                        sz[l] += dbk * u[comp][k * n + a][l];
+                    }
+                }
+#pragma omp simd
+                for (int l = 0; l < W; ++l) {
+                    gx[comp][b * n + a][l] = sx[l];
+                    gz[comp][b * n + a][l] = sz[l];
+                }
+            }
+
+    // Strain, stress (formulation.md §1), times w_q |J|, times the test functions' metric terms.
+    for (int b = 0; b < n; ++b)
+        for (int a = 0; a < n; ++a) {
+            const int q = b * n + a;
+            const double w = wq[a] * wq[b];
+#pragma omp simd
+            for (int l = 0; l < W; ++l) {
+                const double e11 = gx[0][q][l] * rx[l];
+                const double e33 = gz[1][q][l] * rz[l];
+                const double g13 = gz[0][q][l] * rz[l] + gx[1][q][l] * rx[l];
+                const double jxw = w * jw[l];
+                const double s11 = jxw * (c.c11 * e11 + c.c13 * e33);
+                const double s33 = jxw * (c.c13 * e11 + c.c33 * e33);
+                const double s13 = jxw * (c.c55 * g13);
+                gx[0][q][l] = s11 * rx[l];
+                gz[0][q][l] = s13 * rz[l];
+                gx[1][q][l] = s13 * rx[l];
+                gz[1][q][l] = s33 * rz[l];
+            }
+        }
+
+    // The transposed derivatives: r(i, j) = sum_a D[a][i] fx(a, j) + sum_b D[b][j] fz(i, b).
+    for (int comp = 0; comp < 2; ++comp)
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                double r[W];
+#pragma omp simd
+                for (int l = 0; l < W; ++l) r[l] = 0.0;
+                for (int k = 0; k < n; ++k) {
+                    const double dki = d[k][i], dkj = d[k][j];
+#pragma omp simd
+                    for (int l = 0; l < W; ++l)
+                        r[l] += dki * gx[comp][j * n + k][l] + dkj * gz[comp][k * n + i][l];
+                }
+#pragma omp simd
+                for (int l = 0; l < W; ++l) u[comp][j * n + i][l] = r[l];
+            }
+
+    const int lanes = cb.lanes[batch];
+    for (int l = 0; l < lanes; ++l)
+        for (int comp = 0; comp < 2; ++comp)
+            for (int i = 0; i < N; ++i) dst[idx[(comp * N + i) * W + l]] += u[comp][i][l];
+}
+
+template <int p>
+[[gnu::always_inline]] inline void stiffness_range(const CellBatches& cb, const Orthotropic& c,
+                                                   std::size_t first, std::size_t last,
+                                                   const double* src, double* dst) {
+    for (std::size_t b = first; b < last; ++b) stiffness_batch<p>(cb, c, b, src, dst);
+}
+
+// One cloned function per degree (the clone attribute on plain functions, the body a template).
+using RangeFn = void (*)(const CellBatches&, const Orthotropic&, std::size_t, std::size_t,
+                         const double*, double*);
+WAVE_FEM_CLONES void stiffness_p1(const CellBatches& cb, const Orthotropic& c, std::size_t f,
+                                  std::size_t l, const double* s, double* d) {
+    stiffness_range<1>(cb, c, f, l, s, d);
+}
+WAVE_FEM_CLONES void stiffness_p2(const CellBatches& cb, const Orthotropic& c, std::size_t f,
+                                  std::size_t l, const double* s, double* d) {
+    stiffness_range<2>(cb, c, f, l, s, d);
+}
+WAVE_FEM_CLONES void stiffness_p3(const CellBatches& cb, const Orthotropic& c, std::size_t f,
+                                  std::size_t l, const double* s, double* d) {
+    stiffness_range<3>(cb, c, f, l, s, d);
+}
+WAVE_FEM_CLONES void stiffness_p4(const CellBatches& cb, const Orthotropic& c, std::size_t f,
+                                  std::size_t l, const double* s, double* d) {
+    stiffness_range<4>(cb, c, f, l, s, d);
+}
+WAVE_FEM_CLONES void stiffness_p5(const CellBatches& cb, const Orthotropic& c, std::size_t f,
+                                  std::size_t l, const double* s, double* d) {
+    stiffness_range<5>(cb, c, f, l, s, d);
+}
+WAVE_FEM_CLONES void stiffness_p6(const CellBatches& cb, const Orthotropic& c, std::size_t f,
+                                  std::size_t l, const double* s, double* d) {
+    stiffness_range<6>(cb, c, f, l, s, d);
+}
+
+RangeFn range_function(int degree) {
+    switch (degree) {
+        case 1: return &stiffness_p1;
+        case 2: return &stiffness_p2;
+        case 3: return &stiffness_p3;
+        case 4: return &stiffness_p4;
+        case 5: return &stiffness_p5;
+        case 6: return &stiffness_p6;
+        default: return nullptr;
+    }
+}
+
+}  // namespace
+
+bool supports_degree(int degree) { return range_function(degree) != nullptr; }
+
+void add_stiffness(const CellBatches& cb, const Orthotropic& c, const double* src, double* dst,
+                   int threads) {
+    const RangeFn fn = range_function(cb.degree);
+    const int n_colours = static_cast<int>(cb.colour_begin.size()) - 1;
+    // One parallel region; each colour split into contiguous runs of batches, a barrier between
+    // colours (the batches of one colour share no node, so no two threads add to one entry).
+#pragma omp parallel num_threads(std::max(1, threads))
+    {
+        const auto t = static_cast<std::size_t>(omp_get_thread_num());
+        const auto nt = static_cast<std::size_t>(omp_get_num_threads());
+        for (int colour = 0; colour < n_colours; ++colour) {
+            const std::size_t b0 = cb.colour_begin[colour], b1 = cb.colour_begin[colour + 1];
+            const std::size_t first = b0 + (b1 - b0) * t / nt, last = b0 + (b1 - b0) * (t + 1) / nt;
+            if (first < last) fn(cb, c, first, last, src, dst);
+#pragma omp barrier
+        }
+    }
+}
+
+void add_lumped_mass(const CellBatches& cb, double rho, double* m) {
+    const int n = cb.degree + 1, N = cb.n_nodes;
+    for (std::size_t b = 0; b < cb.n_batches(); ++b)
+        for (int l = 0; l < cb.lanes[b]; ++l)
+            for (int comp = 0; comp < 2; ++comp)
+                for (int j = 0; j < n; ++j)
+                    for (int i = 0; i < n; ++i) {
+                        const std::uint32_t g = cb.index[((b * 2 + comp) * N + j * n + i) * W + l];
+                        m[g] += rho * (cb.weight[i] * cb.weight[j]) * cb.jxw[b * W + l];
+                    }
+}
+
+}  // namespace wave::fem::kernel
