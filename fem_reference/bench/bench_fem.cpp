@@ -104,8 +104,32 @@ void BM_fem_step_dealii(benchmark::State& state) {
     run_step(state, wave::fem::StepBenchmark::Stiffness::dealii_matrix_free);
 }
 
+// K u alone, no update: the stiffness kernel's own rate (kernel:0 the own kernel, 1 deal.II's
+// MatrixFree). Its counter is dof_applies_per_s, not a solver's update rate: `./suite bench`
+// does not list it; run it by hand with --benchmark_filter=BM_fem_apply.
+void BM_fem_apply(benchmark::State& state) {
+    const int degree = static_cast<int>(state.range(0));
+    const int threads = static_cast<int>(state.range(1));
+    const auto stiffness = state.range(2) == 0 ? wave::fem::StepBenchmark::Stiffness::matrix_free
+                                               : wave::fem::StepBenchmark::Stiffness::dealii_matrix_free;
+    wave::fem::StepBenchmark bench(bench_scene(degree), stiffness, threads);
+    for (auto _ : state) {
+        bench.apply_stiffness();
+        benchmark::DoNotOptimize(bench.checksum());
+    }
+    state.counters["dof_applies_per_s"] = benchmark::Counter(
+        static_cast<double>(bench.n_dofs()) * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+    state.SetLabel(state.range(2) == 0 ? "own" : "deal.ii");
+}
+
 }  // namespace
 
+BENCHMARK(BM_fem_apply)
+    ->ArgNames({"p", "threads", "kernel"})
+    ->ArgsProduct({{2, 4}, {1, 2}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(1.0);
 BENCHMARK(BM_fem_step)
     ->ArgNames({"p", "threads", "sparse"})
     ->ArgsProduct({{2, 4}, {1, 2}, {0, 1}})

@@ -52,27 +52,36 @@ template <int p>
             for (int l = 0; l < W; ++l) u[comp][i][l] = src[ix[l]];
         }
 
-    // Reference derivatives at every point (b, a) = node b n + a.
+    // Reference derivatives at every point (b, a) = node b n + a, a row b at a time: the 2n sums
+    // of a row are independent chains (the FMA latency hidden), each a vector over the lanes.
     for (int comp = 0; comp < 2; ++comp)
-        for (int b = 0; b < n; ++b)
-            for (int a = 0; a < n; ++a) {
-                double sx[W], sz[W];
+        for (int b = 0; b < n; ++b) {
+            double sx[n][W], sz[n][W];
+#pragma GCC unroll 8
+            for (int a = 0; a < n; ++a)
 #pragma omp simd
-                for (int l = 0; l < W; ++l) sx[l] = sz[l] = 0.0;
-                for (int k = 0; k < n; ++k) {
-                    const double dak = d[a][k], dbk = d[b][k];
+                for (int l = 0; l < W; ++l) sx[a][l] = sz[a][l] = 0.0;
+#pragma GCC unroll 8
+            for (int k = 0; k < n; ++k) {
+                const double dbk = d[b][k];
+#pragma GCC unroll 8
+                for (int a = 0; a < n; ++a) {
+                    const double dak = d[a][k];
 #pragma omp simd
                     for (int l = 0; l < W; ++l) {
-                        sx[l] += dak * u[comp][b * n + k][l];
-                        sz[l] += dbk * u[comp][k * n + a][l];
+                        sx[a][l] += dak * u[comp][b * n + k][l];
+                        sz[a][l] += dbk * u[comp][k * n + a][l];
                     }
                 }
+            }
+#pragma GCC unroll 8
+            for (int a = 0; a < n; ++a)
 #pragma omp simd
                 for (int l = 0; l < W; ++l) {
-                    gx[comp][b * n + a][l] = sx[l];
-                    gz[comp][b * n + a][l] = sz[l];
+                    gx[comp][b * n + a][l] = sx[a][l];
+                    gz[comp][b * n + a][l] = sz[a][l];
                 }
-            }
+        }
 
     // Strain, stress (formulation.md §1), times w_q |J|, times the test functions' metric terms.
     for (int b = 0; b < n; ++b)
@@ -95,22 +104,33 @@ template <int p>
             }
         }
 
-    // The transposed derivatives: r(i, j) = sum_a D[a][i] fx(a, j) + sum_b D[b][j] fz(i, b).
+    // The transposed derivatives: r(i, j) = sum_k D[k][i] fx(k, j) + sum_k D[k][j] fz(i, k), a
+    // row j at a time (2n independent sums).
     for (int comp = 0; comp < 2; ++comp)
-        for (int j = 0; j < n; ++j)
-            for (int i = 0; i < n; ++i) {
-                double r[W];
+        for (int j = 0; j < n; ++j) {
+            double tx[n][W], tz[n][W];
+#pragma GCC unroll 8
+            for (int i = 0; i < n; ++i)
 #pragma omp simd
-                for (int l = 0; l < W; ++l) r[l] = 0.0;
-                for (int k = 0; k < n; ++k) {
-                    const double dki = d[k][i], dkj = d[k][j];
+                for (int l = 0; l < W; ++l) tx[i][l] = tz[i][l] = 0.0;
+#pragma GCC unroll 8
+            for (int k = 0; k < n; ++k) {
+                const double dkj = d[k][j];
+#pragma GCC unroll 8
+                for (int i = 0; i < n; ++i) {
+                    const double dki = d[k][i];
 #pragma omp simd
-                    for (int l = 0; l < W; ++l)
-                        r[l] += dki * gx[comp][j * n + k][l] + dkj * gz[comp][k * n + i][l];
+                    for (int l = 0; l < W; ++l) {
+                        tx[i][l] += dki * gx[comp][j * n + k][l];
+                        tz[i][l] += dkj * gz[comp][k * n + i][l];
+                    }
                 }
-#pragma omp simd
-                for (int l = 0; l < W; ++l) u[comp][j * n + i][l] = r[l];
             }
+#pragma GCC unroll 8
+            for (int i = 0; i < n; ++i)
+#pragma omp simd
+                for (int l = 0; l < W; ++l) u[comp][j * n + i][l] = tx[i][l] + tz[i][l];
+        }
 
     const int lanes = cb.lanes[batch];
     for (int l = 0; l < lanes; ++l)

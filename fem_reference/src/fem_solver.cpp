@@ -791,6 +791,12 @@ StepBenchmark::StepBenchmark(const Scene& scene, Stiffness stiffness, int thread
     : impl_(std::make_unique<Impl>(scene, stiffness, threads)) {}
 StepBenchmark::~StepBenchmark() = default;
 void StepBenchmark::step() { impl_->step(); }
+void StepBenchmark::apply_stiffness() {
+    if (impl_->stiffness == Stiffness::sparse)
+        throw std::logic_error("StepBenchmark::apply_stiffness: matrix-free stiffness only");
+    impl_->problem.op().vmult(impl_->ku, impl_->u);
+    impl_->last.strain = impl_->ku.local_element(0);
+}
 std::size_t StepBenchmark::n_dofs() const { return impl_->problem.n_dofs(); }
 double StepBenchmark::dt() const { return impl_->dt_; }
 double StepBenchmark::checksum() const { return impl_->last.strain + impl_->last.kinetic; }

@@ -226,7 +226,7 @@ TEST(FemCli, OneRankEqualsTwoRanks) {
 TEST(FemCli, OwnKernelOnTwoRanks) {
     const std::string test_exe = std::string(WAVE_BIN_DIR) + "/../tests/test_fem_kernel";
     const auto r = run_command("mpirun --allow-run-as-root --oversubscribe -np 2 " + test_exe +
-                               " --gtest_filter=FemKernel.OwnKernelEqualsDealii");
+                               " --gtest_color=no --gtest_filter=FemKernel.OwnKernelEqualsDealii");
     EXPECT_EQ(r.code, 0) << r.output;
     EXPECT_NE(r.output.find("[  PASSED  ] 1 test"), std::string::npos) << r.output;
 }

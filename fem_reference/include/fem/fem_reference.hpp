@@ -123,6 +123,8 @@ public:
     StepBenchmark(const StepBenchmark&) = delete;
     StepBenchmark& operator=(const StepBenchmark&) = delete;
     void step();
+    // K u alone (matrix-free only): the stiffness kernel without the update's memory traffic.
+    void apply_stiffness();
     [[nodiscard]] std::size_t n_dofs() const;
     [[nodiscard]] double dt() const;
     [[nodiscard]] double checksum() const;  // keeps the work observable
