@@ -52,6 +52,7 @@ struct ResultsFile {
         const hid_t a = H5Aopen(id, name.c_str(), H5P_DEFAULT);
         const hid_t type = H5Tcopy(H5T_C_S1);
         H5Tset_size(type, H5T_VARIABLE);
+        H5Tset_cset(type, H5T_CSET_UTF8);  // as written: HDF5 converts no ASCII <-> UTF-8
         char* text = nullptr;
         const herr_t status = a < 0 ? -1 : H5Aread(a, type, &text);
         std::string out = status >= 0 && text ? text : "";
