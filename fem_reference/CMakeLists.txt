@@ -1,7 +1,8 @@
 # The deal.II explicit FEM reference (formulation.md §4). deal.II headers stay inside this
 # directory: the public header include/fem/fem_reference.hpp is deal.II-free, so the tests and
 # the benchmark compile quickly; the two heavy translation units are src/elastic_operator.cpp
-# (matrix-free kernels, degree 1..6) and src/fem_solver.cpp (mesh, DoFs, sampling, time loop).
+# (matrix-free kernels, degree 1..6, and the own kernel's tables) and src/fem_solver.cpp (mesh,
+# DoFs, sampling, time loop). src/cell_kernel.cpp, the own cell-batched kernel, has no deal.II in it.
 find_package(deal.II 9.4 QUIET HINTS /usr/share/cmake/deal.II /usr/lib/x86_64-linux-gnu/cmake/deal.II)
 if(NOT deal.II_FOUND)
   wave_missing("deal.II 9.4" "libdeal.ii-dev")
