@@ -34,6 +34,8 @@ def main(argv=None) -> int:
                    help="OPTION=v1,v2: run the solver option --OPTION at each value side by side")
     c.add_argument("--threads", type=int, default=None)
     c.add_argument("--quiet", action="store_true")
+    from verification import executors
+    executors.add_argument(c)
 
     b = sub.add_parser("bench", help="kernel benchmarks of the three solvers -> results/bench.json")
     b.add_argument("--min-time", type=float, default=None, help="Google Benchmark min time (s)")

@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from verification import config, figures
+from verification import config, executors, figures
 from verification.metrics import compare, observed_order
 from verification.reference_build import ReferenceMissing, load
 from verification.runner import ROOT, RunSpec, results_dir, run
@@ -50,7 +50,8 @@ def parse_variants(items: list[str]) -> list[tuple[str, tuple[str, ...]]]:
     return out
 
 
-def study(scene: str, method: str, spacings: list[float], variants, threads=None, quiet=False) -> dict:
+def study(scene: str, method: str, spacings: list[float], variants, threads=None, quiet=False,
+          executor=None) -> dict:
     name, scene_file = resolve_scene(scene)
     end = config.end_time(scene_file)
     # The stored reference (verification/references/<scene>.h5): a study never builds one.
@@ -63,7 +64,7 @@ def study(scene: str, method: str, spacings: list[float], variants, threads=None
     for label, extra in variants:
         for h in spacings:
             spec = RunSpec(method, scene_file, spacing=h, extra=extra)
-            r = run(spec, threads=threads, show_progress=not quiet, label=f"{label} h={h:g}")
+            r = run(spec, threads=threads, show_progress=not quiet, label=f"{label} h={h:g}", executor=executor)
             row = {"series": label, "spacing": h, "wall_time_s": r.attrs["wall_time_s"],
                    "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"],
                    "steps": int(r.attrs["n_steps"]), "errors": {}}
@@ -103,7 +104,8 @@ def main(args) -> int:
     if not spacings or any(h <= 0 for h in spacings):
         raise SystemExit("convergence: --spacings: give positive spacings in m, e.g. 4e-4,2e-4")
     try:
-        result = study(args.scene, args.method, spacings, parse_variants(args.variant), args.threads, args.quiet)
+        result = study(args.scene, args.method, spacings, parse_variants(args.variant), args.threads, args.quiet,
+                       executors.make(getattr(args, "executor", None)))
     except ReferenceMissing as e:
         print(f"convergence: {e}", file=sys.stderr)
         return 2

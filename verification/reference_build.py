@@ -36,7 +36,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from verification import config, tiers
+from verification import config, executors, tiers
 from verification.christoffel import Material
 from verification.dispersion import PHASE_TOLERANCE_RAD, efit_phase_errors, resolved_band_edge
 from verification.metrics import compare, errors_against, same_axis_rel_l2
@@ -224,7 +224,8 @@ def _duration(s: float) -> str:
 
 
 def collect_levels(name: str, scene_file: str, stored: StoredReference | None, threads: int | None = None,
-                   show_progress: bool = True, dry_run: bool = False) -> dict[str, list[Level]] | None:
+                   show_progress: bool = True, dry_run: bool = False,
+                   executor=None) -> dict[str, list[Level]] | None:
     """Every level run of the scene: cached, stored or computed (listed with estimates first)."""
     scene_text = (ROOT / scene_file if not Path(scene_file).is_absolute() else Path(scene_file)).read_text()
     plan = []
@@ -258,14 +259,15 @@ def collect_levels(name: str, scene_file: str, stored: StoredReference | None, t
     levels: dict[str, list[Level]] = {k: [] for k in KINDS}
     for kind, spec, lv, _ in plan:
         if lv is None:
-            run(spec, threads=threads, show_progress=show_progress, label=f"{name}/{kind}", keyed="numerics")
+            run(spec, threads=threads, show_progress=show_progress, label=f"{name}/{kind}", keyed="numerics",
+                executor=executor)
             lv = _cached_level(spec)
         levels[kind].append(lv)
     return levels
 
 
 def build(name: str, scene_file: str, threads: int | None = None, show_progress: bool = True,
-          dry_run: bool = False) -> Path | None:
+          dry_run: bool = False, executor=None) -> Path | None:
     path = reference_path(name)
     stored = None
     if path.exists():
@@ -274,7 +276,7 @@ def build(name: str, scene_file: str, threads: int | None = None, show_progress:
         except ReferenceFileError as e:
             print(f"[reference] {e}: rebuilding it from its level runs", file=sys.stderr)
     t0 = time.monotonic()
-    levels = collect_levels(name, scene_file, stored, threads, show_progress, dry_run)
+    levels = collect_levels(name, scene_file, stored, threads, show_progress, dry_run, executor)
     if levels is None:
         return None
     table = config.scene_table(scene_file)
@@ -388,7 +390,8 @@ def main(args) -> int:
         name, scene_file = resolve_scene(scene)
         try:
             if args.action == "build":
-                build(name, scene_file, args.threads, not args.quiet, dry_run=args.dry_run)
+                build(name, scene_file, args.threads, not args.quiet, dry_run=args.dry_run,
+                      executor=None if args.dry_run else executors.make(args.executor))
             elif args.action == "verify":
                 status |= 0 if verify(name, args.threads) else 1
             else:
@@ -407,3 +410,4 @@ def add_arguments(p) -> None:
     p.add_argument("--dry-run", action="store_true", help="build: list the runs and their estimates only")
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--quiet", action="store_true", help="no solver progress lines")
+    executors.add_argument(p)

@@ -24,6 +24,7 @@ import tomllib
 from pathlib import Path
 
 from verification import integrity
+from verification.executors import LocalExecutor
 from verification.results import RunResults, read_results
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -222,7 +223,7 @@ def read_cached(spec: RunSpec, keyed: str = "sources") -> RunResults | None:
 
 
 def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True,
-        label: str = "", keyed: str = "sources") -> RunResults:
+        label: str = "", keyed: str = "sources", executor=None) -> RunResults:
     """The results of `spec`: from the cache (keyed by the solver's sources, or for reference
     levels by its numerics version), else by running the solver. Each computed entry gets a .json:
     its settings and its provenance."""
@@ -237,19 +238,18 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
     print(f"[harness] {prefix}running {spec.describe()}", file=sys.stderr, flush=True)
     started = datetime.datetime.now(datetime.timezone.utc)
     t0 = time.monotonic()
-    proc = subprocess.run(spec.command(out, threads=threads, quiet=not show_progress),
-                          stdout=subprocess.DEVNULL, stderr=None if show_progress else subprocess.PIPE,
-                          text=True)
-    if proc.returncode != 0:
-        msg = (proc.stderr or "").strip().splitlines()
-        raise SolverFailed(spec, proc.returncode, msg[-1] if msg else "see the output above")
+    # The executor (verification/executors.py: this machine, or a Slurm job) puts a whole results
+    # file at `out` or says why not; what follows is the same for both.
+    returncode, message = (executor or LocalExecutor()).execute(spec, out, threads, show_progress)
+    if returncode != 0:
+        raise SolverFailed(spec, returncode, message)
     # The checksum of the bytes the solver wrote, taken before they are read and trusted.
     digest = integrity.sha256_of(out)
     try:
         result = read_results(out)
     except (OSError, KeyError, ValueError) as e:
         integrity.set_aside(out)
-        raise SolverFailed(spec, proc.returncode, f"wrote an unreadable results file ({integrity.one_line(e)})") from None
+        raise SolverFailed(spec, returncode, f"wrote an unreadable results file ({integrity.one_line(e)})") from None
     integrity.record(out, digest)
     _write_meta(out, spec, result, threads, started, time.monotonic() - t0)
     return result
