@@ -20,3 +20,36 @@ def executable(name: str) -> Path:
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "slow: full-resolution runs, not in CI (./suite test skips them)")
+    config.addinivalue_line("markers", "cluster: runs through a real one-node Slurm started on this machine "
+                                       "(installs slurm-wlm and munge; not in ./suite test: pytest -m cluster)")
+
+
+def pytest_collection_modifyitems(config, items):
+    """`cluster` tests run only when the marker expression names them (-m cluster): a plain pytest
+    run, and ./suite test's `-m "not slow"`, skip them (they start daemons and install packages)."""
+    if "cluster" in (config.getoption("-m") or ""):
+        return
+    skip = pytest.mark.skip(reason="starts a Slurm cluster: select with -m cluster")
+    for item in items:
+        if "cluster" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture(scope="session")
+def slurm_cluster():
+    """A one-node Slurm on localhost (verification/tests/slurm_cluster.py) for the session: its
+    SLURM_CONF in the environment while it runs; exactly the daemons it started stopped after."""
+    from verification.tests.slurm_cluster import LocalCluster
+    cluster = LocalCluster()
+    try:
+        cluster.start()
+        old = os.environ.get("SLURM_CONF")
+        os.environ.update(cluster.env)
+        yield cluster
+    finally:
+        cluster.stop()
+        if "old" in locals():
+            if old is None:
+                os.environ.pop("SLURM_CONF", None)
+            else:
+                os.environ["SLURM_CONF"] = old

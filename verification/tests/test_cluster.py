@@ -1,0 +1,82 @@
+"""The Slurm executor against a real Slurm (marker `cluster`; `pytest verification/tests -m cluster`):
+a one-node cluster on this machine (conftest.slurm_cluster), a small convergence study and a FEM
+level run on two ranks (srun) stopped at a step as a time limit would stop it, resubmitted from its
+checkpoint; every result equal to the local executor's bit for bit."""
+import numpy as np
+import pytest
+
+from verification import config, convergence, integrity, runner
+from verification.executors import LocalExecutor, SlurmExecutor
+from verification.results import read_results
+
+pytestmark = pytest.mark.cluster
+SCENE = "scenes/steel_plate_ci.toml"
+
+
+def _same(a, b):
+    assert sorted(a.receivers) == sorted(b.receivers)
+    for name in a.receivers:
+        ta, tb = a.receivers[name], b.receivers[name]
+        for field in ("t", "u1", "u3"):
+            x, y = np.asarray(getattr(ta, field)), np.asarray(getattr(tb, field))
+            assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), (name, field)
+    assert (a.energy is None) == (b.energy is None)
+    for key in (a.energy or {}):
+        assert np.asarray(a.energy[key]).tobytes() == np.asarray(b.energy[key]).tobytes(), key
+    assert len(a.snapshots) == len(b.snapshots)
+    for sa, sb in zip(a.snapshots, b.snapshots):
+        assert sa.u1.tobytes() == sb.u1.tobytes() and sa.u3.tobytes() == sb.u3.tobytes()
+
+
+def _in(monkeypatch, tmp_path, name):
+    d = tmp_path / name
+    monkeypatch.setenv("WAVE_RESULTS_DIR", str(d))
+    return d
+
+
+def test_convergence_study_on_slurm_equals_local(slurm_cluster, tmp_path, monkeypatch):
+    h = config.scene_spacing(SCENE, "efit")
+    spacings = [2 * h, h]
+    variants = convergence.parse_variants([])
+    _in(monkeypatch, tmp_path, "local")
+    local = convergence.study(SCENE, "efit", spacings, variants, threads=1, quiet=True, executor=LocalExecutor())
+    local_runs = [read_results(runner.cache_path(runner.RunSpec("efit", SCENE, spacing=s))) for s in spacings]
+    _in(monkeypatch, tmp_path, "slurm")
+    ex = SlurmExecutor(time_limit="5:00", poll_s=0.5)
+    on_slurm = convergence.study(SCENE, "efit", spacings, variants, threads=1, quiet=True, executor=ex)
+    assert len(ex.submissions) == 2 and all(rc == 0 for _, _, rc in ex.submissions)
+    for s, lr in zip(spacings, local_runs):
+        path = runner.cache_path(runner.RunSpec("efit", SCENE, spacing=s))
+        assert path.exists() and path.with_suffix(".json").exists()
+        _same(read_results(path), lr)
+    for a, b in zip(local["rows"], on_slurm["rows"]):
+        assert a["errors"] == b["errors"] and a["steps"] == b["steps"]
+    assert local["observed_order_A"] == on_slurm["observed_order_A"]
+
+
+def test_level_run_resubmitted_from_its_checkpoint_equals_local(slurm_cluster, tmp_path, monkeypatch):
+    spec = config.level_specs(SCENE, "fem")[0]       # the coarsest reference level, on its ranks
+    assert spec.ranks == config.FEM_RANKS
+    _in(monkeypatch, tmp_path, "local")
+    local = runner.run(spec, threads=spec.ranks, show_progress=False, keyed="numerics")
+    _in(monkeypatch, tmp_path, "slurm")
+    # The first submission stops at step 40 as Slurm's SIGTERM at a time limit would (exit 75, a
+    # checkpoint written); the executor submits it again with --restart.
+    ex = SlurmExecutor(time_limit="5:00", poll_s=0.5, stop_at_step=40)
+    got = runner.run(spec, threads=spec.ranks, show_progress=False, keyed="numerics", executor=ex)
+    assert [rc for _, _, rc in ex.submissions] == [75, 0]
+    out = runner.cache_path(spec, keyed="numerics")
+    assert integrity.check(out).ok                                   # recorded with its checksum
+    _same(got, local)
+    _same(read_results(out), local)
+    assert not list(SlurmExecutor.job_dir(out).glob("run.ckpt*"))   # collected: checkpoint removed
+
+
+def test_failed_job_is_reported_with_its_log_tail(slurm_cluster, tmp_path, monkeypatch):
+    _in(monkeypatch, tmp_path, "slurm")
+    spec = runner.RunSpec("efit", SCENE, extra=("--no-such-option",))
+    with pytest.raises(runner.SolverFailed) as e:
+        runner.run(spec, threads=1, show_progress=False, executor=SlurmExecutor(time_limit="2:00", poll_s=0.5))
+    msg = str(e.value)
+    assert "slurm job" in msg and "log.txt" in msg and "[job] solver exit" in msg
+    assert not runner.cache_path(spec).exists()
