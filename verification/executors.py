@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
 EXIT_CHECKPOINTED = 75          # the solvers' exit after SIGTERM with --checkpoint (README)
 TERMINAL_STATES = {"COMPLETED", "FAILED", "TIMEOUT", "CANCELLED", "NODE_FAIL", "OUT_OF_MEMORY",
                    "PREEMPTED", "BOOT_FAIL", "DEADLINE"}
@@ -69,9 +70,10 @@ class SlurmExecutor:
 
     @staticmethod
     def job_dir(out: Path) -> Path:
-        from verification.runner import results_dir
-        kind = out.parent.parent.name          # cache/ or levels/
-        return results_dir() / "slurm" / kind / out.parent.name / out.stem
+        """results/slurm/<cache|levels>/<scene>/<entry>/ for the cache entry results/<kind>/<scene>/<entry>.h5
+        (beside the cache: the final rename stays on one file system)."""
+        scene_dir = out.parent
+        return scene_dir.parent.parent / "slurm" / scene_dir.parent.name / scene_dir.name / out.stem
 
     def _solver_command(self, spec, result: Path, ckpt: Path, threads: int | None, restart: bool,
                         first: bool) -> list[str]:
@@ -88,7 +90,6 @@ class SlurmExecutor:
         return cmd
 
     def _script(self, spec, jd: Path, cmd: list[str], threads: int | None) -> str:
-        from verification.runner import ROOT
         per_task = max(1, (threads or 1) // spec.ranks)
         lines = ["#!/bin/bash",
                  f"#SBATCH --job-name=wave-{spec.method}-{jd.name[-8:]}",

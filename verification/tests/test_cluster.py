@@ -80,3 +80,45 @@ def test_failed_job_is_reported_with_its_log_tail(slurm_cluster, tmp_path, monke
     msg = str(e.value)
     assert "slurm job" in msg and "log.txt" in msg and "[job] solver exit" in msg
     assert not runner.cache_path(spec).exists()
+
+
+def test_sigterm_from_slurm_checkpoints_and_resubmits(slurm_cluster, tmp_path, monkeypatch):
+    """What Slurm does at a time limit (SIGTERM to every process of the job, the batch shell
+    included), done by hand with `scancel --full --signal=TERM` while the run is under way: the
+    solver writes its checkpoint and exits 75, the script records it, the executor submits again
+    with --restart, and the results equal the local run's bit for bit."""
+    import subprocess
+    import threading
+    import time
+    h = config.scene_spacing(SCENE, "efit")
+    spec = runner.RunSpec("efit", SCENE, spacing=h / 4)
+    _in(monkeypatch, tmp_path, "local")
+    t0 = time.monotonic()
+    local = runner.run(spec, threads=1, show_progress=False)
+    local_s = time.monotonic() - t0
+    _in(monkeypatch, tmp_path, "slurm")
+    ex = SlurmExecutor(time_limit="5:00", poll_s=0.2, checkpoint_every=3600)
+    signalled = []
+
+    def signal_first_job():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not signalled:
+            if ex.submissions:
+                return
+            q = subprocess.run(["squeue", "-h", "-t", "RUNNING", "-o", "%i"], capture_output=True, text=True)
+            ids = q.stdout.split()
+            if ids:
+                time.sleep(min(1.0, local_s / 4))
+                subprocess.run(["scancel", "--full", "--signal=TERM", ids[0]], check=True)
+                signalled.append(ids[0])
+            time.sleep(0.1)
+
+    th = threading.Thread(target=signal_first_job)
+    th.start()
+    try:
+        got = runner.run(spec, threads=1, show_progress=False, executor=ex)
+    finally:
+        th.join()
+    assert signalled, "no running job seen"
+    assert [rc for _, _, rc in ex.submissions] == [75, 0], ex.submissions
+    _same(got, local)
