@@ -26,6 +26,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 EXIT_CHECKPOINTED = 75          # the solvers' exit after SIGTERM with --checkpoint (README)
+EXIT_BAD_RESTART = 2            # --restart refused the checkpoint (another run's, or damaged)
 TERMINAL_STATES = {"COMPLETED", "FAILED", "TIMEOUT", "CANCELLED", "NODE_FAIL", "OUT_OF_MEMORY",
                    "PREEMPTED", "BOOT_FAIL", "DEADLINE"}
 
@@ -188,6 +189,13 @@ class SlurmExecutor:
                     print(f"[slurm] job {job_id} stopped ({state}, exit {rc}): resubmitting from its checkpoint",
                           file=sys.stderr, flush=True)
                 restart = True
+                continue
+            if rc == EXIT_BAD_RESTART and restart and n == 0:
+                # A checkpoint left by an earlier harness that this run refuses (another build's
+                # numerics, other threads): set it aside and run from the start.
+                for f in jd.glob("run.ckpt*"):
+                    f.replace(f.with_name(f.name.replace("run.ckpt", f"refused{job_id}.ckpt")))
+                restart = False
                 continue
             why = f"slurm job {job_id} ended {state}" + (f" with exit {rc}" if rc is not None else "")
             if rc == 0:

@@ -152,10 +152,23 @@ class LocalCluster:
 
 
 if __name__ == "__main__":
-    c = LocalCluster().start()
-    print(f"export SLURM_CONF={c.env['SLURM_CONF']}   # Ctrl-C stops the cluster")
+    import signal
+
+    def _stop(signum, frame):
+        raise KeyboardInterrupt
+
+    # Ctrl-C, or SIGTERM/SIGINT by its pid (a background job of a script ignores SIGINT): the
+    # daemons it started are stopped either way.
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, _stop)
+    c = LocalCluster()
     try:
+        c.start()
+        print(f"export SLURM_CONF={c.env['SLURM_CONF']}   # Ctrl-C (or kill {os.getpid()}) stops the cluster",
+              flush=True)
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
+        pass
+    finally:
         c.stop()

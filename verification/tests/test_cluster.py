@@ -122,3 +122,21 @@ def test_sigterm_from_slurm_checkpoints_and_resubmits(slurm_cluster, tmp_path, m
     assert signalled, "no running job seen"
     assert [rc for _, _, rc in ex.submissions] == [75, 0], ex.submissions
     _same(got, local)
+
+
+def test_a_refused_leftover_checkpoint_is_set_aside(slurm_cluster, tmp_path, monkeypatch):
+    """A checkpoint in the job folder that the solver refuses (here: not a checkpoint at all, as
+    an earlier harness with another build could leave one) costs one submission: it is set aside
+    and the run made from the start, equal to the local run."""
+    spec = runner.RunSpec("efit", SCENE)
+    _in(monkeypatch, tmp_path, "local")
+    local = runner.run(spec, threads=1, show_progress=False)
+    _in(monkeypatch, tmp_path, "slurm")
+    jd = SlurmExecutor.job_dir(runner.cache_path(spec))
+    jd.mkdir(parents=True)
+    (jd / "run.ckpt").write_bytes(b"not a checkpoint")
+    ex = SlurmExecutor(time_limit="2:00", poll_s=0.5)
+    got = runner.run(spec, threads=1, show_progress=False, executor=ex)
+    assert [rc for _, _, rc in ex.submissions] == [2, 0]
+    assert list(jd.glob("refused*.ckpt"))
+    _same(got, local)
