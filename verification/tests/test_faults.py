@@ -475,7 +475,7 @@ def test_sigkill_of_a_solver_is_named_and_the_next_report_gives_the_same_summary
     results, out = fresh_cache(tmp_path, base), tmp_path / "report"
     p = start_report(results, out)
     solver = wait_for_solver(p)
-    time.sleep(0.5)
+    time.sleep(0.1)  # in its run (EFIT's CI run takes seconds, its set-up no longer 3 s of them)
     os.kill(solver, signal.SIGKILL)
     _, err = p.communicate(timeout=600)
     assert p.returncode == 1 and "Traceback" not in err, err[-3000:]
