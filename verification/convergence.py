@@ -13,7 +13,7 @@ from pathlib import Path
 from verification import config, executors, figures
 from verification.metrics import compare, observed_order
 from verification.reference_build import ReferenceMissing, load
-from verification.runner import ROOT, RunSpec, results_dir, run
+from verification.runner import ROOT, RunSpec, results_dir, run, run_all
 
 
 def resolve_scene(scene: str) -> tuple[str, str]:
@@ -61,6 +61,10 @@ def study(scene: str, method: str, spacings: list[float], variants, threads=None
               file=sys.stderr)
     ref = stored.reference
     rows = []
+    # Every run first (side by side on Slurm: verification/runner.run_all), then read from the cache.
+    run_all([(RunSpec(method, scene_file, spacing=h, extra=extra),
+              {"threads": threads, "show_progress": not quiet, "label": f"{label} h={h:g}"})
+             for label, extra in variants for h in spacings], executor=executor)
     for label, extra in variants:
         for h in spacings:
             spec = RunSpec(method, scene_file, spacing=h, extra=extra)

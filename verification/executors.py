@@ -51,10 +51,11 @@ class SlurmExecutor:
     WAVE_SLURM_STOP_AT_STEP): the first submission stops at that step as a time limit would, so a
     test sees a resubmission without waiting for Slurm's one-minute minimum --time."""
     name = "slurm"
+    concurrent = True  # runner.run_all submits the runs together, a thread waiting for each job
 
     def __init__(self, time_limit: str | None = None, checkpoint_every: float = 600.0,
                  max_submissions: int = 20, poll_s: float = 1.0, stop_at_step: int | None = None,
-                 partition: str | None = None, log_tail: int = 15):
+                 partition: str | None = None, log_tail: int = 15, max_jobs: int | None = None):
         self.time_limit = time_limit or os.environ.get("WAVE_SLURM_TIME_LIMIT", "24:00:00")
         self.checkpoint_every = checkpoint_every
         self.max_submissions = max_submissions
@@ -63,6 +64,8 @@ class SlurmExecutor:
         self.stop_at_step = stop_at_step if stop_at_step is not None else (int(env_stop) if env_stop else None)
         self.partition = partition or os.environ.get("WAVE_SLURM_PARTITION")
         self.log_tail = log_tail
+        # Jobs in the queue at once (WAVE_SLURM_MAX_JOBS, default 64): Slurm schedules them.
+        self.max_jobs = max_jobs or int(os.environ.get("WAVE_SLURM_MAX_JOBS", "64"))
         self.submissions: list[tuple[str, str, int | None]] = []   # (job id, state, exit code): for tests
         if shutil.which("sbatch") is None:
             raise SystemExit("--executor slurm: sbatch is not on PATH (install slurm-client, or run on a login node)")

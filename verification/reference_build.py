@@ -45,7 +45,7 @@ from verification.reference_file import (KINDS, Level, ReferenceFileError, Store
                                          reference_path, write_reference)
 from verification.results import RunResults, read_results
 from verification.runner import (ROOT, RunSpec, SolverFailed, cache_path, commit, numerics_version, read_cached,
-                                 results_dir, run)
+                                 results_dir, run, run_all)
 
 UNCERTAINTY_TARGET = 0.005
 
@@ -256,6 +256,9 @@ def collect_levels(name: str, scene_file: str, stored: StoredReference | None, t
               file=sys.stderr, flush=True)
     if dry_run:
         return None
+    # The missing levels side by side on Slurm (runner.run_all), one after another here.
+    run_all([(spec, {"threads": threads, "show_progress": show_progress, "label": f"{name}/{kind}",
+                     "keyed": "numerics"}) for kind, spec, lv, _ in plan if lv is None], executor=executor)
     levels: dict[str, list[Level]] = {k: [] for k in KINDS}
     for kind, spec, lv, _ in plan:
         if lv is None:

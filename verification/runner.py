@@ -222,6 +222,25 @@ def read_cached(spec: RunSpec, keyed: str = "sources") -> RunResults | None:
     return _trusted_entry(out, spec, None) if out.exists() else None
 
 
+def run_all(jobs: list[tuple[RunSpec, dict]], executor=None) -> None:
+    """Puts every job's results in the cache: each (spec, keyword arguments of run()). An executor
+    that runs jobs side by side (SlurmExecutor.concurrent: one Slurm job each, submitted together and
+    waited for together) gets them all at once, each in a thread of its own that waits for its job;
+    the local executor runs them one after another, as run() would. If any fails, the others still
+    finish (each lands in the cache whole or not at all) and the first failure is raised."""
+    if not getattr(executor, "concurrent", False) or len(jobs) < 2:
+        for spec, kw in jobs:
+            run(spec, executor=executor, **kw)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=min(len(jobs), executor.max_jobs)) as pool:
+        futures = [pool.submit(run, spec, executor=executor, **kw) for spec, kw in jobs]
+        errors = [f.exception() for f in futures]
+    first = next((e for e in errors if e is not None), None)
+    if first is not None:
+        raise first
+
+
 def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True,
         label: str = "", keyed: str = "sources", executor=None) -> RunResults:
     """The results of `spec`: from the cache (keyed by the solver's sources, or for reference

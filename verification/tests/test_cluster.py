@@ -140,3 +140,24 @@ def test_a_refused_leftover_checkpoint_is_set_aside(slurm_cluster, tmp_path, mon
     assert [rc for _, _, rc in ex.submissions] == [2, 0]
     assert list(jd.glob("refused*.ckpt"))
     _same(got, local)
+
+
+def test_a_real_time_limit_ends_the_job_and_the_run_is_resubmitted(slurm_cluster, tmp_path, monkeypatch):
+    """The issue's case with Slurm's own clock: --time=1 (a minute, Slurm's least) on an EFIT run of
+    about two minutes here; at the limit Slurm sends SIGTERM, the solver writes its checkpoint and
+    exits 75 (state TIMEOUT), the executor submits it again with --restart, and the results equal
+    the local run's bit for bit. About 5 minutes (the local run included)."""
+    spec = runner.RunSpec("efit", SCENE, spacing=config.scene_spacing(SCENE, "efit") / 10)
+    _in(monkeypatch, tmp_path, "local")
+    local = runner.run(spec, threads=2, show_progress=False, keyed="numerics")
+    _in(monkeypatch, tmp_path, "slurm")
+    ex = SlurmExecutor(time_limit="1", checkpoint_every=20.0, poll_s=1.0)
+    got = runner.run(spec, threads=2, show_progress=False, keyed="numerics", executor=ex)
+    states = [(state, rc) for _, state, rc in ex.submissions]
+    # The first job ended at the limit with its checkpoint written; the last one's solver finished
+    # (exit 0; Slurm may still call a job TIMEOUT that ended in its last seconds). A job killed
+    # before its solver could write (exit unknown) resumes from the last periodic checkpoint.
+    assert len(states) >= 2 and states[0] == ("TIMEOUT", 75) and states[-1][1] == 0, states
+    _same(got, local)
+    out = runner.cache_path(spec, keyed="numerics")
+    assert integrity.check(out).ok and not list(SlurmExecutor.job_dir(out).glob("run.ckpt*"))

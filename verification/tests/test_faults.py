@@ -399,8 +399,15 @@ def wait_for_solver(p: subprocess.Popen, timeout: float = 300) -> int:
             cmd = _cmdline(Path(f"/proc/{child}"))
             if "_solver" in cmd and " -o " in cmd:  # a run (not a --describe)
                 return child
-        time.sleep(0.05)
+        time.sleep(0.005)
     raise AssertionError("no solver started")
+
+
+def hold(pid: int) -> int:
+    """Stops the solver (SIGSTOP) where it is: EFIT's CI run now takes well under a second, so a
+    signal sent some time after it started may miss it. SIGKILL ends it stopped; SIGCONT lets it go on."""
+    os.kill(pid, signal.SIGSTOP)
+    return pid
 
 
 def _children(pid: int) -> list[int]:
@@ -446,9 +453,9 @@ def test_sigint_during_a_solver_run_then_again_gives_the_same_summary(uninterrup
     expected, base = uninterrupted
     results, out = fresh_cache(tmp_path, base), tmp_path / "report"
     p = start_report(results, out)
-    wait_for_solver(p)
-    time.sleep(0.5)
+    solver = hold(wait_for_solver(p))
     os.killpg(p.pid, signal.SIGINT)
+    os.kill(solver, signal.SIGCONT)  # it takes the signal in its run, however short that run is
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("suite report: interrupted"), err
@@ -474,8 +481,7 @@ def test_sigkill_of_a_solver_is_named_and_the_next_report_gives_the_same_summary
     expected, base = uninterrupted
     results, out = fresh_cache(tmp_path, base), tmp_path / "report"
     p = start_report(results, out)
-    solver = wait_for_solver(p)
-    time.sleep(0.1)  # in its run (EFIT's CI run takes seconds, its set-up no longer 3 s of them)
+    solver = hold(wait_for_solver(p))
     os.kill(solver, signal.SIGKILL)
     _, err = p.communicate(timeout=600)
     assert p.returncode == 1 and "Traceback" not in err, err[-3000:]

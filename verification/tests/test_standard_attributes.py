@@ -68,7 +68,7 @@ def test_the_same_meaning(three_files):
         assert a["setup_time_s"] + a["stepping_time_s"] <= a["wall_time_s"] * (1 + tiers.KERNEL)
         assert a["unknown_steps_per_s"] == pytest.approx(a["n_unknowns"] * a["n_steps"] / a["stepping_time_s"],
                                                          rel=tiers.KERNEL)
-        assert a["stable_dt_method"] == ("lanczos" if method == "fem" else "power_iteration")
+        assert a["stable_dt_method"] == {"fem": "lanczos", "efit": "homogeneous_grid_exact"}.get(method, "power_iteration")
 
 
 def test_the_last_step_is_sampled_at_an_awkward_interval(three_files):
