@@ -384,10 +384,17 @@ def uninterrupted(tmp_path_factory):
         base / "results"
 
 
+def _sigint_as_at_a_terminal():
+    # A test run started in the background (`cmd &` in a script) inherits SIGINT ignored, and Python
+    # then never raises KeyboardInterrupt: give the report the disposition a terminal's job has.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_report(results: Path, out: Path, scenes=(REPORT_SCENE,)) -> subprocess.Popen:
     # A session of its own, as a shell's job: SIGINT to the group is what Ctrl-C sends.
     return subprocess.Popen(report_cmd(out, scenes), cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                            text=True, env=os.environ | {"WAVE_RESULTS_DIR": str(results)}, start_new_session=True)
+                            text=True, env=os.environ | {"WAVE_RESULTS_DIR": str(results)}, start_new_session=True,
+                            preexec_fn=_sigint_as_at_a_terminal)
 
 
 def wait_for_solver(p: subprocess.Popen, timeout: float = 300) -> int:
