@@ -50,13 +50,13 @@ import jinja2
 import numpy as np
 from markupsafe import Markup
 
-from verification import config, exact, figures, reference_build, wavefronts
+from verification import config, exact, figures, homogeneity, reference_build, wavefronts
 from verification.christoffel import Material
 from verification.metrics import (ComparisonError, compare, errors_against, observed_order, rel_l2_shift_removed,
                                   window_errors)
 from verification.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
 from verification.results import RunResults
-from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, run
+from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, read_cached, run
 from verification.runner import scene_spacing as runner_scene_spacing
 
 SETTINGS_KEYS = ("method", "spacing", "dt", "stable_dt", "courant", "n_steps", "n_unknowns",
@@ -702,6 +702,31 @@ def collect_variant_runs(name: str, scene_file: str, notes: list[str], progress)
             notes.append(f"{name}: {label} did not run: {e}")
 
 
+def report_specs(name: str, scene_file: str) -> dict[str, RunSpec]:
+    """Every run the report makes on a scene: the three methods at the scene's resolutions and, on
+    an exact scene, the MPS variants of config.EXACT_SCENE_VARIANTS (label -> spec)."""
+    specs = dict(config.scene_runs(scene_file))
+    if name in config.EXACT_SCENES:
+        specs |= {label: RunSpec(method, scene_file, extra=extra)
+                  for label, (method, extra) in config.EXACT_SCENE_VARIANTS.items()}
+    return specs
+
+
+def collect_homogeneity(name: str, scene_file: str, notes: list[str], progress) -> dict[str, dict]:
+    """Each report run's non-linearity at the scene's amplitude (verification/homogeneity.py): the
+    run against the same run at 1/100 of the amplitude, scaled (label -> homogeneity.residual)."""
+    out = {}
+    for label, spec in report_specs(name, scene_file).items():
+        try:
+            # the run itself is in the cache already (collect_scene_runs, collect_variant_runs)
+            full = read_cached(spec) or progress(spec, f"{name}/{label}")
+            out[label] = homogeneity.check(spec, full=full, runner=lambda s, lb=label: progress(
+                s, f"{name}/{lb} at {homogeneity.FACTOR:g} of the amplitude"))
+        except (SolverFailed, FileNotFoundError, homogeneity.HomogeneityError) as e:
+            notes.append(f"{name}: {label}: no homogeneity check: {e}")
+    return out
+
+
 def exact_solution(name: str, scene_file: str, notes: list[str]) -> "exact.ExactFile | None":
     """The scene's exact histories (results/exact/, computed on first use: exact.cached_exact)."""
     from verification.runner import results_dir
@@ -751,7 +776,7 @@ def finding(method: str, entry: dict, run_: RunResults, ref: RunResults, end: fl
 
 
 def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, stale: list[str],
-                  exact_file: "exact.ExactFile | None" = None) -> dict:
+                  exact_file: "exact.ExactFile | None" = None, linearity: dict[str, dict] | None = None) -> dict:
     """The scene's summary entry (contract §5) from its runs and its stored reference, with the exact
     part when `exact_file` is given: no solver is started and nothing is drawn."""
     ref, cross = stored.reference, stored.crosscheck
@@ -768,8 +793,11 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
             r = runs[key]
             entries[key] = {"spacing": r.attrs["spacing"], "wall_time_s": r.attrs["wall_time_s"],
                             "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"],
-                            "errors": errors_against(r, ref, end)}
+                            "errors": errors_against(r, ref, end),
+                            "homogeneity": (linearity or {}).get(key)}
     summary["runs"] = entries
+    # The report's other runs (the MPS variants of an exact scene) by label, e.g. mps_drp_face.
+    summary["homogeneity"] = linearity or {}
     if "fem" in runs:
         summary["reference_self_convergence"] = errors_against(runs["fem"], ref, end)
     if cross is not None and "uncertainty" in s:
@@ -790,6 +818,7 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     summary["time_to_error"] = tte = time_to_error(points)
     variants = mps_variant_entries(table["name"], ref, end, left_out)
     if variants:
+        _attach_homogeneity(variants, linearity or {}, runner_scene_spacing_of(table))
         summary["mps_variants"] = variants
     if exact_file is not None:
         summary["exact"] = exact_summary(table, stored, exact_file, runs, levels, left_out)
@@ -797,12 +826,27 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     summary["headline"] = {
         "methods": {m: {"spacing": e["spacing"], "wall_time_s": e["wall_time_s"], "n_unknowns": e["n_unknowns"],
                         "dt": e["dt"], "rel_l2": {rec: x["rel_l2"] for rec, x in e["errors"].items()},
+                        "homogeneity": e["homogeneity"],
                         "time_to_error": {f"{t:g}": _time_to(tte, m, t) for t in HEADLINE_TARGETS},
                         "finding": finding(m, e, runs[m], ref, end, tte)} for m, e in entries.items()},
         "reference_uncertainty": {rec: u["rel_l2"] for rec, u in s.get("uncertainty", {}).items()}}
     summary["run_files"] = {k: str(r.path.relative_to(ROOT)) if r.path.is_relative_to(ROOT) else str(r.path)
                             for k, r in runs.items()}
     return summary
+
+
+def runner_scene_spacing_of(table: dict) -> float:
+    """The scene's MPS spacing (the report's variant runs are at it)."""
+    return float(table.get("mps", {}).get("spacing", describe("mps")["default_spacing"]))
+
+
+def _attach_homogeneity(variants: dict, linearity: dict[str, dict], h_scene: float) -> None:
+    """`homogeneity` on each variant entry at the scene's spacing that the report checked (by the
+    REGRESSION_VARIANTS-style label: mps for seed, mps_drp for drp, mps_drp_face for drp/face)."""
+    for variant, entries in variants.items():
+        label = "mps" if variant == "seed" else "mps_" + variant.replace("/", "_")
+        for e in entries:
+            e["homogeneity"] = linearity.get(label) if abs(e["spacing"] - h_scene) < 1e-12 * h_scene else None
 
 
 def headline_section(name: str, summary: dict) -> dict:
@@ -818,16 +862,18 @@ def headline_section(name: str, summary: dict) -> dict:
         rows.append([METHOD_LABELS[m]] + [f"{e['rel_l2'][r]:.2%}" if r in e["rel_l2"] else f"missing: rel-L2 at {r}"
                                           for r in receivers]
                     + [e["wall_time_s"], e["n_unknowns"], e["dt"] * 1e9]
-                    + [_tte_cell(c) + (f" [{c['series']}]" if c.get("series") else "") for c in tte])
+                    + [_tte_cell(c) + (f" [{c['series']}]" if c.get("series") else "") for c in tte]
+                    + [homogeneity.verdict(e.get("homogeneity"))])
     unc = h["reference_uncertainty"]
     rows.append([f"reference uncertainty (target {UNCERTAINTY_TARGET:.1%})"]
                 + [f"{unc[r]:.2%}" if r in unc else f"missing: uncertainty at {r}" for r in receivers]
-                + [None] * 5)
+                + [None] * 6)
     ref = summary["reference"]
     return {"name": name, "reference_missing": None, "stale": ref["stale"], "stale_reasons": ref["stale_reasons"],
             "build_command": build_command(name),
             "table": _table(["method"] + [f"rel-L2 {r}" for r in receivers]
-                            + ["wall (s)", "unknowns", "dt (ns)"] + [f"time to {t:.0%} at A" for t in HEADLINE_TARGETS],
+                            + ["wall (s)", "unknowns", "dt (ns)"] + [f"time to {t:.0%} at A" for t in HEADLINE_TARGETS]
+                            + ["non-linearity at this amplitude"],
                             rows, css_class="headline"),
             "findings": [e["finding"] for e in h["methods"].values()]}
 
@@ -952,7 +998,8 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
     if name in config.EXACT_SCENES:
         collect_variant_runs(name, scene_file, notes, progress)
         exact_file = exact_solution(name, scene_file, notes)
-    summary = analyse_scene(table, end, runs, stored, stale, exact_file)
+    linearity = collect_homogeneity(name, scene_file, notes, progress)
+    summary = analyse_scene(table, end, runs, stored, stale, exact_file, linearity)
     return summary, headline_section(name, summary), scene_section(name, table, end, runs, stored, stale,
                                                                    summary, out_dir)
 
@@ -1085,7 +1132,8 @@ def main(args) -> int:
     scenes = {k: v for k, v in all_scenes.items() if not args.scenes or k in args.scenes}
     counter = {"n": 0}
     # the scene runs (and on an exact scene its MPS variants); the reference levels come from the stored files
-    total = sum(len(METHODS) + (len(config.EXACT_SCENE_VARIANTS) if n in config.EXACT_SCENES else 0)
+    # (each twice: the homogeneity check reruns it at 1/100 of the amplitude)
+    total = sum(2 * (len(METHODS) + (len(config.EXACT_SCENE_VARIANTS) if n in config.EXACT_SCENES else 0))
                 for n in scenes)
 
     def progress(spec: RunSpec, label: str):

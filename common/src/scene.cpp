@@ -256,6 +256,9 @@ Scene parse_scene_string(const std::string& text, const std::string& label) {
         r.choice(src, "source", "time_function", "", kTimeFunctions, true);
     TimeFunction& f = s.source.time_function;
     f.amplitude = r.number(*src, "source", "amplitude", true).value();
+    // Zero would be a run with nothing in it, and the homogeneity check (the run at the scene's
+    // amplitude against one at a fraction of it) would divide by it.
+    if (f.amplitude == 0.0) r.fail("source.amplitude", "must not be zero");
     if (tf == "raised_cosine") {
         f.kind = TimeFunctionKind::raised_cosine;
         f.period = r.number(*src, "source", "period", true).value();
@@ -327,7 +330,7 @@ Scene parse_scene_string(const std::string& text, const std::string& label) {
     if (const toml::table* m = r.table(root, "mps", false)) {
         r.only_keys(*m, "mps",
                     {"spacing", "re_over_l0", "n0", "rotation", "jitter", "seed", "neighbours",
-                     "variant", "boundary"});
+                     "variant", "boundary", "kinematics"});
         s.mps.spacing = r.number_or(m, "mps", "spacing", s.mps.spacing);
         s.mps.re_over_l0 = r.number_or(m, "mps", "re_over_l0", s.mps.re_over_l0);
         s.mps.n0 = r.choice(m, "mps", "n0", s.mps.n0, kMpsN0);
@@ -338,6 +341,7 @@ Scene parse_scene_string(const std::string& text, const std::string& label) {
             r.choice(m, "mps", "neighbours", s.mps.neighbours, kMpsNeighbours);
         if (auto v = r.string(*m, "mps", "variant", false)) s.mps.variant = *v;
         s.mps.boundary = r.choice(m, "mps", "boundary", s.mps.boundary, kMpsBoundaries);
+        s.mps.kinematics = r.choice(m, "mps", "kinematics", s.mps.kinematics, kMpsKinematics);
     }
     if (const toml::table* e = r.table(root, "efit", false)) {
         r.only_keys(*e, "efit", {"spacing"});

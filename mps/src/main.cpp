@@ -9,7 +9,7 @@
 namespace {
 struct Options {
     double re = 0.0;
-    std::string n0, rotation, neighbours, variant, boundary;
+    std::string n0, rotation, neighbours, variant, boundary, kinematics;
     double jitter = -1.0;
     bool source_at_face = false;
 };
@@ -37,6 +37,10 @@ int main(int argc, char** argv) {
         app.add_option("--boundary", opt.boundary, "Lattice: " + join_choices(wave::kMpsBoundaries) +
                                                        " (scene mps.boundary; face: variants only)")
             ->check(CLI::IsMember(wave::kMpsBoundaries));
+        app.add_option("--kinematics", opt.kinematics,
+                       "Equations: " + join_choices(wave::kMpsKinematics) +
+                           " (scene mps.kinematics; small_strain: linear elastodynamics, the default)")
+            ->check(CLI::IsMember(wave::kMpsKinematics));
         app.add_flag("--source-at-face", opt.source_at_face,
                      "Variants: impose the displacement source at the face (rows 0, 1 extrapolated)");
         app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");
@@ -49,6 +53,7 @@ int main(int argc, char** argv) {
         if (opt.jitter >= 0.0) s.mps.jitter = opt.jitter;
         if (!opt.variant.empty()) s.mps.variant = opt.variant;
         if (!opt.boundary.empty()) s.mps.boundary = opt.boundary;
+        if (!opt.kinematics.empty()) s.mps.kinematics = opt.kinematics;
     };
     d.estimate_memory_bytes = [](const wave::Scene& s) {
         const wave::mps::ModelSettings m = wave::mps::settings_from_scene(s);

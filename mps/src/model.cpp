@@ -59,6 +59,14 @@ Boundary parse_boundary(const std::string& s) {
 
 const char* to_string(Boundary b) { return b == Boundary::face ? "face" : "cell"; }
 
+Kinematics parse_kinematics(const std::string& s) {
+    if (s == "small_strain") return Kinematics::small_strain;
+    if (s == "green_lagrange") return Kinematics::green_lagrange;
+    throw BadInput("mps.kinematics: \"" + s + "\" is not one of small_strain, green_lagrange");
+}
+
+const char* to_string(Kinematics k) { return k == Kinematics::green_lagrange ? "green_lagrange" : "small_strain"; }
+
 double lattice_position(Boundary b, std::int64_t i, double l0) {
     return (static_cast<double>(i) + (b == Boundary::face ? 0.0 : 0.5)) * l0;
 }
@@ -446,6 +454,7 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     // (S2) n_i and A_i on the initial configuration, from whichever structure the step uses (every
     // variant: n0 is reported for all).
     Geometry g;
+    g.kinematics = s.kinematics;
     g.n.assign(n, 0.0), g.ainv11.assign(n, 0.0), g.ainv13.assign(n, 0.0), g.ainv33.assign(n, 0.0);
     bool singular = false;
 #pragma omp parallel for schedule(static) reduction(|| : singular)
@@ -496,6 +505,7 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     VariationalParams vp;
     vp.C11 = m.C11, vp.C13 = m.C13, vp.C33 = m.C33, vp.C55 = m.C55;
     vp.inv_rho = 1.0 / m.rho;
+    vp.kinematics = s.kinematics;
     vp.two_c = variant_kappa(s) / m2;  // 2c = kappa / m2 (V4, V5)
     st.offsets = vo;
     fv_ = face_volumes(s);

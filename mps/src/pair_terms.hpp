@@ -128,16 +128,21 @@ template <class S, class WX, class WZ>
 }
 
 // (V2) Green-Lagrange strain E = 1/2 (G + G^T + G^T G), S = C : E and the first Piola-Kirchhoff
-// stress P = F S, F = I + G; shared by the variational variants and lsmps.
+// stress P = F S, F = I + G; shared by the variational variants and lsmps. With small_strain the
+// geometric factors F - I are geo G with geo = 0: E = sym G, P = S. With green_lagrange geo = 1,
+// geo G = G exactly and every expression has the shape it had before the choice existed, so the
+// arithmetic (fused multiply-adds included) is that of (V2) as written then, bit for bit.
 [[gnu::always_inline]] inline void piola_stress(const VariationalParams& vp, double g11, double g13, double g31,
                                                 double g33, double& p11, double& p13, double& p31, double& p33) {
-    const double e11 = g11 + 0.5 * (g11 * g11 + g31 * g31);
-    const double e33 = g33 + 0.5 * (g13 * g13 + g33 * g33);
-    const double e13 = 0.5 * (g13 + g31 + g11 * g13 + g31 * g33);
+    const double geo = vp.kinematics == Kinematics::green_lagrange ? 1.0 : 0.0;
+    const double f11 = geo * g11, f13 = geo * g13, f31 = geo * g31, f33 = geo * g33;  // F - I, or 0
+    const double e11 = g11 + 0.5 * (f11 * g11 + f31 * g31);
+    const double e33 = g33 + 0.5 * (f13 * g13 + f33 * g33);
+    const double e13 = 0.5 * (g13 + g31 + f11 * g13 + f31 * g33);
     const double s11 = vp.C11 * e11 + vp.C13 * e33, s33 = vp.C13 * e11 + vp.C33 * e33;
     const double s13 = 2.0 * vp.C55 * e13;
-    p11 = (1.0 + g11) * s11 + g13 * s13, p13 = (1.0 + g11) * s13 + g13 * s33;
-    p31 = g31 * s11 + (1.0 + g33) * s13, p33 = g31 * s13 + (1.0 + g33) * s33;
+    p11 = (1.0 + f11) * s11 + f13 * s13, p13 = (1.0 + f11) * s13 + f13 * s33;
+    p31 = f31 * s11 + (1.0 + f33) * s13, p33 = f31 * s13 + (1.0 + f33) * s33;
 }
 
 // (V1, V2, V5): G = M B, P (V2), Y = (P B - 2c G) / rho.

@@ -19,7 +19,14 @@ namespace {
 using namespace detail;
 
 // cos and sin from the (unnormalised) atan2 arguments, without trigonometry; see RotationView.
-inline void store_rotation(double carg, double sarg, double& cm1, double& sn) {
+// linear (small_strain): their first order about the rest state, whose arguments are (c0, 0):
+// sin = sarg / c0, cos - 1 = 0 (c0 = 2 for polar, n_i for bond).
+inline void store_rotation(double carg, double sarg, double c0, bool linear, double& cm1, double& sn) {
+    if (linear) {
+        sn = sarg / c0;
+        cm1 = 0.0;
+        return;
+    }
     const double h = std::sqrt(carg * carg + sarg * sarg);
     const double c = carg / h;
     const double s = sarg / h;
@@ -46,7 +53,7 @@ template <Shape S>
                                                const double* __restrict U1, const double* __restrict U3,
                                                const double* __restrict A11, const double* __restrict A13,
                                                const double* __restrict A33, double* __restrict cm1,
-                                               double* __restrict sn) {
+                                               double* __restrict sn, bool linear) {
     const int nall = S.fixed() ? S.nx + S.nz + S.nd : pl.size();
     std::int64_t off[Plan::kMax];
     double wdx[Plan::kMax], wdz[Plan::kMax];
@@ -61,7 +68,7 @@ template <Shape S>
         });
         double carg, sarg;
         polar_arguments(b0, b1, b2, b3, A11[p], A13[p], A33[p], carg, sarg);
-        store_rotation(carg, sarg, cm1[p], sn[p]);
+        store_rotation(carg, sarg, 2.0, linear, cm1[p], sn[p]);
     }
 }
 
@@ -118,9 +125,9 @@ template <Shape S>
 
 WAVE_MPS_CLONES void polar_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
                                const double* U3, const double* A11, const double* A13, const double* A33,
-                               double* cm1, double* sn) {
+                               double* cm1, double* sn, bool linear) {
     with_shape<kLatticeShapes>(pl, [&]<Shape S>() __attribute__((always_inline)) {
-        polar_row_t<S>(pl, pb, pe, U1, U3, A11, A13, A33, cm1, sn);
+        polar_row_t<S>(pl, pb, pe, U1, U3, A11, A13, A33, cm1, sn, linear);
     });
 }
 WAVE_MPS_CLONES void stress_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
@@ -150,6 +157,7 @@ void rotation_pass(const Stencil& st, Rotation rot, const Geometry& g, const dou
     const double* __restrict A13 = g.ainv13.data();
     const double* __restrict A33 = g.ainv33.data();
     const double* __restrict N = g.n.data();
+    const bool linear = g.kinematics == Kinematics::small_strain;
     // polar: (b0, b1, b2, b3) = sum w du (x) r0; bond: (b0, b1) = sum wl (r0 x du, r0 . du).
     double wdx[Plan::kMax], wdz[Plan::kMax];
     for (int o = 0; o < nall; ++o) {
@@ -157,14 +165,16 @@ void rotation_pass(const Stencil& st, Rotation rot, const Geometry& g, const dou
         wdx[o] = f * pl.dx[o], wdz[o] = f * pl.dz[o];
     }
     auto finish = [&](std::int64_t p, double b0, double b1, double b2, double b3) {
-        double carg, sarg;
+        double carg, sarg, c0;
         if (rot == Rotation::polar) {
             polar_arguments(b0, b1, b2, b3, A11[p], A13[p], A33[p], carg, sarg);
+            c0 = 2.0;
         } else {
             carg = N[p] + b1;
             sarg = b0;
+            c0 = N[p];
         }
-        store_rotation(carg, sarg, cm1[p], sn[p]);
+        store_rotation(carg, sarg, c0, linear, cm1[p], sn[p]);
     };
     loop(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
         const std::int64_t row = k * n1;
@@ -184,7 +194,7 @@ void rotation_pass(const Stencil& st, Rotation rot, const Geometry& g, const dou
             return;
         }
         if (rot == Rotation::polar) {
-            polar_row(*rp, row + ib, row + ie, U1, U3, A11, A13, A33, cm1, sn);
+            polar_row(*rp, row + ib, row + ie, U1, U3, A11, A13, A33, cm1, sn, linear);
         } else {
 #pragma omp simd
             for (std::int64_t p = row + ib; p < row + ie; ++p) {
@@ -287,14 +297,15 @@ void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std
             if (rot == Rotation::polar) polar_pair(du1, du3, nl.w[e] * nl.dx[e], nl.w[e] * nl.dz[e], b0, b1, b2, b3);
             else bond_pair(du1, du3, nl.wl[e] * nl.dx[e], nl.wl[e] * nl.dz[e], b0, b1);
         }
-        double carg = 0.0, sarg = 0.0;
+        double carg = 0.0, sarg = 0.0, c0 = 2.0;
         if (rot == Rotation::polar) {
             polar_arguments(b0, b1, b2, b3, g.ainv11[p], g.ainv13[p], g.ainv33[p], carg, sarg);
         } else {
             carg = g.n[p] + b1;
             sarg = b0;
+            c0 = g.n[p];
         }
-        store_rotation(carg, sarg, out.cm1[p], out.sn[p]);
+        store_rotation(carg, sarg, c0, g.kinematics == Kinematics::small_strain, out.cm1[p], out.sn[p]);
     }
 }
 

@@ -29,6 +29,7 @@ ModelSettings settings_from_scene(const Scene& scene) {
     s.seed = static_cast<std::uint64_t>(scene.mps.seed);
     s.n0_interior = scene.mps.n0 == "interior";
     s.rotation = parse_rotation(scene.mps.rotation);
+    s.kinematics = parse_kinematics(scene.mps.kinematics);
     s.material = scene.material;
     s.variant = parse_variant(scene.mps.variant);
     if (s.boundary == Boundary::face && s.variant == Variant::seed)
@@ -46,7 +47,7 @@ ModelSettings settings_from_scene(const Scene& scene) {
         if (s.path != NeighbourPath::stencil)
             throw BadInput("mps.variant: " + v + " runs on the stencil path only (mps.jitter = 0, mps.neighbours = auto or stencil)");
         if (scene.mps.rotation != "polar")
-            throw BadInput("mps.rotation: the " + v + " variant has no rotation pass (Green-Lagrange strain); leave it at polar");
+            throw BadInput("mps.rotation: the " + v + " variant has no rotation pass (its strain is sym G or Green-Lagrange: mps.kinematics); leave it at polar");
         if (scene.mps.n0 != "mean")
             throw BadInput("mps.n0: the " + v + " variant has no n0 (its operators are normalised per particle); leave it at mean");
         if (s.variant == Variant::drp && std::abs(s.re_over_l0 - 2.1) > 1e-12)
@@ -266,6 +267,7 @@ void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
     r.set("n0_mean", op_->n0_mean_value());
     r.set("n0_interior", op_->n0_interior_value());
     r.set("rotation", std::string(to_string(ms_.rotation)));
+    r.set("kinematics", std::string(to_string(ms_.kinematics)));
     r.set("neighbours", std::string(ms_.path == NeighbourPath::stencil ? "stencil" : "list"));
     r.set("jitter", ms_.jitter);
     r.set("seed", static_cast<std::int64_t>(ms_.seed));
@@ -273,8 +275,10 @@ void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
     r.set("boundary", std::string(to_string(ms_.boundary)));
     if (op_->is_variational()) {
         r.set("variant_kappa", variant_kappa(ms_));
-        r.set("operator", std::string("variational: least-squares gradient (V1), Green-Lagrange/PK1 stress (V2), "
-                                      "residual stabilisation kappa (V3-V5); no rotation pass, no n0" +
+        r.set("operator", std::string("variational: least-squares gradient (V1), ") +
+                              (ms_.kinematics == Kinematics::green_lagrange ? "Green-Lagrange/PK1 stress (V2), "
+                                                                             : "small-strain stress C : sym G (V2 linearised), ") +
+                              std::string("residual stabilisation kappa (V3-V5); no rotation pass, no n0" +
                                       std::string(ms_.variant == Variant::lsmps ? "; fit of order 2 (L1-L2)" : "")));
         if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
     }

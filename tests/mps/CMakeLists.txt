@@ -6,3 +6,4 @@ wave_add_gtest(test_mps_slow SOURCES test_mps_slow.cpp LIBS mps_core LABELS slow
 wave_add_gtest(test_mps_solver SOURCES test_mps_solver.cpp LIBS wave::hdf5)
 add_dependencies(test_mps_solver mps_solver)
 wave_add_gtest(test_mps_variants SOURCES test_mps_variants.cpp LIBS mps_core Eigen3::Eigen)
+wave_add_gtest(test_mps_kinematics SOURCES test_mps_kinematics.cpp LIBS mps_core)

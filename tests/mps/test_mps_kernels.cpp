@@ -134,6 +134,8 @@ TEST(MpsKernels, LaplacianOfQuadraticFieldExactInterior) {
 // A rigid translation and a rigid rotation by 30 degrees give zero acceleration on every
 // particle, surface and corners included, for polar and bond, on both paths and on a jittered
 // particle set. Scale: C11 / (rho l0), the acceleration of a unit strain change over one spacing.
+// A finite rotation is a rigid motion of green_lagrange only (test_mps_kinematics: small_strain's
+// rigid motions are the translations and the linearised rotations).
 TEST(MpsKernels, RigidMotionGivesZeroAccelerationEverywhere) {
     struct Case {
         NeighbourPath path;
@@ -144,6 +146,7 @@ TEST(MpsKernels, RigidMotionGivesZeroAccelerationEverywhere) {
         for (Rotation rot : {Rotation::polar, Rotation::bond}) {
             ModelSettings s = lattice(17, 11, cs.path, rot);
             s.jitter = cs.jitter;
+            s.kinematics = Kinematics::green_lagrange;
             Operator op(s);
             const auto n = static_cast<std::size_t>(op.size());
             const double th = std::numbers::pi / 6.0, c = std::cos(th), sn = std::sin(th);
@@ -257,9 +260,10 @@ TEST(MpsKernels, StencilPathsEqualListPathForEveryVariant) {
         {Variant::drp, 2.1, Rotation::polar},       {Variant::lsmps, 2.1, Rotation::polar},
         {Variant::lsmps, 3.1, Rotation::polar},
     };
-    for (const PathCase& pc : cases) {
+    for (const PathCase& pc : cases)
+    for (Kinematics kin : {Kinematics::small_strain, Kinematics::green_lagrange}) {
         ModelSettings s = lattice(37, 29, NeighbourPath::stencil, pc.rotation);
-        s.variant = pc.variant, s.re_over_l0 = pc.re_over_l0;
+        s.variant = pc.variant, s.re_over_l0 = pc.re_over_l0, s.kinematics = kin;
         const Operator op(s);
         const NeighbourList nl = stencil_neighbour_list(op.stencil());
         const auto n = static_cast<std::size_t>(op.size());
@@ -267,7 +271,7 @@ TEST(MpsKernels, StencilPathsEqualListPathForEveryVariant) {
         random_field(u1, 1e-8, 3), random_field(u3, 1e-8, 4);
         std::vector<double> a1(n), a3(n), b1(n), b3(n);
         std::string what = std::string(to_string(pc.variant)) + " re " + std::to_string(pc.re_over_l0) + " " +
-                           to_string(pc.rotation);
+                           to_string(pc.rotation) + " " + to_string(kin);
         auto expect_equal = [&](const char* field, std::span<const double> st, std::span<const double> li) {
             const double d = relative_difference(st, li);
             EXPECT_LE(d, kStencilListTolerance) << what << ": " << field;
@@ -281,8 +285,14 @@ TEST(MpsKernels, StencilPathsEqualListPathForEveryVariant) {
             std::vector<double> cs(n), ss(n), cl(n), sl(n), ps1(n), ps3(n), pl1(n), pl3(n);
             rotation_stencil(op.stencil(), pc.rotation, g, u1, u3, RotationView{cs, ss});
             rotation_list(nl, pc.rotation, g, u1, u3, RotationView{cl, sl});
-            if (pc.rotation != Rotation::none)
-                worst = std::max({worst, expect_equal("cos - 1", cs, cl), expect_equal("sin", ss, sl)});
+            if (pc.rotation != Rotation::none) worst = std::max(worst, expect_equal("sin", ss, sl));
+            // cos - 1 is second order: zero in small_strain (its linearisation), on both paths.
+            if (pc.rotation != Rotation::none && kin == Kinematics::green_lagrange)
+                worst = std::max(worst, expect_equal("cos - 1", cs, cl));
+            else {
+                EXPECT_EQ(max_abs(cs), 0.0) << what;
+                EXPECT_EQ(max_abs(cl), 0.0) << what;
+            }
             // Each later pass from the same input fields, so that a difference is the pass's own.
             stress_stencil(op.stencil(), c, u1, u3, cl, sl, ps1, ps3);
             stress_list(nl, c, u1, u3, cl, sl, pl1, pl3);

@@ -89,13 +89,17 @@ Eigen::MatrixXd dense_operator(Operator& op) {
 // Rigid motions give zero force at every particle, surface and corners included: a translation,
 // and a finite rotation of 0.3 rad about an arbitrary point (G = R - I exactly, Green-Lagrange
 // E = 0, P = 0, Y = -2c (R - I): every pair term cancels). Tier tiers::kernel of C11 / (rho l0), the
-// acceleration of a unit strain change over one spacing (as the seed's MpsKernels test).
+// acceleration of a unit strain change over one spacing (as the seed's MpsKernels test). The finite
+// rotation is a rigid motion of green_lagrange only (test_mps_kinematics, RigidMotionsInTheFormThatApplies:
+// small_strain's are the translations and the linearised rotations).
 TEST(MpsVariants, RigidMotionGivesZeroForce) {
     for (Variant v : kVariants) {
         for (Boundary lattice : {Boundary::cell, Boundary::face}) {
             // On the face lattice each particle's energy is zero for them, so every share the
             // volume correction moves is zero too.
-            Operator op(variant_lattice(v, 24, 14, steel(), lattice));
+            ModelSettings ms = variant_lattice(v, 24, 14, steel(), lattice);
+            ms.kinematics = Kinematics::green_lagrange;
+            Operator op(ms);
             const auto n = static_cast<std::size_t>(op.size());
             std::vector<double> u1(n), u3(n), a1(n), a3(n);
             const double scale = op.settings().material.C11 / op.settings().material.rho / op.settings().l0;
@@ -279,11 +283,15 @@ TEST(MpsVariants, InteriorStabilityLimit) {
 // the gradient of an energy) and positive semi-definite, so its spectrum is real: no growth, unlike
 // the seed's polar rotation (test_mps_dispersion, LinearisedSpectrum). Three zero modes (rigid
 // motions). Printed: the top frequency against the interior limit (surface modes are stiffer).
+// In both kinematics (small_strain's operator is green_lagrange's linearisation at rest).
 TEST(MpsVariants, LinearisedOperatorSymmetricPositive) {
     one_thread();
+    for (Kinematics kin : {Kinematics::small_strain, Kinematics::green_lagrange})
     for (Variant v : kVariants) {
         for (const wave::Material& m : {steel(), wave::Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9}}) {
-            Operator op(variant_lattice(v, 20, 12, m));
+            ModelSettings ms = variant_lattice(v, 20, 12, m);
+            ms.kinematics = kin;
+            Operator op(ms);
             Eigen::MatrixXd K = dense_operator(op);
             const double asym = (K - K.transpose()).norm() / K.norm();
             Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (K + K.transpose()));
@@ -296,9 +304,9 @@ TEST(MpsVariants, LinearisedOperatorSymmetricPositive) {
             Eigen::Index arg = 0;
             es.eigenvectors().col(ev.size() - 1).cwiseAbs().maxCoeff(&arg);
             const auto pidx = arg % op.size();
-            std::printf("[ info ] %s, C11/C55 = %.1f: |K - K^T| / |K| = %.1e, min eig %.2e (x omega_max^2), %d zero "
+            std::printf("[ info ] %s %s, C11/C55 = %.1f: |K - K^T| / |K| = %.1e, min eig %.2e (x omega_max^2), %d zero "
                         "modes, dt_limit = %.4f l0/c_P, top mode at particle (%lld, %lld)\n",
-                        to_string(v), m.C11 / m.C55, asym, ev(0) / ev(ev.size() - 1), zero, 2.0 / wmax * cP / op.settings().l0,
+                        to_string(v), to_string(kin), m.C11 / m.C55, asym, ev(0) / ev(ev.size() - 1), zero, 2.0 / wmax * cP / op.settings().l0,
                         static_cast<long long>(pidx % 20), static_cast<long long>(pidx / 20));
             EXPECT_LT(asym, tiers::kernel);
             EXPECT_GT(ev(0), -zero_eigenvalue * ev(ev.size() - 1));
@@ -396,9 +404,12 @@ TEST(MpsFaceLattice, PositionsAndVolumes) {
 // gradient of the weighted energy: K must not be symmetric by itself (the masses differ).
 TEST(MpsFaceLattice, LinearisedOperatorSymmetricUnderTheMasses) {
     one_thread();
+    for (Kinematics kin : {Kinematics::small_strain, Kinematics::green_lagrange})
     for (Variant v : kVariants) {
         for (const wave::Material& m : {steel(), wave::Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9}}) {
-            Operator op(variant_lattice(v, 20, 12, m, Boundary::face));
+            ModelSettings ms = variant_lattice(v, 20, 12, m, Boundary::face);
+            ms.kinematics = kin;
+            Operator op(ms);
             const Eigen::MatrixXd K = dense_operator(op);
             const std::vector<double> vol = volume_fractions(op);
             Eigen::VectorXd mv(K.rows());
@@ -414,9 +425,9 @@ TEST(MpsFaceLattice, LinearisedOperatorSymmetricUnderTheMasses) {
             int zero = 0;
             for (int i = 0; i < ev.size(); ++i) zero += std::abs(ev(i)) < zero_eigenvalue * ev(ev.size() - 1);
             const double cP = std::sqrt(m.C11 / m.rho);
-            std::printf("[ info ] %s face lattice, C11/C55 = %.1f: |MK - (MK)^T| / |MK| = %.1e (|K - K^T| / |K| = "
+            std::printf("[ info ] %s %s face lattice, C11/C55 = %.1f: |MK - (MK)^T| / |MK| = %.1e (|K - K^T| / |K| = "
                         "%.1e), min eig %.2e (x omega_max^2), %d zero modes, dt_limit = %.4f l0/c_P\n",
-                        to_string(v), m.C11 / m.C55, asym, asym_k, ev(0) / ev(ev.size() - 1), zero,
+                        to_string(v), to_string(kin), m.C11 / m.C55, asym, asym_k, ev(0) / ev(ev.size() - 1), zero,
                         2.0 / std::sqrt(ev(ev.size() - 1)) * cP / op.settings().l0);
             EXPECT_LT(asym, tiers::kernel);
             EXPECT_GT(asym_k, 1e-3);

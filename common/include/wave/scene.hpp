@@ -69,6 +69,10 @@ inline const std::vector<std::string> kMpsVariants{"seed", "corrected", "lsmps",
 // centres) or "face" (particles on the faces, volume fractions 1/2 and 1/4; variants only).
 inline const std::vector<std::string> kMpsBoundaries{"cell", "face"};
 inline const std::vector<std::string> kMpsRotations{"polar", "bond", "none"};
+// Which equations the MPS discretises (mps/include/mps/kernels.hpp Kinematics): "small_strain"
+// (linear elastodynamics, what every reference solves: the default) or "green_lagrange"
+// (geometrically exact, for large deformation).
+inline const std::vector<std::string> kMpsKinematics{"small_strain", "green_lagrange"};
 inline const std::vector<std::string> kMpsN0{"mean", "interior"};
 inline const std::vector<std::string> kMpsNeighbours{"auto", "stencil", "list"};
 inline const std::vector<std::string> kSourceKinds{"displacement", "traction"};
@@ -83,7 +87,8 @@ inline const std::vector<SceneChoice> kSceneChoices{
     {"source.kind", &kSourceKinds},      {"source.profile", &kSourceProfiles},
     {"source.time_function", &kTimeFunctions}, {"mps.n0", &kMpsN0},
     {"mps.rotation", &kMpsRotations},    {"mps.neighbours", &kMpsNeighbours},
-    {"mps.variant", &kMpsVariants},      {"mps.boundary", &kMpsBoundaries}};
+    {"mps.variant", &kMpsVariants},      {"mps.boundary", &kMpsBoundaries},
+    {"mps.kinematics", &kMpsKinematics}};
 
 // "a | b | c": the values for a --help line.
 [[nodiscard]] std::string join_choices(const std::vector<std::string>& values, const char* sep = " | ");
@@ -98,6 +103,7 @@ struct MpsSettings {
     std::string neighbours = "auto"; // "auto" | "stencil" | "list"
     std::string variant = "seed";    // one of kMpsVariants; "seed" is the seed's formulation
     std::string boundary = "cell";   // one of kMpsBoundaries
+    std::string kinematics = "small_strain";  // one of kMpsKinematics
 };
 
 struct EfitSettings {

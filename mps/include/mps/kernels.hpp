@@ -14,9 +14,22 @@ namespace wave::mps {
 // The numerics version of these kernels: raise it with any change that moves results beyond
 // the regression tier (what it decides: wave::SolverDescription::numerics_version).
 // Covers every variant (seed, corrected, lsmps, drp) and neighbour path.
-inline constexpr int numerics_version = 1;
+// 2: the kinematics became a choice (Kinematics below) and the scenes run small_strain; a
+//    green_lagrange run is bit-identical to version 1's.
+inline constexpr int numerics_version = 2;
 
 enum class Rotation { polar, bond, none };
+
+// Which equations the operator discretises (formulation.md §1-2; issue "which problem each method
+// solves"):
+// small_strain   linear elastodynamics, what every reference of the suite solves: the variational
+//                variants take E = sym G and the stress S = C : E in place of P (no geometric
+//                term); the seed takes its rotation linearised, theta = the atan2 argument's
+//                first order (sin theta = sarg / carg at rest, cos theta - 1 = 0). The operator is
+//                then linear in u: the exact linearisation of green_lagrange's at u = 0.
+// green_lagrange geometrically exact (large deformation): the variants' Green-Lagrange strain and
+//                first Piola-Kirchhoff stress (V2), the seed's rotation by atan2 (S6-S7).
+enum class Kinematics { small_strain, green_lagrange };
 
 // The sums of the update over its particles (symplectic_euler below).
 struct UpdateSums {
@@ -65,6 +78,8 @@ struct NeighbourList {
 struct Geometry {
     std::vector<double> n;                       // (S2) initial number density n_i
     std::vector<double> ainv11, ainv13, ainv33;  // A_i^-1, A_i = sum_j w_ij r0_ij (x) r0_ij
+    // How the rotation passes turn the atan2 arguments into (cos - 1, sin): small_strain linearised.
+    Kinematics kinematics = Kinematics::green_lagrange;
 };
 
 // Per-particle constants of a variational variant: B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1 with the
@@ -95,7 +110,8 @@ struct RotationView {
 // Pass 1, (S6-S7) with formulation.md's three options: theta_i from the current displacements.
 // polar: F_i = I + [sum_j w du (x) r0] A_i^-1, theta = atan2(F31 - F13, F11 + F33);
 // bond:  theta = atan2(sum_j wl r0 x r, sum_j wl r0 . r); none: theta = 0.
-// cos and sin are the normalised atan2 arguments (no trigonometry).
+// cos and sin are the normalised atan2 arguments (no trigonometry); with g.kinematics = small_strain
+// their first order at rest: cos - 1 = 0, sin = sarg / carg0 (carg0 = 2 polar, n_i bond).
 // The stencil passes sum each particle's pairs in registers, one vectorised loop per row over the
 // particles whose whole stencil exists (mps/src/seed_kernels.cpp, pair terms in pair_terms.hpp).
 void rotation_stencil(const Stencil& st, Rotation rot, const Geometry& g, std::span<const double> u1,
@@ -155,6 +171,9 @@ UpdateSums seed_fused_stencil(const Stencil& st, Rotation rot, const Geometry& g
 // positive short stencil, so the per-particle stabilisation energy stays positive there).
 struct VariationalParams {
     double C11 = 0.0, C13 = 0.0, C33 = 0.0, C55 = 0.0;
+    // green_lagrange: (V2) as written; small_strain: E = sym G, P = S = C : E (the energy
+    // Psi(sym G): its derivative in G is S, so (V5) stays its exact gradient).
+    Kinematics kinematics = Kinematics::green_lagrange;
     double inv_rho = 0.0;
     double two_c = 0.0;  // 2c = kappa / m2  (V4, V5)
 };

@@ -52,6 +52,7 @@ struct ModelSettings {
     NeighbourPath path = NeighbourPath::stencil;
     bool n0_interior = false;  // false: mean of the initial n_i over all particles (the seed)
     Rotation rotation = Rotation::polar;
+    Kinematics kinematics = Kinematics::small_strain;
     Variant variant = Variant::seed;
     Boundary boundary = Boundary::cell;
     double drp_w2 = kDrpW2;                 // drp only (tests vary it)
@@ -69,6 +70,8 @@ struct ModelSettings {
 [[nodiscard]] Variant parse_variant(const std::string& s);
 [[nodiscard]] const char* to_string(Variant v);
 [[nodiscard]] Boundary parse_boundary(const std::string& s);
+[[nodiscard]] Kinematics parse_kinematics(const std::string& s);
+[[nodiscard]] const char* to_string(Kinematics k);
 [[nodiscard]] const char* to_string(Boundary b);
 
 // The lattice's particle positions along a side of `length`: cell (i + 1/2) l0, i < length / l0;
