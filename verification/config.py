@@ -52,6 +52,11 @@ REGRESSION_VARIANTS = {"mps_drp": ("mps", ("--variant", "drp")),
 # MPS run of such a scene in the cache (convergence studies: other spacings, other variants) joins
 # them in the report's variants table and exact part.
 EXACT_SCENE_VARIANTS = REGRESSION_VARIANTS
+# The best MPS treatment the suite has measured (docs/mps_variants.md: drp on the face-aligned lattice,
+# the lowest error at A of every variant at every l0 on the three report scenes), run by the report
+# on every report scene at the scene's spacing: its own row in the headline beside the seed's, with
+# its own wall time and time to 3 % and 1 % (its series only; the seed's row has the seed's).
+HEADLINE_VARIANTS = {"mps_drp_face": REGRESSION_VARIANTS["mps_drp_face"]}
 # A small smooth-source scene where the references must agree at the cross-method tier.
 CROSS_METHOD_SCENE = "scenes/block_ricker_ci.toml"
 

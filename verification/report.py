@@ -676,7 +676,8 @@ def render_part(macro: str, data: dict) -> str:
     return _render(lambda: str(getattr(parts.module, macro)(_tracked(data, macro))), f"report part {macro}")
 
 
-METHOD_LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM"}
+METHOD_LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM",
+                 "mps_drp_face": "MPS drp/face (the best treatment)"}
 HEADLINE_TARGETS = (0.03, 0.01)
 
 
@@ -691,25 +692,35 @@ def collect_scene_runs(name: str, scene_file: str, notes: list[str], progress) -
     return runs
 
 
-def collect_variant_runs(name: str, scene_file: str, notes: list[str], progress) -> None:
-    """The MPS variants the report runs itself on an exact scene (config.EXACT_SCENE_VARIANTS, at the
-    scene's spacing): they land in the cache, where the variants table and the exact part read every
-    MPS run of the scene (other spacings and variants come from convergence studies)."""
-    for label, (method, extra) in config.EXACT_SCENE_VARIANTS.items():
+def variant_specs(name: str, scene_file: str) -> dict[str, RunSpec]:
+    """The MPS variants the report runs itself, at the scene's spacing (label -> spec): the best
+    treatment (config.HEADLINE_VARIANTS) on every scene, and on an exact scene
+    config.EXACT_SCENE_VARIANTS too."""
+    table = dict(config.HEADLINE_VARIANTS)
+    if name in config.EXACT_SCENES:
+        table |= config.EXACT_SCENE_VARIANTS
+    return {label: RunSpec(method, scene_file, extra=extra) for label, (method, extra) in table.items()}
+
+
+def collect_variant_runs(name: str, scene_file: str, notes: list[str], progress) -> dict[str, RunResults]:
+    """The variant runs of variant_specs: they land in the cache, where the variants table and the
+    exact part read every MPS run of the scene (other spacings and variants come from convergence
+    studies); the headline's (config.HEADLINE_VARIANTS) are returned by label."""
+    out = {}
+    for label, spec in variant_specs(name, scene_file).items():
         try:
-            progress(RunSpec(method, scene_file, extra=extra), f"{name}/{label}")
+            r = progress(spec, f"{name}/{label}")
+            if label in config.HEADLINE_VARIANTS:
+                out[label] = r
         except (SolverFailed, FileNotFoundError) as e:
             notes.append(f"{name}: {label} did not run: {e}")
+    return out
 
 
 def report_specs(name: str, scene_file: str) -> dict[str, RunSpec]:
-    """Every run the report makes on a scene: the three methods at the scene's resolutions and, on
-    an exact scene, the MPS variants of config.EXACT_SCENE_VARIANTS (label -> spec)."""
-    specs = dict(config.scene_runs(scene_file))
-    if name in config.EXACT_SCENES:
-        specs |= {label: RunSpec(method, scene_file, extra=extra)
-                  for label, (method, extra) in config.EXACT_SCENE_VARIANTS.items()}
-    return specs
+    """Every run the report makes on a scene: the three methods at the scene's resolutions and the
+    MPS variants of variant_specs (label -> spec)."""
+    return dict(config.scene_runs(scene_file)) | variant_specs(name, scene_file)
 
 
 def collect_homogeneity(name: str, scene_file: str, notes: list[str], progress) -> dict[str, dict]:
@@ -745,9 +756,23 @@ def current_levels(stored, stale: list[str]) -> list[tuple[str, RunSpec, RunResu
             for i, lv in enumerate(levels) if lv.spec.method not in stale_methods]
 
 
+def headline_series(key: str) -> "callable":
+    """Which time-to-error series a headline row takes its times from: EFIT's and the FEM's every
+    series (e.g. fem and fem:mirror-x1, the same operator); the seed's only its own ("mps", not a
+    variant's); a headline variant (config.HEADLINE_VARIANTS) only its own."""
+    if key in config.HEADLINE_VARIANTS:
+        method, extra = config.HEADLINE_VARIANTS[key]
+        own = series_name(RunSpec(method, "", extra=extra))
+        return lambda series: series == own
+    if key == "mps":
+        return lambda series: series == "mps"
+    return lambda series: series.split(":")[0] == key
+
+
 def _time_to(tte: dict, method: str, target: float) -> dict:
-    """The fastest of a method's series (e.g. fem and fem:mirror-x1) to reach `target` at A."""
-    cells = [(series, c[f"{target:g}"]) for series, c in tte.items() if series.split(":")[0] == method]
+    """The fastest of a headline row's series (headline_series) to reach `target` at A."""
+    takes = headline_series(method)
+    cells = [(series, c[f"{target:g}"]) for series, c in tte.items() if takes(series)]
     reached = [(series, c) for series, c in cells if c["wall_time_s"] is not None]
     if not reached:
         return {"wall_time_s": None, "how": "not reached by any run" if cells else "no runs", "series": None}
@@ -776,7 +801,8 @@ def finding(method: str, entry: dict, run_: RunResults, ref: RunResults, end: fl
 
 
 def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, stale: list[str],
-                  exact_file: "exact.ExactFile | None" = None, linearity: dict[str, dict] | None = None) -> dict:
+                  exact_file: "exact.ExactFile | None" = None, linearity: dict[str, dict] | None = None,
+                  variant_runs: dict[str, RunResults] | None = None) -> dict:
     """The scene's summary entry (contract §5) from its runs and its stored reference, with the exact
     part when `exact_file` is given: no solver is started and nothing is drawn."""
     ref, cross = stored.reference, stored.crosscheck
@@ -796,6 +822,12 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
                             "errors": errors_against(r, ref, end),
                             "homogeneity": (linearity or {}).get(key)}
     summary["runs"] = entries
+    # The headline's MPS variant rows (config.HEADLINE_VARIANTS), as the runs' entries.
+    headline_entries = dict(entries)
+    for key, r in (variant_runs or {}).items():
+        headline_entries[key] = {"spacing": r.attrs["spacing"], "wall_time_s": r.attrs["wall_time_s"],
+                                 "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"],
+                                 "errors": errors_against(r, ref, end), "homogeneity": (linearity or {}).get(key)}
     # The report's other runs (the MPS variants of an exact scene) by label, e.g. mps_drp_face.
     summary["homogeneity"] = linearity or {}
     if "fem" in runs:
@@ -828,7 +860,8 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
                         "dt": e["dt"], "rel_l2": {rec: x["rel_l2"] for rec, x in e["errors"].items()},
                         "homogeneity": e["homogeneity"],
                         "time_to_error": {f"{t:g}": _time_to(tte, m, t) for t in HEADLINE_TARGETS},
-                        "finding": finding(m, e, runs[m], ref, end, tte)} for m, e in entries.items()},
+                        "finding": finding(m, e, runs[m] if m in runs else variant_runs[m], ref, end, tte)}
+                    for m, e in headline_entries.items()},
         "reference_uncertainty": {rec: u["rel_l2"] for rec, u in s.get("uncertainty", {}).items()}}
     summary["run_files"] = {k: str(r.path.relative_to(ROOT)) if r.path.is_relative_to(ROOT) else str(r.path)
                             for k, r in runs.items()}
@@ -995,11 +1028,11 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
                      f"(--strict refuses it); rebuild it with: {build_command(name)}")
     runs = collect_scene_runs(name, scene_file, notes, progress)
     exact_file = None
+    variant_runs = collect_variant_runs(name, scene_file, notes, progress)
     if name in config.EXACT_SCENES:
-        collect_variant_runs(name, scene_file, notes, progress)
         exact_file = exact_solution(name, scene_file, notes)
     linearity = collect_homogeneity(name, scene_file, notes, progress)
-    summary = analyse_scene(table, end, runs, stored, stale, exact_file, linearity)
+    summary = analyse_scene(table, end, runs, stored, stale, exact_file, linearity, variant_runs)
     return summary, headline_section(name, summary), scene_section(name, table, end, runs, stored, stale,
                                                                    summary, out_dir)
 
@@ -1133,8 +1166,7 @@ def main(args) -> int:
     counter = {"n": 0}
     # the scene runs (and on an exact scene its MPS variants); the reference levels come from the stored files
     # (each twice: the homogeneity check reruns it at 1/100 of the amplitude)
-    total = sum(2 * (len(METHODS) + (len(config.EXACT_SCENE_VARIANTS) if n in config.EXACT_SCENES else 0))
-                for n in scenes)
+    total = sum(2 * len(report_specs(n, f)) for n, f in scenes.items())
 
     def progress(spec: RunSpec, label: str):
         counter["n"] += 1

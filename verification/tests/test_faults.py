@@ -339,14 +339,14 @@ def test_a_stored_reference_without_a_checksum_is_checked_in_full_and_recorded(r
 
 REPORT_SCENE = "steel_plate_ci"  # one CI scene keeps these quick; the slow test runs both
 TIMING_KEYS = {"wall_time_s", "setup_time_s", "stepping_time_s", "report_wall_time_s", "harness_wall_s",
-               "cost_per_step_rel", "generated"}
+               "cost_per_step_rel", "cost_per_step_s", "generated"}
 
 
 def summary_without_timing(summary: dict, results: Path) -> dict:
     """The summary less what differs between two runs of the same report on the same files
     because it is measured, not computed: the date (`generated`), every wall time (`wall_time_s`,
     `setup_time_s`, `stepping_time_s`, `report_wall_time_s`) and what is derived from wall times
-    alone (`cost_per_step_rel`; `time_to_error`, which picks the fastest run; and the `finding`
+    alone (`cost_per_step_s`, `cost_per_step_rel`; `time_to_error`, which picks the fastest run; and the `finding`
     sentences, which quote wall times); and the results folder in the cached runs' paths
     (`run_files`: each test has a folder of its own). Every error, spacing, step, count, note and
     warning stays: the solvers are deterministic, so those must be equal bit for bit."""
@@ -501,7 +501,9 @@ def test_the_report_with_a_truncated_cache_entry_warns_once_and_gives_the_same_s
     expected, base = uninterrupted
     results, out = tmp_path / "results", tmp_path / "report"
     shutil.copytree(base, results)
-    (entry,) = (results / "cache" / REPORT_SCENE).glob("mps_*.h5")
+    # the seed's run (the report's other MPS entries, drp/face, are its variants')
+    entry = min((results / "cache" / REPORT_SCENE).glob("mps_*.h5"),
+                key=lambda p: len(json.loads(p.with_suffix(".json").read_text())["extra"]))
     os.truncate(entry, 20000)
     proc = run_report(results, out)
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-3000:]

@@ -109,7 +109,14 @@ def test_report_after_a_source_edit_runs_no_reference_level(monkeypatch, tmp_pat
 
     notes = []
     summary, headline, _ = report.build_scene(name, scene_file, tmp_path, notes, progress)
-    assert sorted(s.method for s in started) == sorted(runner.METHODS)
+    # the report's own runs (the three methods, the headline's MPS variant) and the homogeneity
+    # check's copy of each at 1/100 of the amplitude: no reference level among them
+    own = report.report_specs(name, scene_file)
+    assert sorted((s.method, s.extra) for s in started if "_amplitude_" not in s.scene) == \
+        sorted((s.method, s.extra) for s in own.values())
+    assert sorted((s.method, s.extra) for s in started if "_amplitude_" in s.scene) == \
+        sorted((s.method, s.extra) for s in own.values())
+    assert {s.method for s in started} == set(runner.METHODS)
     assert all(s.spacing is None and "--mirror-x1" not in s.extra for s in started)
     assert not (tmp_path / "results" / "levels").exists()
     assert summary["reference"]["stale"] is False and notes == []

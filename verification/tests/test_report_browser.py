@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from verification import config, report, tiers
 from verification.tests.conftest import ROOT
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -48,10 +49,17 @@ def test_summary_has_the_contract_keys(ci_report):
         assert total == pytest.approx(entry["reference_uncertainty"]["A"]["rel_l2_full_band_gap"], rel=1e-9)
         # the headline: every method with its errors, costs and one sentence
         head = entry["headline"]
-        assert set(head["methods"]) == {"mps", "efit", "fem"}
-        for m in head["methods"].values():
+        # (and the best MPS treatment beside the seed's, config.HEADLINE_VARIANTS, with its own times)
+        assert set(head["methods"]) == {"mps", "efit", "fem", *config.HEADLINE_VARIANTS}
+        for key, m in head["methods"].items():
             assert set(m["rel_l2"]) == {"A", "B", "C"} and m["finding"].endswith(".")
             assert set(m["time_to_error"]) == {"0.03", "0.01"}
+            series = {c["series"] for c in m["time_to_error"].values() if c["series"]}
+            assert all(report.headline_series(key)(x) for x in series), (key, series)
+            # every run is linear at the scene's amplitude (the homogeneity check; kernel tier)
+            h = m["homogeneity"]
+            assert h["factor"] == 0.01 and h["passed"] and h["max"] < tiers.KERNEL, (scene, key, h)
+            assert set(h["receivers"]) == {"A", "B", "C"}
         assert set(diag["methods"]) == {"fem", "efit"}
         # EFIT's analytic phase error at A for each of its three levels, finest last
         disp = [lv["spacing"] for lv in diag["efit_dispersion"]["levels"]]
