@@ -46,7 +46,9 @@ def main(argv=None) -> int:
     reference_build.add_arguments(sub.add_parser(
         "reference", help="build, verify or show a scene's stored reference (verification/references/)"))
     stability.add_arguments(sub.add_parser("stability", help="stability limits and energy on the hard cases (scenes/hard)"))
-    from verification import homogeneity
+    from verification import answer_table, homogeneity
+    answer_table.add_arguments(sub.add_parser(
+        "answer-table", help="the answer table (Markdown) from a report's summary.json; --readme FILE rewrites it there"))
     homogeneity.add_arguments(sub.add_parser(
         "homogeneity", help="a run at the scene's amplitude against one at 1/100 of it, scaled: is the method linear?"))
     args = p.parse_args(argv)
@@ -103,6 +105,9 @@ def _dispatch(args) -> int:
         return stability.main(args)
     if args.command == "exact":
         return exact.main(args)
+    if args.command == "answer-table":
+        from verification import answer_table
+        return answer_table.main(args)
     if args.command == "homogeneity":
         from verification import homogeneity
         return homogeneity.main(args)

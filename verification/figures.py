@@ -30,13 +30,27 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path, title: str) -> Path:
-    """|u|(t), u1(t), u3(t) at each receiver for every run (the seed's Fig. 2 in the first panel)."""
+def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path, title: str,
+                  zero_by_symmetry: dict[str, set[str]] | None = None) -> Path:
+    """|u|(t), u1(t), u3(t) at each receiver for every run (the seed's Fig. 2 in the first panel).
+    A component zero by symmetry at a receiver (zero_by_symmetry[receiver] holds "u1" for a
+    receiver on the symmetry axis of a symmetric scene) is not plotted: its panel says so and
+    gives the largest |value| among the runs (round-off), instead of drawing that noise."""
+    zero = zero_by_symmetry or {}
     fig, axes = plt.subplots(len(receivers), 3, figsize=(13, 3.0 * len(receivers)), squeeze=False)
     for row, name in enumerate(receivers):
         for col, (label, fn) in enumerate((("|u|", lambda tr: tr.magnitude),
                                            ("u1", lambda tr: tr.u1), ("u3", lambda tr: tr.u3))):
             ax = axes[row][col]
+            ax.set_title(f"{label} at {name}")
+            if label in zero.get(name, set()):
+                peak = max((float(np.max(np.abs(fn(r.receivers[name])))) for r in runs.values()
+                            if name in r.receivers), default=0.0)
+                ax.text(0.5, 0.5, f"{label} = 0 by symmetry\n(receiver on the symmetry axis)\n"
+                        f"largest |{label}| of the runs: {peak:.1e} m", ha="center", va="center",
+                        transform=ax.transAxes, fontsize=10)
+                ax.set_xticks([]), ax.set_yticks([])
+                continue
             for key, r in runs.items():
                 if name not in r.receivers:
                     continue
@@ -45,12 +59,32 @@ def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path,
                 if key == "reference":
                     style.update(lw=1.8, alpha=0.5)
                 ax.plot(tr.t * 1e6, fn(tr) * 1e6, label=key, **style)
-            ax.set_title(f"{label} at {name}")
             ax.set_xlabel("t (µs)")
             ax.set_ylabel(f"{label} (µm)")
             ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
     fig.suptitle(title)
+    return _save(fig, path)
+
+
+def fig2_figure(runs: dict[str, RunResults], receiver: str, path: Path, title: str) -> Path:
+    """The seed's Fig. 2 at one receiver: |u|(t) of every run over the reference, for the first screen."""
+    fig, ax = plt.subplots(figsize=(6.2, 3.6))
+    for key, r in runs.items():
+        if receiver not in r.receivers:
+            continue
+        tr = r.receivers[receiver]
+        style = dict(color=COLOURS.get(key.split(":")[0].split("_")[0], None), lw=1.0)
+        if key == "reference":
+            style.update(lw=2.2, alpha=0.45)
+        elif "_" in key:
+            style.update(ls="--")
+        ax.plot(tr.t * 1e6, tr.magnitude * 1e6, label=key, **style)
+    ax.set_xlabel("t (µs)")
+    ax.set_ylabel(f"|u| at {receiver} (µm)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
     return _save(fig, path)
 
 

@@ -823,11 +823,12 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
                             "homogeneity": (linearity or {}).get(key)}
     summary["runs"] = entries
     # The headline's MPS variant rows (config.HEADLINE_VARIANTS), as the runs' entries.
-    headline_entries = dict(entries)
+    headline_entries = {k: e for k, e in entries.items() if k == "mps"}  # the best MPS next to the seed's
     for key, r in (variant_runs or {}).items():
         headline_entries[key] = {"spacing": r.attrs["spacing"], "wall_time_s": r.attrs["wall_time_s"],
                                  "n_unknowns": r.attrs["n_unknowns"], "dt": r.attrs["dt"],
                                  "errors": errors_against(r, ref, end), "homogeneity": (linearity or {}).get(key)}
+    headline_entries |= {k: e for k, e in entries.items() if k != "mps"}
     # The report's other runs (the MPS variants of an exact scene) by label, e.g. mps_drp_face.
     summary["homogeneity"] = linearity or {}
     if "fem" in runs:
@@ -882,7 +883,17 @@ def _attach_homogeneity(variants: dict, linearity: dict[str, dict], h_scene: flo
             e["homogeneity"] = linearity.get(label) if abs(e["spacing"] - h_scene) < 1e-12 * h_scene else None
 
 
-def headline_section(name: str, summary: dict) -> dict:
+def zero_by_symmetry(table: dict) -> dict[str, set[str]]:
+    """The components that are zero by symmetry at each receiver: u1 on the axis x1 = W/2 of a
+    scene symmetric about it (the patch centred; the orthotropic axes are the plate's, so the
+    mirror x1 -> W - x1 maps the problem onto itself and u1 onto -u1)."""
+    w, c = float(table["domain"]["width"]), float(table["source"]["center"])
+    if abs(c - 0.5 * w) > 1e-12 * w:
+        return {}
+    return {r["name"]: {"u1"} for r in table.get("receivers", []) if abs(float(r["x1"]) - c) <= 1e-12 * w}
+
+
+def headline_section(name: str, summary: dict, figure: dict | None = None) -> dict:
     """The scene's answer first (page data): method x (rel-L2 per receiver, wall time, unknowns,
     dt, time to 3 % and 1 % at A), the reference uncertainty, and one sentence per method."""
     h = summary["headline"]
@@ -895,7 +906,7 @@ def headline_section(name: str, summary: dict) -> dict:
         rows.append([METHOD_LABELS[m]] + [f"{e['rel_l2'][r]:.2%}" if r in e["rel_l2"] else f"missing: rel-L2 at {r}"
                                           for r in receivers]
                     + [e["wall_time_s"], e["n_unknowns"], e["dt"] * 1e9]
-                    + [_tte_cell(c) + (f" [{c['series']}]" if c.get("series") else "") for c in tte]
+                    + [_tte_cell(c) for c in tte]
                     + [homogeneity.verdict(e.get("homogeneity"))])
     unc = h["reference_uncertainty"]
     rows.append([f"reference uncertainty (target {UNCERTAINTY_TARGET:.1%})"]
@@ -908,7 +919,7 @@ def headline_section(name: str, summary: dict) -> dict:
                             + ["wall (s)", "unknowns", "dt (ns)"] + [f"time to {t:.0%} at A" for t in HEADLINE_TARGETS]
                             + ["non-linearity at this amplitude"],
                             rows, css_class="headline"),
-            "findings": [e["finding"] for e in h["methods"].values()]}
+            "findings": [e["finding"] for e in h["methods"].values()], "figure": figure}
 
 
 def scene_section(name: str, table: dict, end: float, runs: dict[str, RunResults], stored, stale: list[str],
@@ -956,7 +967,8 @@ def scene_section(name: str, table: dict, end: float, runs: dict[str, RunResults
     if cross is not None:
         results["crosscheck"] = cross
     p = figures.traces_figure(results, list(ref.receivers), out_dir / f"{name}_traces.png",
-                              f"{name}: displacement at the receivers (first column: the seed's Fig. 2)")
+                              f"{name}: displacement at the receivers (first column: the seed's Fig. 2)",
+                              zero_by_symmetry=zero_by_symmetry(table))
     section["traces_figure"] = _img(p)
     error_rows = [[key, rec, e["rel_l2"], e["rel_l2_abs"], e["peak_rel"], e["shift_s"] * 1e9, e["correlation"],
                    e["envelope_misfit"], e["phase_misfit"], entry["wall_time_s"], entry["n_unknowns"], entry["dt"] * 1e9]
@@ -1033,7 +1045,11 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
         exact_file = exact_solution(name, scene_file, notes)
     linearity = collect_homogeneity(name, scene_file, notes, progress)
     summary = analyse_scene(table, end, runs, stored, stale, exact_file, linearity, variant_runs)
-    return summary, headline_section(name, summary), scene_section(name, table, end, runs, stored, stale,
+    # The first screen: the seed's Fig. 2 at A beside the answer table.
+    overlay = {k: runs[k] for k in METHODS if k in runs} | dict(variant_runs) | {"reference": stored.reference}
+    fig2 = _img(figures.fig2_figure(overlay, "A", out_dir / f"{name}_fig2_A.png",
+                                    f"{name}: |u| at A (the seed's Fig. 2)"))
+    return summary, headline_section(name, summary, fig2), scene_section(name, table, end, runs, stored, stale,
                                                                    summary, out_dir)
 
 FOURIER_PPW = (6, 8, 10, 15, 20, 30)

@@ -129,3 +129,36 @@ def test_every_figure_loads_in_chromium(ci_report):
     heads = [m.start() for m in re.finditer(r'<table class="headline">', dom)]
     assert len(heads) == 3, dom[:2000]
     assert heads[-1] < dom.index("<h2>steel_plate_ci</h2>")
+    # beside each answer table, the seed's Fig. 2 at A (the first screen)
+    screens = re.findall(r'<div class="first-screen">(.*?)</div>\s*</div>', dom, flags=re.S)
+    assert len(screens) == 3 and all('alt="' in x and "_fig2_A" in x for x in screens), screens[:1]
+
+
+def test_the_answer_table_is_made_from_the_summary(ci_report, tmp_path):
+    """`answer-table`: one row per scene and headline row, in the README between its markers."""
+    from verification import answer_table
+    s = json.loads((ci_report / "summary.json").read_text())
+    text = answer_table.table(s)
+    rows = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line][1:]
+    expected = sum(len(e["headline"]["methods"]) for e in s["scenes"].values())
+    assert len(rows) == expected == 3 * 4, text
+    fem = next(r for r in rows if r.startswith("| steel_plate_ci | FEM |"))
+    assert f"{s['scenes']['steel_plate_ci']['headline']['methods']['fem']['rel_l2']['A']:.2%}" in fem
+    readme = tmp_path / "README.md"
+    readme.write_text(f"before\n{answer_table.BEGIN}\nold\n{answer_table.END}\nafter\n")
+    from verification.cli import main
+    assert main(["answer-table", str(ci_report / "summary.json"), "--readme", str(readme)]) == 0
+    assert readme.read_text() == f"before\n{answer_table.BEGIN}\n{text}{answer_table.END}\nafter\n"
+    readme.write_text("no markers\n")
+    assert main(["answer-table", str(ci_report / "summary.json"), "--readme", str(readme)]) == 2
+    assert readme.read_text() == "no markers\n"
+
+
+def test_u1_on_the_symmetry_axis_is_zero_by_symmetry():
+    """The traces figure says u1 = 0 at a receiver on the axis of a symmetric scene instead of
+    plotting round-off (A and B of the seed plates; not C, not an off-centre patch)."""
+    import tomllib
+    t = tomllib.loads((ROOT / "scenes" / "steel_plate.toml").read_text())
+    assert report.zero_by_symmetry(t) == {"A": {"u1"}, "B": {"u1"}}
+    t["source"]["center"] = 0.04
+    assert report.zero_by_symmetry(t) == {}

@@ -85,7 +85,7 @@ def test_headline_renders_from_a_hand_made_analysis():
     assert "stale" not in html
     t = text(html)
     assert "rel-L2 A rel-L2 B rel-L2 C" in t and "5.00% 4.00% 2.00%" in t
-    assert "1.5 s [mps]" in t  # time to 3 %: interpolated, with its series
+    assert "1.5 s" in t  # time to 3 %: interpolated (its series is named in the findings)
     assert "missing: uncertainty at C" in t  # no uncertainty at C: said, not a blank cell
     assert "MPS is <5 % off at A & so on." in t
     assert "&lt;5 % off at A &amp; so on." in html  # autoescape
