@@ -38,6 +38,14 @@ inline ModelSettings lattice(std::int64_t n1, std::int64_t n3, NeighbourPath pat
     return s;
 }
 
+// The volume fraction v_p of every particle (1 but on the face lattice's faces and corners).
+inline std::vector<double> volume_fractions(const Operator& op) {
+    std::vector<double> v(static_cast<std::size_t>(op.size()), 1.0);
+    const FaceVolumes& fv = op.volumes();
+    for (std::size_t e = 0; e < fv.index.size(); ++e) v[fv.index[e]] = 1.0 - fv.deficit[e];
+    return v;
+}
+
 inline double max_abs(std::span<const double> a) {
     double m = 0.0;
     for (double v : a) m = std::max(m, std::abs(v));

@@ -194,9 +194,7 @@ double variational_energy(const Operator& op, const Field& u) {
     const VariationalParams& vp = op.variational();
     const VariationalGeometry& g = op.variational_geometry();
     const Stencil& st = op.stencil();
-    std::vector<double> vol(static_cast<std::size_t>(op.size()), 1.0);
-    const FaceVolumes& fv = op.volumes();
-    for (std::size_t e = 0; e < fv.index.size(); ++e) vol[fv.index[e]] = 1.0 - fv.deficit[e];
+    const std::vector<double> vol = volume_fractions(op);
     const bool gl = vp.kinematics == Kinematics::green_lagrange;
     double e_tot = 0.0;
     for (std::int64_t k = 0; k < s.n3; ++k)
@@ -236,13 +234,6 @@ double variational_energy(const Operator& op, const Field& u) {
     return e_tot;
 }
 
-std::vector<double> volumes_of(const Operator& op) {
-    std::vector<double> vol(static_cast<std::size_t>(op.size()), 1.0);
-    const FaceVolumes& fv = op.volumes();
-    for (std::size_t e = 0; e < fv.index.size(); ++e) vol[fv.index[e]] = 1.0 - fv.deficit[e];
-    return vol;
-}
-
 }  // namespace
 
 // The oracle energy is the potential of the kernels' force, in both kinematics (a central
@@ -254,7 +245,7 @@ TEST(MpsKinematics, ForceIsTheGradientOfTheEnergy) {
         for (Kinematics k : {Kinematics::small_strain, Kinematics::green_lagrange}) {
             Operator op(settings(c, k, 12, 10));
             const auto n = static_cast<std::size_t>(op.size());
-            const std::vector<double> vol = volumes_of(op);
+            const std::vector<double> vol = volume_fractions(op);
             Field u(n);
             random_field(u.u1, finite_amplitude * op.settings().l0, 7), random_field(u.u3, finite_amplitude * op.settings().l0, 8);
             if (k == Kinematics::green_lagrange)
@@ -289,7 +280,7 @@ TEST(MpsHardCases, FiniteRotationOfAFreeBlock) {
             Operator op(settings(c, k, 16, 16));
             const ModelSettings& s = op.settings();
             const auto n = static_cast<std::size_t>(op.size());
-            const std::vector<double> vol = volumes_of(op);
+            const std::vector<double> vol = volume_fractions(op);
             double xc = 0.0, zc = 0.0, mass = 0.0;
             for (std::size_t p = 0; p < n; ++p) xc += vol[p] * op.x1()[p], zc += vol[p] * op.x3()[p], mass += vol[p];
             xc /= mass, zc /= mass;

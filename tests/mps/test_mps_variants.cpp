@@ -55,14 +55,6 @@ ModelSettings variant_lattice(Variant v, std::int64_t n1, std::int64_t n3, wave:
     return s;
 }
 
-// The volume fraction v_p of every particle (1 but on the face lattice's faces and corners).
-std::vector<double> volume_fractions(const Operator& op) {
-    std::vector<double> v(static_cast<std::size_t>(op.size()), 1.0);
-    const FaceVolumes& fv = op.volumes();
-    for (std::size_t e = 0; e < fv.index.size(); ++e) v[fv.index[e]] = 1.0 - fv.deficit[e];
-    return v;
-}
-
 constexpr Variant kVariants[] = {Variant::corrected, Variant::drp, Variant::lsmps};
 
 // The dense linearised operator K (a = -K u) by columns, from the symmetric difference
