@@ -540,7 +540,8 @@ def receiver_placement(problem: Problem, x1: float, x3: float) -> str | None:
     """None for a receiver strictly inside the plate, else why it is left out."""
     W, H = problem.plate.width, problem.plate.height
     if x3 == 0.0:
-        return "on the loaded face x3 = 0 (surface receivers are not implemented: Rayleigh pole on the Cagniard path)"
+        return ("on the loaded face x3 = 0 (left out: there the Cagniard path runs through the Rayleigh pole, "
+                "which this solution does not treat)")
     if x3 == H:
         return "on the bottom face x3 = H (not a half-space point)"
     if x1 == 0.0 or x1 == W:

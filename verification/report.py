@@ -39,6 +39,7 @@ import base64
 import dataclasses
 import datetime
 import json
+import math
 import os
 import subprocess
 import sys
@@ -731,8 +732,11 @@ def collect_homogeneity(name: str, scene_file: str, notes: list[str], progress) 
         try:
             # the run itself is in the cache already (collect_scene_runs, collect_variant_runs)
             full = read_cached(spec) or progress(spec, f"{name}/{label}")
-            out[label] = homogeneity.check(spec, full=full, runner=lambda s, lb=label: progress(
+            h = homogeneity.check(spec, full=full, runner=lambda s, lb=label: progress(
                 s, f"{name}/{lb} at {homogeneity.FACTOR:g} of the amplitude"))
+            # which run it is, for the variants table (mps_variant_label: seed, drp, drp/face, ...)
+            out[label] = h | {"spacing": float(full.attrs["spacing"]),
+                              "variant": mps_variant_label(spec.extra) if spec.method == "mps" else None}
         except (SolverFailed, FileNotFoundError, homogeneity.HomogeneityError) as e:
             notes.append(f"{name}: {label}: no homogeneity check: {e}")
     return out
@@ -851,7 +855,7 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     summary["time_to_error"] = tte = time_to_error(points)
     variants = mps_variant_entries(table["name"], ref, end, left_out)
     if variants:
-        _attach_homogeneity(variants, linearity or {}, runner_scene_spacing_of(table))
+        _attach_homogeneity(variants, linearity or {})
         summary["mps_variants"] = variants
     if exact_file is not None:
         summary["exact"] = exact_summary(table, stored, exact_file, runs, levels, left_out)
@@ -869,18 +873,13 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     return summary
 
 
-def runner_scene_spacing_of(table: dict) -> float:
-    """The scene's MPS spacing (the report's variant runs are at it)."""
-    return float(table.get("mps", {}).get("spacing", describe("mps")["default_spacing"]))
-
-
-def _attach_homogeneity(variants: dict, linearity: dict[str, dict], h_scene: float) -> None:
-    """`homogeneity` on each variant entry at the scene's spacing that the report checked (by the
-    REGRESSION_VARIANTS-style label: mps for seed, mps_drp for drp, mps_drp_face for drp/face)."""
+def _attach_homogeneity(variants: dict, linearity: dict[str, dict]) -> None:
+    """`homogeneity` on each variant entry the report checked (the same variant at the same
+    spacing: collect_homogeneity records both), None on the others."""
     for variant, entries in variants.items():
-        label = "mps" if variant == "seed" else "mps_" + variant.replace("/", "_")
         for e in entries:
-            e["homogeneity"] = linearity.get(label) if abs(e["spacing"] - h_scene) < 1e-12 * h_scene else None
+            e["homogeneity"] = next((h for h in linearity.values() if h.get("variant") == variant
+                                     and math.isclose(h["spacing"], e["spacing"], rel_tol=1e-12)), None)
 
 
 def zero_by_symmetry(table: dict) -> dict[str, set[str]]:

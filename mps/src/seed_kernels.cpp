@@ -45,6 +45,24 @@ inline void polar_arguments(double g11, double g13, double g31, double g33, doub
     sarg = m31 - m13;        // F31 - F13
 }
 
+// One particle's rotation from its pair sums, for either option (the rows next to a face and the
+// list path; the full polar rows call the two steps inline): polar, (b0..b3) = sum w du (x) r0
+// with A^-1 (a11, a13, a33), at rest carg = 2; bond, (b0, b1) = sum wl (r0 x du, r0 . du), carg =
+// n_i + b1, at rest n_i.
+inline void particle_rotation(Rotation rot, bool linear, double b0, double b1, double b2, double b3, double a11,
+                              double a13, double a33, double n, double& cm1, double& sn) {
+    double carg, sarg, c0;
+    if (rot == Rotation::polar) {
+        polar_arguments(b0, b1, b2, b3, a11, a13, a33, carg, sarg);
+        c0 = 2.0;
+    } else {
+        carg = n + b1;
+        sarg = b0;
+        c0 = n;
+    }
+    store_rotation(carg, sarg, c0, linear, cm1, sn);
+}
+
 // The full-stencil rows [pb, pe) of each pass, for a stencil of shape S (kLatticeShapes; Shape{}:
 // the counts from the plan). The offsets' constants are copied to local arrays first, so that with
 // S fixed they sit in registers.
@@ -165,16 +183,7 @@ void rotation_pass(const Stencil& st, Rotation rot, const Geometry& g, const dou
         wdx[o] = f * pl.dx[o], wdz[o] = f * pl.dz[o];
     }
     auto finish = [&](std::int64_t p, double b0, double b1, double b2, double b3) {
-        double carg, sarg, c0;
-        if (rot == Rotation::polar) {
-            polar_arguments(b0, b1, b2, b3, A11[p], A13[p], A33[p], carg, sarg);
-            c0 = 2.0;
-        } else {
-            carg = N[p] + b1;
-            sarg = b0;
-            c0 = N[p];
-        }
-        store_rotation(carg, sarg, c0, linear, cm1[p], sn[p]);
+        particle_rotation(rot, linear, b0, b1, b2, b3, A11[p], A13[p], A33[p], N[p], cm1[p], sn[p]);
     };
     loop(st, pl, [&](std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) {
         const std::int64_t row = k * n1;
@@ -297,15 +306,8 @@ void rotation_list(const NeighbourList& nl, Rotation rot, const Geometry& g, std
             if (rot == Rotation::polar) polar_pair(du1, du3, nl.w[e] * nl.dx[e], nl.w[e] * nl.dz[e], b0, b1, b2, b3);
             else bond_pair(du1, du3, nl.wl[e] * nl.dx[e], nl.wl[e] * nl.dz[e], b0, b1);
         }
-        double carg = 0.0, sarg = 0.0, c0 = 2.0;
-        if (rot == Rotation::polar) {
-            polar_arguments(b0, b1, b2, b3, g.ainv11[p], g.ainv13[p], g.ainv33[p], carg, sarg);
-        } else {
-            carg = g.n[p] + b1;
-            sarg = b0;
-            c0 = g.n[p];
-        }
-        store_rotation(carg, sarg, c0, g.kinematics == Kinematics::small_strain, out.cm1[p], out.sn[p]);
+        particle_rotation(rot, g.kinematics == Kinematics::small_strain, b0, b1, b2, b3, g.ainv11[p], g.ainv13[p],
+                          g.ainv33[p], g.n[p], out.cm1[p], out.sn[p]);
     }
 }
 

@@ -50,6 +50,14 @@ const std::vector<Case>& cases() {
     return c;
 }
 
+// The cases whose energy variational_energy codes (V1-V4: corrected and drp, both lattices).
+std::vector<Case> energy_cases() {
+    std::vector<Case> out;
+    for (const Case& c : cases())
+        if (c.variant == Variant::corrected || c.variant == Variant::drp) out.push_back(c);
+    return out;
+}
+
 ModelSettings settings(const Case& c, Kinematics k, std::int64_t n1 = 23, std::int64_t n3 = 17) {
     ModelSettings s = lattice(n1, n3, NeighbourPath::stencil, c.rotation);
     s.variant = c.variant;
@@ -240,8 +248,7 @@ double variational_energy(const Operator& op, const Field& u) {
 // difference at a finite, deformed state: 1e-2 l0 random plus a 0.3 rad rotation for green_lagrange).
 TEST(MpsKinematics, ForceIsTheGradientOfTheEnergy) {
     one_thread();
-    for (const Case& c : cases()) {
-        if (c.variant != Variant::corrected && c.variant != Variant::drp) continue;
+    for (const Case& c : energy_cases()) {
         for (Kinematics k : {Kinematics::small_strain, Kinematics::green_lagrange}) {
             Operator op(settings(c, k, 12, 10));
             const auto n = static_cast<std::size_t>(op.size());
@@ -274,8 +281,7 @@ TEST(MpsKinematics, ForceIsTheGradientOfTheEnergy) {
 
 TEST(MpsHardCases, FiniteRotationOfAFreeBlock) {
     one_thread();
-    for (const Case& c : cases()) {
-        if (c.variant != Variant::corrected && c.variant != Variant::drp) continue;
+    for (const Case& c : energy_cases()) {
         for (Kinematics k : {Kinematics::green_lagrange, Kinematics::small_strain}) {
             Operator op(settings(c, k, 16, 16));
             const ModelSettings& s = op.settings();

@@ -79,7 +79,7 @@ struct Geometry {
     std::vector<double> n;                       // (S2) initial number density n_i
     std::vector<double> ainv11, ainv13, ainv33;  // A_i^-1, A_i = sum_j w_ij r0_ij (x) r0_ij
     // How the rotation passes turn the atan2 arguments into (cos - 1, sin): small_strain linearised.
-    Kinematics kinematics = Kinematics::green_lagrange;
+    Kinematics kinematics = Kinematics::small_strain;
 };
 
 // Per-particle constants of a variational variant: B_i = (sum_j W_ij r0_ij (x) r0_ij)^-1 with the
@@ -173,7 +173,7 @@ struct VariationalParams {
     double C11 = 0.0, C13 = 0.0, C33 = 0.0, C55 = 0.0;
     // green_lagrange: (V2) as written; small_strain: E = sym G, P = S = C : E (the energy
     // Psi(sym G): its derivative in G is S, so (V5) stays its exact gradient).
-    Kinematics kinematics = Kinematics::green_lagrange;
+    Kinematics kinematics = Kinematics::small_strain;
     double inv_rho = 0.0;
     double two_c = 0.0;  // 2c = kappa / m2  (V4, V5)
 };
