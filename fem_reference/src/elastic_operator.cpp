@@ -205,33 +205,62 @@ std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
         lex[static_cast<std::size_t>(j)] = i3 * n + i1;
     }
 
-    // The locally owned cells, their size and their position on the (Cartesian) mesh. Every cell
-    // must be an axis-aligned rectangle of one size: J = diag(hx, hz), the same for all.
+    // The locally owned cells, their size and their position on the mesh. Every cell must be an
+    // axis-aligned rectangle, J = diag(hx, hz): of one size (a uniform mesh), or of a tensor-product
+    // mesh whose columns and rows have their own widths (fem_solver --edge-layers).
     struct Cell {
         long i1, i3;
+        double hx, hz;
         dealii::DoFHandler<2>::active_cell_iterator it;
     };
     std::vector<Cell> cells;
     double hx = 0.0, hz = 0.0, x_min = std::numeric_limits<double>::max(), z_min = x_min;
+    bool uniform = true;
+    std::vector<double> xs, zs;  // the owned cells' lower faces in x1 and in x3
     for (const auto& cell : dof_handler.active_cell_iterators()) {
         if (!cell->is_locally_owned()) continue;
         const dealii::Point<2> v0 = cell->vertex(0), v1 = cell->vertex(1), v2 = cell->vertex(2),
                                v3 = cell->vertex(3);
         const double cx = v1[0] - v0[0], cz = v2[1] - v0[1];
         if (hx == 0.0) hx = cx, hz = cz;
-        const double s = std::max(std::abs(hx), std::abs(hz));
-        if (!(cx > 0.0 && cz > 0.0) || !close(cx, hx, s) || !close(cz, hz, s) || !close(v1[1], v0[1], s) ||
-            !close(v2[0], v0[0], s) || !close(v3[0], v1[0], s) || !close(v3[1], v2[1], s)) {
-            why_not = "the mesh is not of equal axis-aligned rectangles";
+        const double s = std::max(std::abs(cx), std::abs(cz));
+        if (!(cx > 0.0 && cz > 0.0) || !close(v1[1], v0[1], s) || !close(v2[0], v0[0], s) ||
+            !close(v3[0], v1[0], s) || !close(v3[1], v2[1], s)) {
+            why_not = "the mesh is not of axis-aligned rectangles";
             return nullptr;
         }
+        const double su = std::max(std::abs(hx), std::abs(hz));
+        uniform = uniform && close(cx, hx, su) && close(cz, hz, su);
         x_min = std::min(x_min, v0[0]);
         z_min = std::min(z_min, v0[1]);
-        cells.push_back({0, 0, cell});
+        xs.push_back(v0[0]);
+        zs.push_back(v0[1]);
+        cells.push_back({0, 0, cx, cz, cell});
     }
+    // Positions: on a uniform mesh by division (as always: the batches, hence the summation
+    // order, of uniform meshes are unchanged); on a tensor-product mesh the rank of the cell's
+    // lower face among the owned cells' (a column no owned cell has is skipped, which keeps two
+    // strips of one colour apart: their cells are at least as far apart on the mesh).
+    const auto faces = [](std::vector<double>& v) {
+        std::sort(v.begin(), v.end());
+        const double scale = v.empty() ? 1.0 : std::max(std::abs(v.front()), std::abs(v.back()));
+        v.erase(std::unique(v.begin(), v.end(), [&](double a, double b) { return close(a, b, scale); }), v.end());
+    };
+    faces(xs);
+    faces(zs);
+    const auto rank_of = [](const std::vector<double>& v, double x) {
+        const auto it = std::lower_bound(v.begin(), v.end(), x - 1e-9 * (std::abs(x) + 1e-30));
+        return static_cast<long>(it - v.begin());
+    };
     for (Cell& c_ : cells) {
-        c_.i1 = std::lround((c_.it->vertex(0)[0] - x_min) / hx);
-        c_.i3 = std::lround((c_.it->vertex(0)[1] - z_min) / hz);
+        if (uniform) {
+            c_.i1 = std::lround((c_.it->vertex(0)[0] - x_min) / hx);
+            c_.i3 = std::lround((c_.it->vertex(0)[1] - z_min) / hz);
+            c_.hx = hx, c_.hz = hz;
+        } else {
+            c_.i1 = rank_of(xs, c_.it->vertex(0)[0]);
+            c_.i3 = rank_of(zs, c_.it->vertex(0)[1]);
+        }
     }
     // Batches: strips of up to W neighbours along x1 in one row (aligned at multiples of W).
     // Colours: row parity x strip parity; two strips of one colour are a strip or a row apart,
@@ -264,7 +293,7 @@ std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
     const std::size_t nb = batches.size();
     cb.index.assign(nb * 2 * N * W, 0);
     cb.inv_hx.assign(nb * W, 1.0 / hx);
-    cb.inv_hz.assign(nb * W, 1.0 / hz);
+    cb.inv_hz.assign(nb * W, 1.0 / hz);  // an empty lane: the last cell's, with zero weight
     cb.jxw.assign(nb * W, 0.0);
     cb.lanes.assign(nb, 0);
     for (int colour = 0; colour <= 4; ++colour)
@@ -278,7 +307,9 @@ std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
         for (int l = 0; l < W; ++l) {
             // An empty lane repeats the last cell's indices with zero weight (read, never written).
             const Cell& cell = cells[bt.first + std::min<std::size_t>(static_cast<std::size_t>(l), bt.count - 1)];
-            if (static_cast<std::size_t>(l) < bt.count) cb.jxw[b * W + l] = hx * hz;
+            cb.inv_hx[b * W + l] = 1.0 / cell.hx;
+            cb.inv_hz[b * W + l] = 1.0 / cell.hz;
+            if (static_cast<std::size_t>(l) < bt.count) cb.jxw[b * W + l] = cell.hx * cell.hz;
             cell.it->get_dof_indices(dofs);
             for (unsigned i = 0; i < fe.dofs_per_cell; ++i) {
                 const auto [comp, j] = fe.system_to_component_index(i);

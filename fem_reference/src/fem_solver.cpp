@@ -79,7 +79,71 @@ std::string fmt(double v) {
 
 }  // namespace
 
-MeshSize check_mesh(const Scene& s, bool mirror_x1) {
+namespace {
+
+// The widths of one side of a patch edge's graded region (MeshSize): K cells growing by q from
+// the edge, filling m h exactly, with m the largest whole number for which the last is <= h.
+std::vector<double> grading_widths(double h, int cells, double q) {
+    const double qk = std::pow(q, cells);
+    const double m = std::max(1.0, std::floor((qk - 1.0) / ((q - 1.0) * std::pow(q, cells - 1)) * (1.0 + 1e-12)));
+    std::vector<double> w;
+    double x = m * h * (q - 1.0) / (qk - 1.0);
+    for (int k = 0; k < cells; ++k, x *= q) w.push_back(x);
+    return w;
+}
+
+// Faces x0 + i h, i = 0..n, with each point of `edges` inside [x0, x0 + n h] graded: the uniform
+// faces within m h of it replaced by the grading's (both sides, where the mesh extends).
+std::vector<double> graded_faces(double x0, unsigned n, double h, const std::vector<double>& edges, int layers,
+                                 double growth, const std::string& key) {
+    std::vector<double> f;
+    for (unsigned i = 0; i <= n; ++i) f.push_back(x0 + h * i);
+    if (layers <= 1) return f;  // one cell of the grading is the uniform cell
+    const std::vector<double> w = grading_widths(h, layers, growth);
+    double span = 0.0;
+    for (const double x : w) span += x;
+    const double lo = f.front(), hi = f.back(), tol = 1e-9 * h;
+    std::vector<std::pair<double, double>> taken;  // the graded spans, which must not overlap
+    for (const double e : edges) {
+        if (e < lo - tol || e > hi + tol) continue;
+        for (const double side : {-1.0, 1.0}) {
+            const double end = e + side * span;
+            if (end < lo - tol || end > hi + tol) {
+                if ((side < 0 && e > lo + tol) || (side > 0 && e < hi - tol))
+                    throw BadInput(key + "with --edge-layers " + std::to_string(layers) + ": the graded region (" + fmt(span) + " m beside the patch "
+                                   "edge " + fmt(e) + " m) does not fit between the edge and the mesh's end");
+                continue;
+            }
+            const auto [a, b] = std::minmax(e, end);
+            for (const auto& [ta, tb] : taken)
+                if (a < tb - tol && b > ta + tol)
+                    throw BadInput(key + "with --edge-layers " + std::to_string(layers) + ": the graded regions of the two patch edges overlap "
+                                   "(each spans " + fmt(span) + " m; a smaller fem.cell_size or fewer layers)");
+            taken.emplace_back(a, b);
+            std::erase_if(f, [&](double x) { return x > a + tol && x < b - tol; });
+            double d = 0.0;
+            for (std::size_t k = 0; k + 1 < w.size(); ++k) {
+                d += w[k];
+                f.push_back(e + side * d);
+            }
+        }
+    }
+    std::sort(f.begin(), f.end());
+    return f;
+}
+
+}  // namespace
+
+unsigned MeshSize::locate(const std::vector<double>& faces, double x) {
+    double smallest = faces.back() - faces.front();
+    for (std::size_t i = 0; i + 1 < faces.size(); ++i) smallest = std::min(smallest, faces[i + 1] - faces[i]);
+    const double tol = 1e-9 * smallest;
+    const auto it = std::upper_bound(faces.begin(), faces.end(), x + tol);
+    const long i = static_cast<long>(it - faces.begin()) - 1;
+    return static_cast<unsigned>(std::clamp<long>(i, 0, static_cast<long>(faces.size()) - 2));
+}
+
+MeshSize check_mesh(const Scene& s, bool mirror_x1, int edge_layers, double edge_growth) {
     const double h = s.fem.cell_size;
     const std::string key = s.path + ": fem.cell_size: " + fmt(h) + " m ";
     long n1 = 0, n3 = 0, left = 0, right = 0;
@@ -95,7 +159,9 @@ MeshSize check_mesh(const Scene& s, bool mirror_x1) {
     if (n1 > 200000 || n3 > 200000 || static_cast<double>(n1) * static_cast<double>(n3) > 4e8)
         throw BadInput(key + "gives too many cells (" + std::to_string(n1) + " x " +
                        std::to_string(n3) + ")");
-    MeshSize m{static_cast<unsigned>(n1), static_cast<unsigned>(n3), 0.0};
+    MeshSize m;
+    m.n1 = static_cast<unsigned>(n1);
+    m.n3 = static_cast<unsigned>(n3);
     if (mirror_x1) {
         const double half = 0.5 * s.width;
         if (std::abs(s.source.center - half) > 1e-9 * s.width)
@@ -109,20 +175,30 @@ MeshSize check_mesh(const Scene& s, bool mirror_x1) {
         m.n1 = static_cast<unsigned>(nh);
         m.x0 = half;
     }
+    if (edge_layers < 0 || edge_layers > 20)
+        throw BadInput("--edge-layers: " + std::to_string(edge_layers) + " is not in 0..20");
+    if (!(edge_growth > 1.0 && edge_growth <= 4.0))
+        throw BadInput("--edge-growth: " + fmt(edge_growth) + " is not in (1, 4]");
+    m.edge_layers = edge_layers;
+    m.edge_growth = edge_growth;
+    m.x1_faces = graded_faces(m.x0, m.n1, h, {a, b}, edge_layers, edge_growth, key);
+    m.x3_faces = graded_faces(0.0, m.n3, h, {0.0}, edge_layers, edge_growth, key);
+    m.n1 = static_cast<unsigned>(m.x1_faces.size() - 1);
+    m.n3 = static_cast<unsigned>(m.x3_faces.size() - 1);
     return m;
 }
 
-std::int64_t count_dofs(const Scene& s, bool mirror_x1) {
-    const MeshSize m = check_mesh(s, mirror_x1);
+std::int64_t count_dofs(const Scene& s, bool mirror_x1, int edge_layers, double edge_growth) {
+    const MeshSize m = check_mesh(s, mirror_x1, edge_layers, edge_growth);
     const std::int64_t p = s.fem.degree;
     return 2 * (static_cast<std::int64_t>(m.n1) * p + 1) * (static_cast<std::int64_t>(m.n3) * p + 1);
 }
 
-double estimate_memory_bytes(const Scene& s, bool mirror_x1) {
+double estimate_memory_bytes(const Scene& s, bool mirror_x1, int edge_layers, double edge_growth) {
     // Six vectors (u, u_prev, K u, mass, 1/mass, load) with ghosts, MatrixFree's index and
     // metric data (~4 bytes per cell DoF), the DoFHandler (~16 bytes per DoF), and the
     // snapshot weights ((p+1)^2 doubles per sampling point).
-    const double dofs = static_cast<double>(count_dofs(s, mirror_x1));
+    const double dofs = static_cast<double>(count_dofs(s, mirror_x1, edge_layers, edge_growth));
     const SnapshotGrid g = make_snapshot_grid(s);
     const double q = (s.fem.degree + 1.0) * (s.fem.degree + 1.0);
     const double points = s.snapshots.times.empty()
@@ -184,13 +260,14 @@ struct PointSampler {
 class ElasticWaveProblem final : public SteppedSolver {
 public:
     ElasticWaveProblem(const Scene& scene, int threads, bool mirror_x1 = false,
-                       std::string kernel = kFemKernels[0])
+                       std::string kernel = kFemKernels[0], int edge_layers = 0,
+                       double edge_growth = kEdgeGrowth)
         : scene_(scene),
           comm_(MPI_COMM_WORLD),
           threads_(std::max(1, threads)),
           degree_(scene.fem.degree),
           mirror_(mirror_x1),
-          mesh_(check_mesh(scene, mirror_x1)),
+          mesh_(check_mesh(scene, mirror_x1, edge_layers, edge_growth)),
           h_(scene.fem.cell_size),
           tria_(comm_),
           fe_(dl::FE_Q<2>(dl::QGaussLobatto<1>(scene.fem.degree + 1)), 2),
@@ -239,6 +316,25 @@ public:
     void fill_hashed(Vector& v) const;
 
 private:
+    // A cell's size: h on the uniform mesh (the expression every run before the graded mesh used,
+    // so its node coordinates, hence the hashed start vector and the patch DoFs, are unchanged),
+    // else its own, from its vertices.
+    [[nodiscard]] dl::Tensor<1, 2> cell_size(const dl::DoFHandler<2>::active_cell_iterator& cell) const {
+        dl::Tensor<1, 2> d;
+        if (!mesh_.graded()) {
+            d[0] = d[1] = h_;
+        } else {
+            d[0] = cell->vertex(1)[0] - cell->vertex(0)[0];
+            d[1] = cell->vertex(2)[1] - cell->vertex(0)[1];
+        }
+        return d;
+    }
+    // The support point j of a cell from its lower-left vertex and its size.
+    [[nodiscard]] dl::Point<2> node(const dl::DoFHandler<2>::active_cell_iterator& cell, const dl::Point<2>& unit) const {
+        const dl::Tensor<1, 2> d = cell_size(cell);
+        const dl::Point<2> o = cell->vertex(0);
+        return {o[0] + d[0] * unit[0], o[1] + d[1] * unit[1]};
+    }
     void setup_cell_table();
     void setup_source();
     PointSampler make_sampler(const std::vector<double>& x1, const std::vector<double>& x3) const;
@@ -281,8 +377,19 @@ void ElasticWaveProblem::build_model() {
     dl::MultithreadInfo::set_thread_limit(static_cast<unsigned>(threads_));
     // Cells of size h on [x0, W] x [0, H] (x = x1, y = x3 = depth; x0 = 0, or W/2 for the mirror
     // half); colorize gives the top face x3 = 0 the boundary id 2.
-    dl::GridGenerator::subdivided_hyper_rectangle(tria_, {mesh_.n1, mesh_.n3}, dl::Point<2>(mesh_.x0, 0.0),
-                                                  dl::Point<2>(scene_.width, scene_.height), true);
+    if (!mesh_.graded()) {
+        dl::GridGenerator::subdivided_hyper_rectangle(tria_, {mesh_.n1, mesh_.n3}, dl::Point<2>(mesh_.x0, 0.0),
+                                                      dl::Point<2>(scene_.width, scene_.height), true);
+    } else {
+        // The tensor-product grading (MeshSize): the column and row widths.
+        std::vector<std::vector<double>> steps(2);
+        for (int d = 0; d < 2; ++d) {
+            const std::vector<double>& f = d == 0 ? mesh_.x1_faces : mesh_.x3_faces;
+            for (std::size_t i = 0; i + 1 < f.size(); ++i) steps[d].push_back(f[i + 1] - f[i]);
+        }
+        dl::GridGenerator::subdivided_hyper_rectangle(tria_, steps, dl::Point<2>(mesh_.x0, 0.0),
+                                                      dl::Point<2>(scene_.width, scene_.height), true);
+    }
     dof_handler_.distribute_dofs(fe_);
 
     dl::IndexSet relevant;
@@ -334,10 +441,9 @@ void ElasticWaveProblem::build_model() {
         for (const auto& cell : dof_handler_.active_cell_iterators()) {
             if (!cell->is_locally_owned() || !cell->at_boundary()) continue;
             cell->get_dof_indices(dofs);
-            const double o1 = cell->vertex(0)[0];
             for (unsigned i = 0; i < fe_.dofs_per_cell; ++i) {
                 const auto [comp, j] = fe_.system_to_component_index(i);
-                if (comp == 0 && o1 + h_ * unit[j][0] <= mesh_.x0 + 1e-9 * h_ && own.is_element(dofs[i]))
+                if (comp == 0 && node(cell, unit[j])[0] <= mesh_.x0 + 1e-9 * h_ && own.is_element(dofs[i]))
                     mirror_dofs_.push_back(part.global_to_local(dofs[i]));
             }
         }
@@ -358,8 +464,10 @@ void ElasticWaveProblem::setup_cell_table() {
     for (const auto& cell : dof_handler_.active_cell_iterators()) {
         if (!cell->is_locally_owned()) continue;
         const dl::Point<2> c = cell->center();
-        const auto i1 = static_cast<std::size_t>(std::floor((c[0] - mesh_.x0) / h_));
-        const auto i3 = static_cast<std::size_t>(std::floor(c[1] / h_));
+        const std::size_t i1 = mesh_.graded() ? MeshSize::locate(mesh_.x1_faces, c[0])
+                                              : static_cast<std::size_t>(std::floor((c[0] - mesh_.x0) / h_));
+        const std::size_t i3 = mesh_.graded() ? MeshSize::locate(mesh_.x3_faces, c[1])
+                                              : static_cast<std::size_t>(std::floor(c[1] / h_));
         const int slot = static_cast<int>(slot_origin_.size());
         cell_slot_[i3 * mesh_.n1 + i1] = slot;
         slot_origin_.push_back(cell->vertex(0));
@@ -388,13 +496,21 @@ PointSampler ElasticWaveProblem::make_sampler(const std::vector<double>& x1,
         s.sign1[k] = image ? -1.0 : 1.0;
         // The Cartesian mesh locates the cell directly; a point on a face belongs to the cell
         // after it (the last cell at the far faces).
-        const auto i1 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor((px1 - mesh_.x0) / h_)), 0, mesh_.n1 - 1));
-        const auto i3 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor(x3[k] / h_)), 0, mesh_.n3 - 1));
+        std::size_t i1 = 0, i3 = 0;
+        if (!mesh_.graded()) {
+            i1 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor((px1 - mesh_.x0) / h_)), 0, mesh_.n1 - 1));
+            i3 = static_cast<std::size_t>(std::clamp<long>(static_cast<long>(std::floor(x3[k] / h_)), 0, mesh_.n3 - 1));
+        } else {
+            i1 = MeshSize::locate(mesh_.x1_faces, px1);
+            i3 = MeshSize::locate(mesh_.x3_faces, x3[k]);
+        }
         const int slot = cell_slot_[i3 * mesh_.n1 + i1];
         if (slot < 0) continue;
         const dl::Point<2>& o = slot_origin_[static_cast<std::size_t>(slot)];
-        const dl::Point<2> ref(std::clamp((px1 - o[0]) / h_, 0.0, 1.0),
-                               std::clamp((x3[k] - o[1]) / h_, 0.0, 1.0));
+        const double hx = mesh_.graded() ? mesh_.x1_faces[i1 + 1] - mesh_.x1_faces[i1] : h_;
+        const double hz = mesh_.graded() ? mesh_.x3_faces[i3 + 1] - mesh_.x3_faces[i3] : h_;
+        const dl::Point<2> ref(std::clamp((px1 - o[0]) / hx, 0.0, 1.0),
+                               std::clamp((x3[k] - o[1]) / hz, 0.0, 1.0));
         s.slot[k] = slot;
         for (std::size_t j = 0; j < s.n_shape; ++j)
             s.weights[k * s.n_shape + j] = fe_q.shape_value(static_cast<unsigned>(j), ref);
@@ -416,11 +532,10 @@ void ElasticWaveProblem::setup_source() {
         for (const auto& cell : dof_handler_.active_cell_iterators()) {
             if (!cell->is_locally_owned() || !cell->at_boundary()) continue;
             cell->get_dof_indices(dofs);
-            const dl::Point<2> o = cell->vertex(0);
             for (unsigned i = 0; i < fe_.dofs_per_cell; ++i) {
                 const auto [comp, j] = fe_.system_to_component_index(i);
-                const double x1 = o[0] + h_ * unit[j][0];
-                const double x3 = o[1] + h_ * unit[j][1];
+                const dl::Point<2> x = node(cell, unit[j]);
+                const double x1 = x[0], x3 = x[1];
                 if (comp != 1 || x3 > 1e-9 * h_ || !scene_.source.on_patch(x1) || !own.is_element(dofs[i]))
                     continue;
                 found.emplace_back(dofs[i], scene_.source.profile_at(x1));
@@ -472,11 +587,11 @@ void ElasticWaveProblem::fill_hashed(Vector& v) const {
     for (const auto& cell : dof_handler_.active_cell_iterators()) {
         if (!cell->is_locally_owned()) continue;
         cell->get_dof_indices(dofs);
-        const dl::Point<2> o = cell->vertex(0);
         for (unsigned i = 0; i < fe_.dofs_per_cell; ++i) {
             if (!own.is_element(dofs[i])) continue;
             const auto [comp, j] = fe_.system_to_component_index(i);
-            v(dofs[i]) = hashed_unit(o[0] + h_ * unit[j][0], o[1] + h_ * unit[j][1], comp);
+            const dl::Point<2> x = node(cell, unit[j]);
+            v(dofs[i]) = hashed_unit(x[0], x[1], comp);
         }
     }
 }
@@ -629,6 +744,15 @@ void ElasticWaveProblem::add_attributes(Results& r, const LoopTiming& timing) co
     r.set("threads", static_cast<std::int64_t>(threads_));  // per rank
     r.set("degree", static_cast<std::int64_t>(degree_));
     r.set("cell_size", h_);
+    r.set("edge_layers", static_cast<std::int64_t>(mesh_.edge_layers));
+    r.set("edge_growth", mesh_.edge_growth);
+    double smallest = h_;
+    for (const std::vector<double>* f : {&mesh_.x1_faces, &mesh_.x3_faces})
+        for (std::size_t i = 0; i + 1 < f->size(); ++i) smallest = std::min(smallest, (*f)[i + 1] - (*f)[i]);
+    r.set("min_cell_size", smallest);
+    r.set("mesh", mesh_.graded() ? "tensor product graded towards the patch edges: " +
+                                       std::to_string(mesh_.edge_layers) + " layers, growth " + fmt(mesh_.edge_growth)
+                                 : std::string("uniform"));
     r.set("n_cells", static_cast<std::int64_t>(tria_.n_global_active_cells()));
     r.set("mpi_ranks", static_cast<std::int64_t>(dl::Utilities::MPI::n_mpi_processes(comm_)));
     r.set("quadrature", std::string("gauss_lobatto"));
@@ -679,12 +803,13 @@ void ElasticWaveProblem::assemble_sparse(dl::SparsityPattern& pattern,
 // Entry points
 
 Results run(const Scene& scene, const RunContext& ctx, const RunOptions& options) {
-    ElasticWaveProblem problem(scene, ctx.threads, options.mirror_x1, options.kernel);
+    ElasticWaveProblem problem(scene, ctx.threads, options.mirror_x1, options.kernel, options.edge_layers,
+                               options.edge_growth);
     return problem.run(ctx, options);
 }
 
-StableDt stable_dt(const Scene& scene, int threads, const std::string& kernel) {
-    ElasticWaveProblem problem(scene, threads, false, kernel);
+StableDt stable_dt(const Scene& scene, int threads, const std::string& kernel, int edge_layers) {
+    ElasticWaveProblem problem(scene, threads, false, kernel, edge_layers);
     problem.build_model();
     return problem.estimate_stable_dt();
 }
@@ -720,10 +845,11 @@ OperatorComparison compare_matrix_free_with_sparse(const Scene& scene) {
     return r;
 }
 
-KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads) {
-    ElasticWaveProblem own(scene, threads, false, "own");
+KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads, int edge_layers,
+                                                double edge_growth) {
+    ElasticWaveProblem own(scene, threads, false, "own", edge_layers, edge_growth);
     own.build_model();
-    ElasticWaveProblem ref(scene, 1, false, "deal.ii");
+    ElasticWaveProblem ref(scene, 1, false, "deal.ii", edge_layers, edge_growth);
     ref.build_model();
     KernelComparison r;
     r.n_dofs = own.n_dofs();

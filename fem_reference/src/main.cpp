@@ -18,6 +18,8 @@ namespace {
 
 int degree_option = 0;
 bool mirror_option = false;
+int edge_layers_option = 0;
+double edge_growth_option = wave::fem::kEdgeGrowth;
 std::string kernel_option = "own";  // kFemKernels[0]
 
 bool has_threads_option(int argc, char** argv) {
@@ -54,6 +56,15 @@ int main(int argc, char** argv) {
         app.add_flag("--mirror-x1", mirror_option,
                      "Compute the half x1 >= W/2 with a mirror plane at W/2 (source centred): "
                      "u1 = 0 there; the same histories at half the DoFs");
+        app.add_option("--edge-layers", edge_layers_option,
+                       "Grade the mesh towards the two patch edges (the singular points of the face "
+                       "condition), as a tensor product of graded columns and rows: K cells beside each "
+                       "edge and below the face, growing by --edge-growth from the edge and filling whole "
+                       "cells of fem.cell_size (default 0: uniform)")
+            ->check(CLI::Range(0, 20));
+        app.add_option("--edge-growth", edge_growth_option,
+                       "The graded cells' growth factor from the patch edge outwards (default 1.5)")
+            ->check(CLI::Range(1.0001, 4.0));
         app.add_option("--fem-kernel", kernel_option,
                        "Stiffness kernel: " + wave::join_choices(wave::fem::kFemKernels) +
                            " (default own: the project's cell-batched sum-factorisation kernel, "
@@ -64,13 +75,17 @@ int main(int argc, char** argv) {
     };
     d.apply_options = [](wave::Scene& s) {
         if (degree_option != 0) s.fem.degree = degree_option;
-        if (s.fem.degree >= 1 && s.fem.degree <= 6) (void)wave::fem::check_mesh(s, mirror_option);
+        if (s.fem.degree >= 1 && s.fem.degree <= 6) (void)wave::fem::check_mesh(s, mirror_option, edge_layers_option, edge_growth_option);
     };
-    d.estimate_memory_bytes = [](const wave::Scene& s) { return wave::fem::estimate_memory_bytes(s, mirror_option); };
+    d.estimate_memory_bytes = [](const wave::Scene& s) {
+        return wave::fem::estimate_memory_bytes(s, mirror_option, edge_layers_option, edge_growth_option);
+    };
     d.run = [](const wave::Scene& s, const wave::RunContext& ctx) {
         wave::fem::RunOptions o;
         o.mirror_x1 = mirror_option;
         o.kernel = kernel_option;
+        o.edge_layers = edge_layers_option;
+        o.edge_growth = edge_growth_option;
         return wave::fem::run(s, ctx, o);
     };
     // Rank 0 writes the results file; every rank runs the same checks and the run.

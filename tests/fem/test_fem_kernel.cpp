@@ -56,7 +56,9 @@ TEST(FemKernel, MatrixFreeEqualsSparseAndIsSymmetric) {
 // K u on a random vector and the lumped mass, for every degree, on steel and on CFRP-like
 // (strongly orthotropic) stiffness, with 1 and 2 threads (the colouring of the batches). The mesh
 // (20 x 10 cells) leaves the last batch of each row partly filled. Under mpirun -np 2 (as
-// FemCli.OwnKernelOnTwoRanks runs it) the same on a mesh split in two: ghosts read and sent.
+// FemCli.OwnKernelOnTwoRanks runs it) the same on a mesh split in two: ghosts read and sent. And
+// on the tensor-product mesh graded towards the patch edges (3 cells growing by 2 beside each edge:
+// columns and rows of four widths, per-cell Jacobians in the lanes).
 TEST(FemKernel, OwnKernelEqualsDealii) {
     struct Stiffness {
         const char* name;
@@ -73,15 +75,21 @@ TEST(FemKernel, OwnKernelEqualsDealii) {
             s.material.C13 = m.c13;
             s.material.C33 = m.c33;
             s.material.C55 = m.c55;
-            for (int threads : {1, 2}) {
-                const wave::fem::KernelComparison c = wave::fem::compare_own_kernel_with_dealii(s, threads);
-                ASSERT_TRUE(c.own_applies) << c.why_not;
-                EXPECT_LT(c.stiffness_relative, own_vs_dealii) << m.name << " p = " << p << " threads " << threads;
-                EXPECT_LT(c.mass_relative, own_vs_dealii) << m.name << " p = " << p << " threads " << threads;
-                worst = std::max(worst, c.stiffness_relative);
-                worst_mass = std::max(worst_mass, c.mass_relative);
-                std::printf("%s p = %d threads %d n_dofs = %zu: |K_own u - K_dealii u|/|K u| = %.3e, "
-                            "mass %.3e\n", m.name, p, threads, c.n_dofs, c.stiffness_relative, c.mass_relative);
+            for (int layers : {0, 3}) {
+                for (int threads : {1, 2}) {
+                    const wave::fem::KernelComparison c =
+                        wave::fem::compare_own_kernel_with_dealii(s, threads, layers, 2.0);
+                    ASSERT_TRUE(c.own_applies) << c.why_not;
+                    EXPECT_LT(c.stiffness_relative, own_vs_dealii)
+                        << m.name << " p = " << p << " layers " << layers << " threads " << threads;
+                    EXPECT_LT(c.mass_relative, own_vs_dealii)
+                        << m.name << " p = " << p << " layers " << layers << " threads " << threads;
+                    worst = std::max(worst, c.stiffness_relative);
+                    worst_mass = std::max(worst_mass, c.mass_relative);
+                    std::printf("%s p = %d edge layers %d threads %d n_dofs = %zu: |K_own u - K_dealii u|/|K u| "
+                                "= %.3e, mass %.3e\n", m.name, p, layers, threads, c.n_dofs, c.stiffness_relative,
+                                c.mass_relative);
+                }
             }
         }
     }
@@ -119,6 +127,76 @@ TEST(FemKernel, CellSizeMustAlignWithThePatch) {
     EXPECT_NO_THROW((void)wave::fem::check_mesh(s));
 }
 
+// Tier: kernel identity (to round-off of the face coordinates, 1e-15 m). The graded mesh: beside
+// each patch edge in x1 (both sides) and below the face, K widths growing by q outwards, the last
+// no wider than h, over a whole number of cells h; beyond, the uniform faces x0 + k h. On the
+// mirror half only the edge at x1 > W/2 is graded. Regions that would overlap (the two edges'
+// inside the patch) are refused naming the option.
+TEST(FemKernel, GradedMeshFaces) {
+    wave::Scene s = small_scene(2);  // 20 x 10 mm, patch edges at 9 and 11 mm
+    s.fem.cell_size = 0.25e-3;
+    const double h = s.fem.cell_size, tol = 1e-15;
+    for (const auto& [K, q] : {std::pair{2, 2.0}, std::pair{5, 1.5}, std::pair{8, 1.3}}) {
+        const int L = K;  // the option's name
+        const wave::fem::MeshSize g = wave::fem::check_mesh(s, false, L, q);
+        ASSERT_EQ(g.x1_faces.size(), g.n1 + 1u);
+        ASSERT_EQ(g.x3_faces.size(), g.n3 + 1u);
+        EXPECT_NEAR(g.x1_faces.front(), 0.0, tol);
+        EXPECT_NEAR(g.x1_faces.back(), 0.020, tol);
+        EXPECT_NEAR(g.x3_faces.back(), 0.010, tol);
+        std::vector<double> w;
+        for (std::size_t i = 0; i + 1 < g.x1_faces.size(); ++i) w.push_back(g.x1_faces[i + 1] - g.x1_faces[i]);
+        // Each edge is a face; outwards on both sides the widths grow by q until they reach the
+        // uniform faces, which sit at multiples of h.
+        for (double edge : {0.009, 0.011}) {
+            const unsigned i = wave::fem::MeshSize::locate(g.x1_faces, edge);
+            ASSERT_NEAR(g.x1_faces[i], edge, tol) << "the patch edge is a face";
+            EXPECT_NEAR(w[i], w[i - 1], tol) << "the same smallest cell on both sides";
+            EXPECT_NEAR(w[i + static_cast<std::size_t>(K) - 1] / w[i], std::pow(q, K - 1), 1e-9) << "K cells";
+            EXPECT_LE(w[i + static_cast<std::size_t>(K) - 1], h * (1 + 1e-12)) << "the last no wider than h";
+            EXPECT_GT(w[i + static_cast<std::size_t>(K) - 1], h / 2) << "m the largest";
+            for (int side : {-1, 1}) {
+                std::size_t k = side > 0 ? i : i - 1;
+                double x = edge;
+                while (std::abs(std::remainder(x - edge + side * w[k], h)) > 1e-9 * h) {
+                    const std::size_t next = side > 0 ? k + 1 : k - 1;
+                    EXPECT_NEAR(w[next] / w[k], q, 1e-9) << "L " << L << " edge " << edge << " side " << side;
+                    x += side * w[k];
+                    k = next;
+                }
+            }
+        }
+        for (std::size_t i = 0; i < w.size(); ++i) {
+            const double x = g.x1_faces[i];
+            if (x < 0.005 || x > 0.015) {  // far from the patch
+                EXPECT_NEAR(w[i], h, 1e-9 * h) << "uniform away from the edges, at " << x;
+            }
+        }
+        EXPECT_NEAR(g.x3_faces[1], w[wave::fem::MeshSize::locate(g.x1_faces, 0.011)], tol)
+            << "the first row is as thin as the first column";
+        EXPECT_EQ(wave::fem::MeshSize::locate(g.x3_faces, 0.0), 0u);
+        EXPECT_EQ(wave::fem::MeshSize::locate(g.x3_faces, 0.010), g.n3 - 1u) << "the far face: the last cell";
+        EXPECT_EQ(wave::fem::count_dofs(s, false, L, q),
+                  2 * (static_cast<std::int64_t>(g.n1) * 2 + 1) * (static_cast<std::int64_t>(g.n3) * 2 + 1));
+        const wave::fem::MeshSize half = wave::fem::check_mesh(s, true, L, q);
+        EXPECT_NEAR(half.x1_faces.front(), 0.010, tol);
+        EXPECT_EQ(2 * half.n1, g.n1) << "the half has half the columns";
+    }
+    const auto refused = [&](const wave::Scene& sc, int L, double q, const char* what) {
+        try {
+            (void)wave::fem::check_mesh(sc, false, L, q);
+            ADD_FAILURE() << "accepted " << what;
+        } catch (const wave::BadInput& e) {
+            EXPECT_NE(std::string(e.what()).find("--edge-"), std::string::npos) << e.what();
+        }
+    };
+    wave::Scene coarse = s;
+    coarse.fem.cell_size = 1e-3;  // the patch is 2 cells: each edge's region would span 2 of them
+    refused(coarse, 5, 1.5, "overlapping graded regions");
+    refused(s, -1, 1.5, "a negative layer count");
+    refused(s, 2, 1.0, "a growth of 1");
+}
+
 using wave::testing_support::attribute;
 
 // Tier: kernel identity (tiers::kernel). RunOptions::mirror_x1 computes only x1 >= W/2 with u1 = 0 on the
@@ -129,7 +207,7 @@ using wave::testing_support::attribute;
 // operator's (symmetric modes only); it must not exceed the whole plate's. A source off the middle
 // is refused, naming the key.
 TEST(FemKernel, MirrorHalfEqualsWholePlate) {
-    for (const char* kind : {"displacement", "traction"}) {
+    for (const char* kind : {"displacement", "traction", "displacement, graded mesh"}) {
         wave::Scene s = wave::parse_scene_file(scene_path("test/fem_symmetry.toml").string());
         s.time.courant = 0.5;
         s.snapshots.times = {4e-6, 8e-6};
@@ -140,11 +218,18 @@ TEST(FemKernel, MirrorHalfEqualsWholePlate) {
         }
         wave::RunContext ctx;
         ctx.quiet = true;
-        const wave::Results whole = wave::fem::run(s, ctx);
         wave::fem::RunOptions o;
+        o.edge_layers = std::string(kind).find("graded") != std::string::npos ? 3 : 0;
+        o.edge_growth = 2.0;  // the region beside an edge one 2.5 mm cell: it fits the 5 mm patch
+        const wave::Results whole = wave::fem::run(s, ctx, o);
         o.mirror_x1 = true;
         const wave::Results natural = wave::fem::run(s, ctx, o);
-        EXPECT_LE(attribute(natural, "stable_dt"), attribute(whole, "stable_dt") * (1.0 + tiers::kernel)) << kind;
+        // The half's operator is the whole's on its symmetric modes, so its lambda_max is no larger.
+        // Each estimate is a Ritz value stopped when it grows by less than 1e-8 in 10 Lanczos
+        // steps; on the graded mesh the whole plate's top is a near-degenerate pair (the two
+        // edges' smallest cells), where it stops up to ~1e-7 short: the bound allows 1e-6 there.
+        const double estimate = o.edge_layers > 0 ? 1e-6 : tiers::kernel;
+        EXPECT_LE(attribute(natural, "stable_dt"), attribute(whole, "stable_dt") * (1.0 + estimate)) << kind;
         o.dt_override = attribute(whole, "dt");
         const wave::Results half = wave::fem::run(s, ctx, o);
         EXPECT_EQ(attribute(half, "n_cells") * 2, attribute(whole, "n_cells"));

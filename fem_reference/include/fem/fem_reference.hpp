@@ -44,10 +44,14 @@ private:
 
 // The stiffness kernels (fem_solver --fem-kernel): "own", the project's cell-batched kernel
 // (sum factorisation with kLanes cells in the SIMD lanes, compiled for baseline / AVX2 / AVX-512
-// and picked at run time; equal axis-aligned rectangular cells), the default; "deal.ii",
-// deal.II's MatrixFree / FEEvaluation (scalar in Debian's build, which has no SIMD width), kept as
-// the oracle. Both apply the same discrete operator: results differ by summation order only.
+// and picked at run time; axis-aligned rectangular cells, uniform or tensor-product graded), the
+// default; "deal.ii", deal.II's MatrixFree / FEEvaluation (scalar in Debian's build, which has no
+// SIMD width), kept as the oracle. Both apply the same discrete operator: results differ by
+// summation order only.
 inline const std::vector<std::string> kFemKernels{"own", "deal.ii"};
+
+// The graded mesh's default growth factor (MeshSize, fem_solver --edge-growth).
+inline constexpr double kEdgeGrowth = 1.5;
 
 struct RunOptions {
     // One of kFemKernels. "own" falls back to "deal.ii" (with a message on stderr) where it does
@@ -64,19 +68,45 @@ struct RunOptions {
     // (u1 negated); the energies are the whole body's (twice the half's). A source off the
     // middle is refused, naming source.center.
     bool mirror_x1 = false;
+    // --edge-layers L, --edge-growth q: grade the mesh towards the patch edges (MeshSize).
+    int edge_layers = 0;
+    double edge_growth = kEdgeGrowth;
 };
 
-// The mesh of the scene: cells of size fem.cell_size whose faces contain the patch edges.
+// The mesh of the scene: cells of size h = fem.cell_size whose faces contain the patch edges.
 // Throws BadInput naming fem.cell_size when the size does not tile the domain or the patch.
+//
+// edge_layers = K >= 2 grades it towards the two singular points of the mixed face condition,
+// the patch edges (x1 = c -+ w/2, x3 = 0), as a tensor product of graded columns and rows: beside
+// each patch edge in x1 (both sides) and below the face in x3, K cells whose widths grow by
+// edge_growth = q from the edge outwards and fill m cells of size h exactly (m the largest whole
+// number for which the last graded cell is no wider than h), so that the faces beyond are the
+// uniform mesh's. The smallest cell is h m (q - 1) / (q^K - 1). A ratio of cell size to distance
+// from the edge bounded by about q - 1 over the whole graded region is what a geometric mesh gives
+// a corner singularity (Babuska & Guo 1986; Schwab, p- and hp-Finite Element Methods, 1998,
+// ch. 4); refining only the cell at the edge leaves its neighbours, of size h at distance h,
+// carrying the singular error. The stable step shrinks about as the smallest cell does.
+// K = 0 or 1 is the uniform mesh.
 struct MeshSize {
     unsigned n1 = 0;  // cells along x1
     unsigned n3 = 0;  // cells along x3
     double x0 = 0.0;  // x1 of the mesh's first face: W/2 with mirror_x1, else 0
+    int edge_layers = 0;
+    double edge_growth = kEdgeGrowth;
+    std::vector<double> x1_faces;  // n1 + 1 faces from x0 to W
+    std::vector<double> x3_faces;  // n3 + 1 faces from 0 to H
+    [[nodiscard]] bool graded() const { return edge_layers > 0; }
+    // The cell whose interval [face_i, face_i+1) holds x (the last one for x at the far face);
+    // a point on a face (to 1e-9 of the smallest cell) belongs to the cell after it.
+    [[nodiscard]] static unsigned locate(const std::vector<double>& faces, double x);
 };
-[[nodiscard]] MeshSize check_mesh(const Scene& scene, bool mirror_x1 = false);
+[[nodiscard]] MeshSize check_mesh(const Scene& scene, bool mirror_x1 = false, int edge_layers = 0,
+                                  double edge_growth = kEdgeGrowth);
 
-[[nodiscard]] std::int64_t count_dofs(const Scene& scene, bool mirror_x1 = false);
-[[nodiscard]] double estimate_memory_bytes(const Scene& scene, bool mirror_x1 = false);
+[[nodiscard]] std::int64_t count_dofs(const Scene& scene, bool mirror_x1 = false, int edge_layers = 0,
+                                      double edge_growth = kEdgeGrowth);
+[[nodiscard]] double estimate_memory_bytes(const Scene& scene, bool mirror_x1 = false, int edge_layers = 0,
+                                           double edge_growth = kEdgeGrowth);
 
 // Runs the scene (collectively on all MPI ranks); every rank returns the full Results (the
 // receiver and snapshot values are summed over the ranks).
@@ -85,7 +115,7 @@ struct MeshSize {
 // The stability estimate alone (collective): Lanczos on M^-1 K (M inner product) with the
 // patch's u3 DoFs held (the operator the time loop actually advances).
 [[nodiscard]] StableDt stable_dt(const Scene& scene, int threads = 1,
-                                 const std::string& kernel = kFemKernels[0]);
+                                 const std::string& kernel = kFemKernels[0], int edge_layers = 0);
 
 // K u through the matrix-free operator and through an assembled sparse matrix (same quadrature)
 // on a random vector; one rank only.
@@ -109,7 +139,9 @@ struct KernelComparison {
     double stiffness_relative = 0.0;  // max |K_own u - K_dealii u| / max |K_dealii u|
     double mass_relative = 0.0;       // max |m_own - m_dealii| / max |m_dealii|
 };
-[[nodiscard]] KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads = 1);
+[[nodiscard]] KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads = 1,
+                                                             int edge_layers = 0,
+                                                             double edge_growth = kEdgeGrowth);
 
 // One central-difference time step of the scene's mesh, for the benchmark: a matrix-free or the
 // sparse-matrix stiffness (sparse: one rank only). No sampling, no source.
