@@ -6,6 +6,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def edited_scene(src: Path, tmp_path: Path, **changes) -> Path:
+    """A copy of the scene file `src` as tmp_path/scene.toml with each text `old` replaced by `new`
+    (each must be there)."""
+    text = src.read_text()
+    for old, new in changes.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    p = tmp_path / "scene.toml"
+    p.write_text(text)
+    return p
+
+
 def build_dir() -> Path:
     b = Path(os.environ.get("WAVE_BUILD_DIR", "build"))
     return b if b.is_absolute() else ROOT / b

@@ -25,7 +25,7 @@ from verification import exact, tiers
 from verification.exact import cagniard, first_arrival, rel_l2, valid_until, wavenumber
 from verification.metrics import compare, observed_order
 from verification.results import read_results
-from verification.tests.conftest import ROOT, executable
+from verification.tests.conftest import ROOT, edited_scene, executable
 
 SCENE = ROOT / "scenes" / "steel_plate_traction.toml"
 CI_SCENE = ROOT / "scenes" / "steel_plate_traction_ci.toml"
@@ -218,13 +218,7 @@ def test_command_writes_the_results_layout(tmp_path, problem):
 
 
 def _traction_scene(tmp_path, **changes):
-    text = CI_SCENE.read_text()
-    for old, new in changes.items():
-        assert old in text
-        text = text.replace(old, new)
-    p = tmp_path / "scene.toml"
-    p.write_text(text)
-    return p
+    return edited_scene(CI_SCENE, tmp_path, **changes)
 
 
 @pytest.mark.parametrize("change,key", [
