@@ -36,8 +36,11 @@ CI_REPORT_SCENES = {
     "steel_plate_traction_ci": "scenes/steel_plate_traction_ci.toml",
 }
 # Scenes with an exact half-space reference (`python3 -m verification exact`, verification/exact.py):
-# the seed's steel plate with a traction patch, and its coarse CI variant.
+# the seed's steel plate with its displacement patch (the dynamic frictionless punch) and with a
+# traction patch (Lamb's problem), and their coarse CI variants.
 EXACT_SCENES = {
+    "steel_plate": "scenes/steel_plate.toml",
+    "steel_plate_ci": "scenes/steel_plate_ci.toml",
     "steel_plate_traction": "scenes/steel_plate_traction.toml",
     "steel_plate_traction_ci": "scenes/steel_plate_traction_ci.toml",
 }
@@ -69,9 +72,16 @@ COARSE_FACTORS = (2.0, 5.0 / 3.0, 1.5, 4.0 / 3.0)
 FEM_RANKS = 2
 # Levels in place of the default three, by scene name and method, coarsest first (m): data beside
 # the scenes (scenes/reference_levels.toml).
+_LEVELS_TOML = tomllib.loads((ROOT / "scenes" / "reference_levels.toml").read_text())
 RAISED_LEVELS = {(name, method): tuple(float(x) for x in levels)
-                 for name, table in tomllib.loads((ROOT / "scenes" / "reference_levels.toml").read_text()).items()
-                 for method, levels in table.items()}
+                 for name, table in _LEVELS_TOML.items()
+                 for method, levels in table.items() if not method.endswith("_options")}
+# Solver options the levels of a scene run with, beyond REFERENCE_SETTINGS / CROSSCHECK_SETTINGS
+# (`<method>_options` beside the levels: steel_plate's FEM levels on the mesh graded towards the
+# patch edges).
+LEVEL_OPTIONS = {(name, key.removesuffix("_options")): tuple(str(x) for x in opts)
+                 for name, table in _LEVELS_TOML.items()
+                 for key, opts in table.items() if key.endswith("_options")}
 # How the EFIT cross-check runs (RunSpec fields), whatever the scene says:
 # * at the stability limit (courant 1: dt = 0.99 of the limit the power iteration finds). The
 #   staggered grid's temporal dispersion (phase too fast) offsets its spatial dispersion (too
@@ -126,7 +136,8 @@ def level_specs(scene_file: str, method: str) -> list[RunSpec]:
     levels = (coarse, h, fine) if coarse is not None else (h, fine, fine / 2)
     levels = RAISED_LEVELS.get((table.get("name"), method), levels)
     ranks = FEM_RANKS if method == "fem" else 1
-    how = (CROSSCHECK_SETTINGS if method == "efit" else REFERENCE_SETTINGS).get(table.get("name"), {})
+    how = dict((CROSSCHECK_SETTINGS if method == "efit" else REFERENCE_SETTINGS).get(table.get("name"), {}))
+    how["extra"] = (*how.get("extra", ()), *LEVEL_OPTIONS.get((table.get("name"), method), ()))
     spacing = lambda x: None if x == h else x  # noqa: E731 (the scene's own: one cache entry)
     return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks, **how) for x in levels]
 

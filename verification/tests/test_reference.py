@@ -46,7 +46,7 @@ def test_non_converging_levels_fall_back_to_the_finest():
 def test_level_specs_default_and_raised():
     from verification import config
     fem = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "fem")]
-    assert fem == [None, 2.5e-4, 1.25e-4]  # raised: the scene's 0.5 mm, half and a quarter
+    assert fem == [6.25e-4, 3.125e-4, 1.5625e-4]  # raised, on the graded mesh (its options below)
     cfem = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "fem")]
     assert cfem == [2.5e-4, 1.25e-4, 6.25e-5]  # raised once more: half, a quarter and an eighth
     # the default levels of a scene not raised, where no coarser level tiles the patch (2.5 mm
@@ -54,14 +54,18 @@ def test_level_specs_default_and_raised():
     ci = [s.spacing for s in config.level_specs("scenes/cfrp_plate_ci.toml", "fem")]
     assert ci[0] is None and ci[1:] == pytest.approx([1.25e-3, 6.25e-4])
     efit = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "efit")]
-    assert efit == [2.5e-5, 1.25e-5, 6.25e-6]  # raised: half, a quarter and an eighth of the scene's
+    assert efit == [None, 2.5e-5, 1.25e-5]  # raised: the scene's, half and a quarter of it
     cfrp = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "efit")]
     assert cfrp == [2.5e-5, 1.25e-5, 6.25e-6]  # raised likewise
     # the report scenes' cross-check at the stability limit on the mirror half; the reference at
     # its scene's courant on the mirror half; the CI scenes' the same way; an unnamed scene as it says
     for scene in ("scenes/cfrp_plate.toml", "scenes/steel_plate.toml", "scenes/cfrp_plate_ci.toml"):
         assert {(s.courant, s.extra) for s in config.level_specs(scene, "efit")} == {(1.0, ("--mirror-x1",))}
+    for scene in ("scenes/cfrp_plate.toml", "scenes/cfrp_plate_ci.toml"):
         assert {(s.courant, s.extra) for s in config.level_specs(scene, "fem")} == {(None, ("--mirror-x1",))}
+    # steel_plate's FEM levels with the level options of scenes/reference_levels.toml: the graded mesh
+    assert {(s.courant, s.extra) for s in config.level_specs("scenes/steel_plate.toml", "fem")} == {
+        (None, ("--mirror-x1", "--edge-layers", "2", "--edge-growth", "2"))}
     assert {(s.courant, s.extra) for s in config.level_specs("scenes/block_ricker_ci.toml", "fem")} == {(None, ())}
 
 
