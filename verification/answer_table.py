@@ -1,5 +1,6 @@
 """The answer table from a report's summary: per scene and headline row (the three methods and the
-best MPS treatment), the rel-L2 at A, the wall time, the time to 3 % and 1 % at A, and the
+best MPS treatment), the rel-L2 at A (against the stored reference, and against the exact solution
+in A's window where the scene has one), the wall time, the time to 3 % and 1 % at A, and the
 non-linearity at the scene's amplitude, as Markdown. README.md's table is this command's output
 between its two markers, never typed by hand:
 
@@ -32,8 +33,9 @@ def _time(cell: dict) -> str:
 
 
 def table(summary: dict) -> str:
-    rows = ["| scene | method | spacing | rel-L2 at A | wall time | time to 3 % at A | time to 1 % at A | non-linearity |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = ["| scene | method | spacing | rel-L2 at A | vs exact at A | wall time | time to 3 % at A | time to 1 % at A "
+            "| non-linearity |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for scene, entry in summary["scenes"].items():
         head = (entry or {}).get("headline")
         if not head:
@@ -43,12 +45,16 @@ def table(summary: dict) -> str:
             m = methods[key]
             tte = m["time_to_error"]
             h = m.get("homogeneity")
+            ex = (m.get("rel_l2_exact") or {}).get("A")
             rows.append(f"| {scene} | {LABELS.get(key, key)} | {m['spacing'] * 1e3:.4g} mm | {m['rel_l2']['A']:.2%} | "
-                        f"{m['wall_time_s']:.3g} s | {_time(tte['0.03'])} | {_time(tte['0.01'])} | "
+                        f"{'–' if ex is None else format(ex, '.2%')} | {m['wall_time_s']:.3g} s | {_time(tte['0.03'])} | {_time(tte['0.01'])} | "
                         f"{'–' if h is None else format(h['max'], '.0e')} |")
     date = summary.get("generated", "?")
     rows.append("")
-    rows.append(f"From the summary of the report of {date} (`python3 -m verification answer-table`); the time to an error "
+    rows.append(f"From the summary of the report of {date} (`python3 -m verification answer-table`). rel-L2 at A is "
+                "against the scene's stored reference over the whole run; vs exact at A, against the exact "
+                "half-space solution over A's window (until a reflection can reach A; – where the scene has none); "
+                "the time to an error "
                 "is the fastest run of the method's series in the cache and the stored references (≤: its coarsest "
                 "run is better already; ~: extrapolated).")
     return "\n".join(rows) + "\n"

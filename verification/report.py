@@ -4,8 +4,8 @@ report/index.html (self-contained), report/summary.json and the figures as PNG f
 The page's layout is the Jinja2 template verification/templates/report.html.j2 (its parts are
 macros in parts.html.j2); the functions here compute the values and hand it plain data.
 
-On a scene with an exact half-space solution (config.EXACT_SCENES: steel_plate_traction, and
-steel_plate_traction_ci in `--ci`) the report also runs the MPS variants of
+On a scene with an exact half-space solution (config.EXACT_SCENES: steel_plate and
+steel_plate_traction, and their CI variants in `--ci`) the report also runs the MPS variants of
 config.EXACT_SCENE_VARIANTS at the scene's spacing, computes the exact histories once
 (results/exact/, exact.cached_exact) and adds `scenes.<scene>.exact` to summary.json:
 
@@ -57,7 +57,8 @@ from verification.metrics import (ComparisonError, compare, errors_against, obse
                                   window_errors)
 from verification.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
 from verification.results import RunResults
-from verification.runner import METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, read_cached, run
+from verification.runner import (METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, read_cached,
+                                 results_dir, run)
 from verification.runner import scene_spacing as runner_scene_spacing
 
 SETTINGS_KEYS = ("method", "spacing", "dt", "stable_dt", "courant", "n_steps", "n_unknowns",
@@ -152,8 +153,15 @@ MAX_EXTRAPOLATION = 3.0  # extrapolate the time to an error at most this factor 
 
 def series_name(spec: RunSpec) -> str:
     """mps, efit, fem, or e.g. mps:variant=corrected for a run with solver options."""
-    extra = [x.lstrip("-") for x in spec.extra]
-    parts = [f"{extra[i]}={extra[i + 1]}" if i + 1 < len(extra) else extra[i] for i in range(0, len(extra), 2)]
+    # "--key value" pairs as key=value, a flag alone (e.g. --mirror-x1) as its name
+    parts, i, extra = [], 0, list(spec.extra)
+    while i < len(extra):
+        if i + 1 < len(extra) and not extra[i + 1].startswith("--"):
+            parts.append(f"{extra[i].lstrip('-')}={extra[i + 1]}")
+            i += 2
+        else:
+            parts.append(extra[i].lstrip("-"))
+            i += 1
     if spec.courant is not None:
         parts.append(f"courant={spec.courant:g}")
     return spec.method + (":" + ",".join(parts) if parts else "")
@@ -320,10 +328,11 @@ def variants_section(name: str, variants: dict, out_dir: Path) -> dict:
 
 # --- the exact part (scenes with an exact half-space solution, config.EXACT_SCENES) --------------
 
-# The issue's goal for the stored reference of the traction plate: within 0.05 % of the exact
-# solution at A (and within its own estimated uncertainty at every receiver compared). The CI
-# variant's coarse reference has no such goal (its uncertainty, 0.6 % at A, says what it is).
-EXACT_GOAL_A = {"steel_plate_traction": 5e-4}
+# The issues' goals for the stored references of the steel plates: within 0.05 % (traction) and
+# 0.1 % (the displacement patch, its uncertainty target) of the exact solution at A, and within
+# their own estimated uncertainty at every receiver compared. The CI variants' coarse references
+# have no such goal (their uncertainty says what they are).
+EXACT_GOAL_A = {"steel_plate_traction": 5e-4, "steel_plate": 1e-3}
 EXACT_MEASURES = ("rel_l2", "rel_l2_abs", "peak_rel", "shift_s", "window_end_s")
 
 
@@ -860,9 +869,21 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     if exact_file is not None:
         summary["exact"] = exact_summary(table, stored, exact_file, runs, levels, left_out)
     summary["left_out"] = left_out
+    # Each headline row against the exact solution too, in each receiver's window (the truth the
+    # answer table names beside the stored reference's number).
+    exact_windows = {n: exact_file.window_end(n) for n in exact_file.run.receivers} if exact_file is not None else {}
+    def against_exact(m: str) -> dict | None:
+        if exact_file is None:
+            return None
+        r = runs[m] if m in runs else variant_runs[m]
+        return {rec: x["rel_l2"] for rec, x in window_errors(r, exact_file.run, exact_windows).items()}
     summary["headline"] = {
+        "truth": {"rel_l2": "the stored reference over [0, time.end]",
+                  "rel_l2_exact": ("the exact half-space solution over each receiver's window [0, window_end_s]"
+                                   if exact_file is not None else None)},
         "methods": {m: {"spacing": e["spacing"], "wall_time_s": e["wall_time_s"], "n_unknowns": e["n_unknowns"],
                         "dt": e["dt"], "rel_l2": {rec: x["rel_l2"] for rec, x in e["errors"].items()},
+                        "rel_l2_exact": against_exact(m),
                         "homogeneity": e["homogeneity"],
                         "time_to_error": {f"{t:g}": _time_to(tte, m, t) for t in HEADLINE_TARGETS},
                         "finding": finding(m, e, runs[m] if m in runs else variant_runs[m], ref, end, tte)}
@@ -899,22 +920,26 @@ def headline_section(name: str, summary: dict, figure: dict | None = None) -> di
     # every receiver that has a number: one without the reference's uncertainty or a method's error says so
     receivers = list(h["reference_uncertainty"])
     receivers += sorted({r for m in h["methods"].values() for r in m["rel_l2"]} - set(receivers))
+    exact_recs = sorted({r for m in h["methods"].values() for r in (m.get("rel_l2_exact") or {})})
     rows = []
     for m, e in h["methods"].items():
         tte = [e["time_to_error"][f"{t:g}"] for t in HEADLINE_TARGETS]
+        ex = e.get("rel_l2_exact") or {}
         rows.append([METHOD_LABELS[m]] + [f"{e['rel_l2'][r]:.2%}" if r in e["rel_l2"] else f"missing: rel-L2 at {r}"
                                           for r in receivers]
+                    + [f"{ex[r]:.2%}" if r in ex else None for r in exact_recs]
                     + [e["wall_time_s"], e["n_unknowns"], e["dt"] * 1e9]
                     + [_tte_cell(c) for c in tte]
                     + [homogeneity.verdict(e.get("homogeneity"))])
     unc = h["reference_uncertainty"]
     rows.append([f"reference uncertainty (target {UNCERTAINTY_TARGET:.1%})"]
                 + [f"{unc[r]:.2%}" if r in unc else f"missing: uncertainty at {r}" for r in receivers]
-                + [None] * 6)
+                + [None] * (6 + len(exact_recs)))
     ref = summary["reference"]
     return {"name": name, "reference_missing": None, "stale": ref["stale"], "stale_reasons": ref["stale_reasons"],
             "build_command": build_command(name),
             "table": _table(["method"] + [f"rel-L2 {r}" for r in receivers]
+                            + [f"rel-L2 {r} vs exact (window)" for r in exact_recs]
                             + ["wall (s)", "unknowns", "dt (ns)"] + [f"time to {t:.0%} at A" for t in HEADLINE_TARGETS]
                             + ["non-linearity at this amplitude"],
                             rows, css_class="headline"),
@@ -1167,6 +1192,91 @@ def _write_atomically(path: Path, text: str) -> None:
         tmp.unlink(missing_ok=True)
 
 
+# Where the plan's estimates come from when no run of a series is in the cache: the committed
+# headline of a report (a fresh clone's first report), wall time per scene and headline row.
+PLAN_TIMES = ROOT / "docs" / "report_summary.json"
+
+
+def _known_wall_times(name: str) -> list[tuple[RunSpec, float]]:
+    """(spec, wall time) of the scene's runs in the cache and the level cache, from their metadata
+    alone (the plan opens no results file: checking and setting aside a damaged entry is the run's
+    business, which warns once)."""
+    out = []
+    for folder in ("cache", "levels"):
+        for meta in sorted((results_dir() / folder / name).glob("*.json")):
+            try:
+                d = json.loads(meta.read_text())
+                wall = float(d.get("provenance", {})["wall_time_s"])
+                d.pop("harness_wall_s", None), d.pop("provenance", None)
+                out.append((RunSpec(**(d | {"extra": tuple(d.get("extra", ()))})), wall))
+            except (OSError, ValueError, TypeError, KeyError):
+                continue
+    return out
+
+
+def _plan_estimate(name: str, label: str, spec: RunSpec, scene_file: str, known: list, committed: dict):
+    """(seconds, how) for a report run not in the cache, or None: the nearest spacing of its own
+    series in the cache scaled by (h_known / h)^3, else the committed headline's wall time of its
+    row (an MPS variant without one: the scene's seed MPS row's)."""
+    def spacing(sp: RunSpec) -> float:
+        return sp.spacing if sp.spacing is not None else config.scene_spacing(scene_file, sp.method)
+    same = [(sp, w) for sp, w in known if series_name(sp) == series_name(spec)]
+    h = spacing(spec)
+    if same:
+        sp, w = min(same, key=lambda x: abs(math.log(spacing(x[0]) / h)))
+        hk = spacing(sp)
+        return w * (hk / h) ** 3, "from a cached run" + (
+            "" if math.isclose(hk, h, rel_tol=1e-9) else f" at {hk * 1e3:g} mm, scaled")
+    rows = (committed.get(name) or {}).get("methods", {})
+    row = rows.get(label) or (rows.get("mps") if spec.method == "mps" else None)
+    if row is None:
+        return None
+    return float(row["wall_time_s"]), f"as in the committed report of {committed.get('_date', '?')[:10]}"
+
+
+def print_plan(scenes: dict[str, str]) -> float:
+    """Before the first run: every run the report will make (the scene runs, the MPS variants, the
+    homogeneity check's companions at 1/100 of the amplitude, the exact solutions), where each comes
+    from (the cache, or to run with an estimate) and the estimated total. Returns the estimate (s)."""
+    try:
+        d = json.loads(PLAN_TIMES.read_text())
+        committed = {k: (v or {}).get("headline") for k, v in d.get("scenes", {}).items()} | {
+            "_date": d.get("generated", "?")}
+    except (OSError, ValueError):
+        committed = {}
+    total, unknown, n_cached, n_run = 0.0, 0, 0, 0
+    lines = []
+    for name, scene_file in scenes.items():
+        known = _known_wall_times(name)
+        for label, spec in report_specs(name, scene_file).items():
+            for what, sp in (("", spec), (" at 1/100 of the amplitude", homogeneity.scaled_spec(spec))):
+                if cache_path(sp).exists():
+                    n_cached += 1
+                    lines.append(f"  {name}/{label}{what}: cached")
+                    continue
+                n_run += 1
+                est = _plan_estimate(name, label, spec, scene_file, known, committed)
+                total += est[0] if est else 0.0
+                unknown += est is None
+                lines.append(f"  {name}/{label}{what}: to run, " + (
+                    f"about {reference_build._duration(est[0])} ({est[1]})" if est else "no estimate"))
+        if name in config.EXACT_SCENES:
+            try:
+                cached = exact.cached_exact_path(ROOT / scene_file, results_dir()).exists()
+            except OSError:
+                continue
+            if not cached:
+                total += 20.0
+            lines.append(f"  {name}/exact solution: " + ("cached" if cached else "to compute, about 20 s"))
+    print(f"[report] plan: {n_cached + n_run} runs, {n_cached} cached, {n_run} to run; about "
+          f"{reference_build._duration(total)} of computing" + (f" ({unknown} runs without an estimate)" if unknown else "")
+          + ", then the analysis and figures", file=sys.stderr)
+    for line in lines:
+        print(line, file=sys.stderr)
+    sys.stderr.flush()
+    return total
+
+
 def main(args) -> int:
     out_dir = Path(args.out) if args.out else ROOT / "report"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -1182,6 +1292,7 @@ def main(args) -> int:
     # the scene runs (and on an exact scene its MPS variants); the reference levels come from the stored files
     # (each twice: the homogeneity check reruns it at 1/100 of the amplitude)
     total = sum(2 * len(report_specs(n, f)) for n, f in scenes.items())
+    print_plan(scenes)
 
     def progress(spec: RunSpec, label: str):
         counter["n"] += 1

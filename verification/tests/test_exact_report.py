@@ -175,6 +175,10 @@ def test_series_names_of_the_exact_part():
     assert report.exact_series_name(RunSpec("fem", s, extra=("--mirror-x1",), ranks=2)) == "fem"
     assert report.exact_series_name(RunSpec("efit", s, courant=1.0, extra=("--mirror-x1",))) == "efit:courant=1"
     assert report.exact_series_name(RunSpec("mps", s, extra=("--re", "3.1"))) == "mps:re=3.1"
+    # a flag among options with values: steel_plate's graded FEM levels
+    assert report.series_name(RunSpec("fem", s, extra=("--mirror-x1", "--edge-layers", "2", "--edge-growth", "2"),
+                                      ranks=2)) == "fem:mirror-x1,edge-layers=2,edge-growth=2"
+    assert report.exact_series_name(RunSpec("fem", s, extra=("--mirror-x1", "--edge-layers", "2"))) == "fem:edge-layers=2"
 
 
 def test_statement_says_plainly_whether_the_uncertainty_bounds_the_error():

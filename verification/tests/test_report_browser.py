@@ -73,17 +73,25 @@ def test_summary_has_the_contract_keys(ci_report):
                 assert {"rel_l2", "rel_l2_abs", "peak_rel", "shift_s"} <= set(run["errors"][rec])
     fronts = s["scenes"]["cfrp_plate_ci"]["wavefronts"]
     assert {"qP_x1_rel", "qP_x3_rel"} <= set(fronts["mps"])
-    # only the exact scene has the exact part
-    assert "exact" not in s["scenes"]["steel_plate_ci"] and "exact" not in s["scenes"]["cfrp_plate_ci"]
+    # the exact scenes (both steel loads) have the exact part and name it as the headline's second truth
+    assert "exact" in s["scenes"]["steel_plate_ci"] and "exact" not in s["scenes"]["cfrp_plate_ci"]
+    for scene, entry in s["scenes"].items():
+        head = entry["headline"]
+        assert head["truth"]["rel_l2"].startswith("the stored reference")
+        exact_scene = scene in ("steel_plate_ci", "steel_plate_traction_ci")
+        assert (head["truth"]["rel_l2_exact"] is not None) == exact_scene, scene
+        for m in head["methods"].values():
+            assert (set(m["rel_l2_exact"]) == {"A", "C"}) if exact_scene else m["rel_l2_exact"] is None, scene
 
 
-def test_summary_has_the_exact_keys(ci_report):
-    """scenes.steel_plate_traction_ci.exact (report.py's docstring): A and C compared in their
-    windows, B left out and named, every method and the variants the report runs (drp, drp/face)
-    with their errors, orders, speed against error, and the stored reference against the exact
-    solution beside its uncertainty."""
+@pytest.mark.parametrize("scene", ["steel_plate_traction_ci", "steel_plate_ci"])
+def test_summary_has_the_exact_keys(ci_report, scene):
+    """scenes.<exact scene>.exact (report.py's docstring), on the traction patch (Lamb) and the
+    displacement patch (the punch): A and C compared in their windows, B left out and named, every
+    method and the variants the report runs (drp, drp/face) with their errors, orders, speed against
+    error, and the stored reference against the exact solution beside its uncertainty."""
     from verification import config
-    x = json.loads((ci_report / "summary.json").read_text())["scenes"]["steel_plate_traction_ci"]["exact"]
+    x = json.loads((ci_report / "summary.json").read_text())["scenes"][scene]["exact"]
     assert set(x["receivers"]) == {"A", "C"} and set(x["left_out"]) == {"B"}
     for w in x["receivers"].values():
         assert 0 < w["window_end_s"] <= min(w["valid_until_s"], 10e-6)
