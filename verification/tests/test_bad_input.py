@@ -115,8 +115,11 @@ def test_sigint_stops_within_a_second_and_leaves_no_file(method, tmp_path):
     # A long run that stays bounded: the MPS's default `polar` rotation grows slowly and blows up
     # within ~50 us on this scene (the stability suite's finding), so it runs with `bond` here.
     extra = ["--rotation", "bond"] if method == "mps" else []
+    # Long enough to outlast the first progress line (5 s): the FEM's coarse CI mesh does 1e-2 s
+    # in about 4 s on a fast machine, and finished before it there.
+    end = "1e-1" if method == "fem" else "1e-2"
     p = subprocess.Popen([str(executable(f"{method}_solver")), str(CI_SCENE), "-o", str(out),
-                          "--end", "1e-2", *extra], stderr=subprocess.PIPE, text=True)
+                          "--end", end, *extra], stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     seen = ""
     while time.monotonic() < deadline:
