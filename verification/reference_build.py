@@ -190,7 +190,14 @@ def _known_times(name: str, stored: StoredReference | None) -> list[tuple[RunSpe
     the level cache's entries."""
     known = [(lv.spec, float(lv.run.attrs["wall_time_s"])) for lvs in (stored.levels.values() if stored else [])
              for lv in lvs]
-    for meta in sorted((results_dir() / "levels" / name).glob("*.json")):
+    return known + cached_wall_times(name, ("levels",))
+
+
+def cached_wall_times(name: str, folders=("cache", "levels")) -> list[tuple[RunSpec, float]]:
+    """(spec, wall time) of the scene's entries in the results folders, from their metadata alone
+    (no results file is opened: checking and setting aside a damaged entry is the run's business)."""
+    known = []
+    for meta in sorted(m for folder in folders for m in (results_dir() / folder / name).glob("*.json")):
         try:
             d = json.loads(meta.read_text())
             wall = d.get("provenance", {}).get("wall_time_s")

@@ -1197,36 +1197,13 @@ def _write_atomically(path: Path, text: str) -> None:
 PLAN_TIMES = ROOT / "docs" / "report_summary.json"
 
 
-def _known_wall_times(name: str) -> list[tuple[RunSpec, float]]:
-    """(spec, wall time) of the scene's runs in the cache and the level cache, from their metadata
-    alone (the plan opens no results file: checking and setting aside a damaged entry is the run's
-    business, which warns once)."""
-    out = []
-    for folder in ("cache", "levels"):
-        for meta in sorted((results_dir() / folder / name).glob("*.json")):
-            try:
-                d = json.loads(meta.read_text())
-                wall = float(d.get("provenance", {})["wall_time_s"])
-                d.pop("harness_wall_s", None), d.pop("provenance", None)
-                out.append((RunSpec(**(d | {"extra": tuple(d.get("extra", ()))})), wall))
-            except (OSError, ValueError, TypeError, KeyError):
-                continue
-    return out
-
-
 def _plan_estimate(name: str, label: str, spec: RunSpec, scene_file: str, known: list, committed: dict):
-    """(seconds, how) for a report run not in the cache, or None: the nearest spacing of its own
-    series in the cache scaled by (h_known / h)^3, else the committed headline's wall time of its
-    row (an MPS variant without one: the scene's seed MPS row's)."""
-    def spacing(sp: RunSpec) -> float:
-        return sp.spacing if sp.spacing is not None else config.scene_spacing(scene_file, sp.method)
-    same = [(sp, w) for sp, w in known if series_name(sp) == series_name(spec)]
-    h = spacing(spec)
-    if same:
-        sp, w = min(same, key=lambda x: abs(math.log(spacing(x[0]) / h)))
-        hk = spacing(sp)
-        return w * (hk / h) ** 3, "from a cached run" + (
-            "" if math.isclose(hk, h, rel_tol=1e-9) else f" at {hk * 1e3:g} mm, scaled")
+    """(seconds, how) for a report run not in the cache, or None: reference_build.estimate_seconds
+    from the cache's entries, else the committed headline's wall time of its row (an MPS variant
+    without one: the scene's seed MPS row's)."""
+    est = reference_build.estimate_seconds(spec, scene_file, known)
+    if est is not None:
+        return est[0], f"from a cached run, {est[1]}"
     rows = (committed.get(name) or {}).get("methods", {})
     row = rows.get(label) or (rows.get("mps") if spec.method == "mps" else None)
     if row is None:
@@ -1247,7 +1224,7 @@ def print_plan(scenes: dict[str, str]) -> float:
     total, unknown, n_cached, n_run = 0.0, 0, 0, 0
     lines = []
     for name, scene_file in scenes.items():
-        known = _known_wall_times(name)
+        known = reference_build.cached_wall_times(name)
         for label, spec in report_specs(name, scene_file).items():
             for what, sp in (("", spec), (" at 1/100 of the amplitude", homogeneity.scaled_spec(spec))):
                 if cache_path(sp).exists():
