@@ -16,7 +16,10 @@ A missing receiver or a time axis that does not cover the window is an error, no
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
+import functools
+import hashlib
 
 import numpy as np
 
@@ -80,40 +83,112 @@ def cross_correlation_shift(a: np.ndarray, b: np.ndarray, dt: float) -> float:
     return (k - (n - 1) + frac) * dt
 
 
-def morlet_cwt(x: np.ndarray, dt: float, freqs: np.ndarray, omega0: float = 6.0) -> np.ndarray:
-    """Continuous wavelet transform W[f, t] with the analytic Morlet wavelet, via FFT."""
-    n = len(x)
+# The transforms are evaluated every `step`-th sample (a power of two) where that still leaves
+# STEPS_PER_PERIOD samples per period of the highest analysed frequency: the wavelets' spectra
+# vanish (below 1e-100) above 5 fmax, so the coarse transform is the fine one at those samples,
+# and |W|^2 (band below 5 fmax) is sampled above its Nyquist rate. The misfits are sums over
+# the time-frequency plane on that grid.
+STEPS_PER_PERIOD = 10
+
+
+@functools.lru_cache(maxsize=16)
+def _morlet_bank(size: int, step: int, dt: float, freqs: tuple[float, ...], omega0: float) -> np.ndarray:
+    """The analytic Morlet wavelets' spectra psi_hat[f, omega] * sqrt(scale) / step on the first
+    size / step bins of an FFT grid of `size` points: the same for every trace compared on one
+    time axis, so made once."""
+    omega = 2 * np.pi * np.fft.fftfreq(size, dt)[: size // step]
+    scale = omega0 / (2 * np.pi * np.asarray(freqs))
+    psi_hat = np.where(omega > 0, np.exp(-0.5 * (scale[:, None] * omega - omega0) ** 2), 0.0)
+    return psi_hat * (np.sqrt(scale)[:, None] / step)
+
+
+def cwt_step(dt: float, fmax: float) -> int:
+    """The largest power of two `step` with step * dt <= 1 / (STEPS_PER_PERIOD * fmax)."""
+    step = 1
+    while 2 * step * dt <= 1.0 / (STEPS_PER_PERIOD * fmax):
+        step *= 2
+    return step
+
+
+def morlet_cwt(x: np.ndarray, dt: float, freqs: np.ndarray, omega0: float = 6.0, step: int = 1) -> np.ndarray:
+    """Continuous wavelet transform W[..., f, k] with the analytic Morlet wavelet, via FFT, of a
+    trace or of stacked traces (rows), at the samples k * step (every row and frequency in one
+    transform). The values at the samples kept are those of the transform at every sample: with
+    Y the product spectrum on `size` points, y[step k] = ifft_{size/step}(sum_j Y[l + j size/step])[k]
+    / step, and of Y only its first size/step bins are not zero (to below 1e-100) when the
+    highest frequency is below 1 / (10 step dt) (cwt_step)."""
+    x = np.asarray(x)
+    n = x.shape[-1]
     size = 1 << int(np.ceil(np.log2(2 * n)))
-    X = np.fft.fft(x, size)
-    omega = 2 * np.pi * np.fft.fftfreq(size, dt)
-    out = np.empty((len(freqs), n), dtype=complex)
-    for i, f in enumerate(freqs):
-        scale = omega0 / (2 * np.pi * f)
-        psi_hat = np.where(omega > 0, np.exp(-0.5 * (scale * omega - omega0) ** 2), 0.0)
-        out[i] = np.fft.ifft(X * psi_hat * np.sqrt(scale))[:n]
-    return out
+    if step < 1 or step & (step - 1) or size // step < 2:
+        raise ValueError(f"step {step}: must be a power of two below {size // 2}")
+    bank = _morlet_bank(size, step, float(dt), tuple(float(f) for f in freqs), float(omega0))
+    X = np.fft.fft(x, size, axis=-1)[..., : size // step]
+    out = np.fft.ifft(X[..., None, :] * bank, axis=-1)
+    return out[..., : -(-n // step)]
+
+
+def _digest(*arrays: np.ndarray) -> bytes:
+    """A key for arrays by their values (and shapes): equal data, equal key, whichever object holds it."""
+    h = hashlib.blake2b(digest_size=20)
+    for x in arrays:
+        x = np.ascontiguousarray(x)
+        h.update(repr((x.shape, x.dtype.str)).encode())
+        h.update(x.data)
+    return h.digest()
+
+
+# The reference's transform, by its values: one reference (an exact solution, a stored reference)
+# is compared with every run of its scene, on the same axis when its step is the finer.
+_REFERENCE_CWT: "collections.OrderedDict[tuple, np.ndarray]" = collections.OrderedDict()
+_REFERENCE_CWT_ENTRIES = 4
+
+
+def _reference_cwt(b: np.ndarray, dt: float, freqs: np.ndarray, step: int) -> np.ndarray:
+    key = (_digest(b, freqs), float(dt), step)
+    w = _REFERENCE_CWT.get(key)
+    if w is None:
+        w = morlet_cwt(b, dt, freqs, step=step)
+        _REFERENCE_CWT[key] = w
+        if len(_REFERENCE_CWT) > _REFERENCE_CWT_ENTRIES:
+            _REFERENCE_CWT.popitem(last=False)
+    else:
+        _REFERENCE_CWT.move_to_end(key)
+    return w
 
 
 def tf_misfits(a: np.ndarray, b: np.ndarray, dt: float, fmin: float, fmax: float,
-               nf: int = 48) -> tuple[float, float]:
+               nf: int = 48, step: int | None = None) -> tuple[float, float]:
     """Kristekova et al. (2006) single-valued envelope (EM) and phase (PM) misfits of a against
-    reference b, summed over the stacked components (rows)."""
+    reference b, summed over the stacked components (rows), on the time-frequency grid of
+    cwt_step (every sample when dt is already that coarse; `step` another power of two)."""
     freqs = np.geomspace(fmin, fmax, nf)
-    num_e = num_p = den = 0.0
-    for x, y in zip(np.atleast_2d(a), np.atleast_2d(b)):
-        wa, wb = morlet_cwt(x, dt, freqs), morlet_cwt(y, dt, freqs)
-        ea, eb = np.abs(wa), np.abs(wb)
-        dphi = np.angle(wa * np.conj(wb))  # wrapped to (-pi, pi]
-        num_e += np.sum((ea - eb) ** 2)
-        num_p += np.sum((eb * dphi / np.pi) ** 2)
-        den += np.sum(eb ** 2)
+    step = cwt_step(dt, fmax) if step is None else step
+    wa, wb = morlet_cwt(np.atleast_2d(a), dt, freqs, step=step), _reference_cwt(np.atleast_2d(b), dt, freqs, step)
+    ea, eb = np.abs(wa), np.abs(wb)
+    dphi = np.angle(wa * np.conj(wb))  # wrapped to (-pi, pi]
+    num_e = np.sum((ea - eb) ** 2)
+    num_p = np.sum((eb * dphi / np.pi) ** 2)
+    den = np.sum(eb ** 2)
     if den == 0:
         raise ComparisonError("reference trace is identically zero")
     return float(np.sqrt(num_e / den)), float(np.sqrt(num_p / den))
 
 
+# compare()'s results by the values of its inputs: the report compares one run with one exact
+# solution in several of its parts (the rows, the headline, the reference check).
+_COMPARED: dict[tuple, Errors] = {}
+
+
 def compare(a: Trace, b: Trace, end: float, fmin: float = 0.2e6, fmax: float = 8e6) -> Errors:
     """All error measures of run a against reference b over [0, end]."""
+    key = (_digest(a.t, a.u1, a.u3), _digest(b.t, b.u1, b.u3), float(end), float(fmin), float(fmax))
+    if key not in _COMPARED:
+        _COMPARED[key] = _compare(a, b, end, fmin, fmax)
+    return dataclasses.replace(_COMPARED[key])
+
+
+def _compare(a: Trace, b: Trace, end: float, fmin: float, fmax: float, step: int | None = None) -> Errors:
     t = common_axis(a, b, end)
     dt = t[1] - t[0]
     a1, a3 = resample(a, t)
@@ -129,7 +204,7 @@ def compare(a: Trace, b: Trace, end: float, fmin: float = 0.2e6, fmax: float = 8
     na = np.sqrt(np.sum(a1 ** 2 + a3 ** 2))
     corr = float(np.sum(a1 * b1 + a3 * b3) / (na * ref)) if na > 0 else 0.0
     fmax = min(fmax, 0.25 / dt)
-    em, pm = tf_misfits(np.vstack([a1, a3]), np.vstack([b1, b3]), dt, fmin, fmax)
+    em, pm = tf_misfits(np.vstack([a1, a3]), np.vstack([b1, b3]), dt, fmin, fmax, step=step)
     return Errors(float(rel_l2), float(rel_l2_abs), float(peak_rel), float(shift), corr, em, pm)
 
 

@@ -1271,12 +1271,18 @@ def main(args) -> int:
     total = sum(2 * len(report_specs(n, f)) for n, f in scenes.items())
     print_plan(scenes)
 
+    runs_s = {"s": 0.0}
+
     def progress(spec: RunSpec, label: str):
         counter["n"] += 1
         cached = cache_path(spec).exists()
         print(f"[report {counter['n']}/{total}] {label}: {spec.describe()}"
               + (" (cached)" if cached else ""), file=sys.stderr, flush=True)
-        return run(spec, threads=args.threads, show_progress=not args.quiet)
+        t = time.monotonic()
+        try:
+            return run(spec, threads=args.threads, show_progress=not args.quiet)
+        finally:
+            runs_s["s"] += time.monotonic() - t
 
     summary = {"generated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
                "scenes": {}}
@@ -1290,12 +1296,17 @@ def main(args) -> int:
     summary["notes"] = notes
     summary["warnings"] = warnings
     summary["report_wall_time_s"] = time.monotonic() - t0
+    # The wall time split: fetching the runs (solvers run, or cache entries read and checked)
+    # and the rest, the report's own analysis and drawing (with the page and summary written below).
+    summary["report_runs_time_s"] = runs_s["s"]
+    summary["report_analysis_time_s"] = summary["report_wall_time_s"] - runs_s["s"]
     page = {"notes": notes + warnings, "scenes": page_scenes, "extra": extra,
             "generated": summary["generated"], "wall_time_s": summary["report_wall_time_s"]}
     _write_atomically(out_dir / "summary.json", json.dumps(summary, indent=1, default=float))
     _write_atomically(out_dir / "index.html", render_page(page))
     print(f"[report] wrote {out_dir / 'index.html'} and summary.json in "
-          f"{summary['report_wall_time_s']:.0f} s", file=sys.stderr)
+          f"{summary['report_wall_time_s']:.0f} s (runs {summary['report_runs_time_s']:.0f} s, analysis and "
+          f"drawing {summary['report_analysis_time_s']:.0f} s)", file=sys.stderr)
     for n in notes:
         print(f"[report] note: {n}", file=sys.stderr)
     for n in warnings:

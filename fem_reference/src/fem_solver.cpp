@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <initializer_list>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -57,6 +59,17 @@ MpiSession::~MpiSession() = default;
 int MpiSession::rank() { return static_cast<int>(dl::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD)); }
 int MpiSession::size() { return static_cast<int>(dl::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD)); }
 int MpiSession::max_over_ranks(int value) { return dl::Utilities::MPI::max(value, MPI_COMM_WORLD); }
+
+namespace {
+int launcher_value(std::initializer_list<const char*> names, int fallback) {
+    for (const char* n : names)
+        if (const char* v = std::getenv(n); v != nullptr && *v != '\0') return std::atoi(v);
+    return fallback;
+}
+}  // namespace
+
+int MpiSession::launched_rank() { return launcher_value({"OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK"}, 0); }
+int MpiSession::launched_size() { return launcher_value({"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"}, 1); }
 
 // ---------------------------------------------------------------------------------------------
 // Mesh size

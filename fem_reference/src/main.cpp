@@ -3,6 +3,7 @@
 // writes the results file (SolverDescription::writes_results).
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -34,9 +35,12 @@ int main(int argc, char** argv) {
     // Before MPI_Init: a SIGINT during the (singleton) MPI start-up must not kill the process
     // unhandled; the flag is honoured at the first step (exit 130, no file).
     wave::install_interrupt_handler();
-    wave::fem::MpiSession mpi(argc, argv);
-    const int rank = wave::fem::MpiSession::rank();
-    const int size = wave::fem::MpiSession::size();
+    // MPI starts when the run does, once the front end has checked the arguments and the scene:
+    // --help, --describe and a refused input cost no MPI start-up. Until then the launcher's
+    // environment says which rank this is (every rank checks the same input, so they agree).
+    std::optional<wave::fem::MpiSession> mpi;
+    const int rank = wave::fem::MpiSession::launched_rank();
+    const int size = wave::fem::MpiSession::launched_size();
 
     // Ranks share the machine's cores unless --threads (or OMP_NUM_THREADS) says otherwise.
     if (size > 1 && !has_threads_option(argc, argv) && std::getenv("OMP_NUM_THREADS") == nullptr) {
@@ -80,7 +84,8 @@ int main(int argc, char** argv) {
     d.estimate_memory_bytes = [](const wave::Scene& s) {
         return wave::fem::estimate_memory_bytes(s, mirror_option, edge_layers_option, edge_growth_option);
     };
-    d.run = [](const wave::Scene& s, const wave::RunContext& ctx) {
+    d.run = [&](const wave::Scene& s, const wave::RunContext& ctx) {
+        if (!mpi) mpi.emplace(argc, argv);
         wave::fem::RunOptions o;
         o.mirror_x1 = mirror_option;
         o.kernel = kernel_option;
@@ -90,7 +95,8 @@ int main(int argc, char** argv) {
     };
     // Rank 0 writes the results file; every rank runs the same checks and the run.
     d.writes_results = rank == 0;
-    // ... and when it cannot (a full disk: exit 4), every rank exits with its code.
-    d.agree_on_exit_code = [](int code) { return wave::fem::MpiSession::max_over_ranks(code); };
+    // ... and when it cannot (a full disk: exit 4), every rank exits with its code (MPI has
+    // started by then: the front end agrees only after a run).
+    d.agree_on_exit_code = [&](int code) { return mpi ? wave::fem::MpiSession::max_over_ranks(code) : code; };
     return wave::solver_main(argc, argv, d);
 }

@@ -338,14 +338,16 @@ def test_a_stored_reference_without_a_checksum_is_checked_in_full_and_recorded(r
 # --- 3. a report interrupted and run again ------------------------------------------------------
 
 REPORT_SCENE = "steel_plate_ci"  # one CI scene keeps these quick; the slow test runs both
-TIMING_KEYS = {"wall_time_s", "setup_time_s", "stepping_time_s", "report_wall_time_s", "harness_wall_s",
+TIMING_KEYS = {"wall_time_s", "setup_time_s", "stepping_time_s", "report_wall_time_s", "report_runs_time_s",
+               "report_analysis_time_s", "harness_wall_s",
                "cost_per_step_rel", "cost_per_step_s", "generated"}
 
 
 def summary_without_timing(summary: dict, results: Path) -> dict:
     """The summary less what differs between two runs of the same report on the same files
     because it is measured, not computed: the date (`generated`), every wall time (`wall_time_s`,
-    `setup_time_s`, `stepping_time_s`, `report_wall_time_s`) and what is derived from wall times
+    `setup_time_s`, `stepping_time_s`, `report_wall_time_s` and its split `report_runs_time_s`,
+    `report_analysis_time_s`) and what is derived from wall times
     alone (`cost_per_step_s`, `cost_per_step_rel`; `time_to_error`, which picks the fastest run; and the `finding`
     sentences, which quote wall times); and the results folder in the cached runs' paths
     (`run_files`: each test has a folder of its own). Every error, spacing, step, count, note and

@@ -74,3 +74,44 @@ def test_first_arrival_interpolates():
 def test_errors_record_has_the_contract_keys():
     keys = set(Errors(0, 0, 0, 0, 1, 0, 0).as_dict())
     assert {"rel_l2", "rel_l2_abs", "peak_rel", "shift_s"} <= keys
+
+
+def test_the_decimated_wavelet_transform_is_the_full_one_at_its_samples():  # kernel tier
+    """metrics.morlet_cwt(step=m) keeps every m-th sample of the full transform: the product
+    spectrum has no content (below 1e-100) above the coarse grid's band when cwt_step chose m."""
+    from verification.metrics import cwt_step, morlet_cwt
+    t = np.arange(10002) * 1e-9
+    x = np.vstack([pulse(t, 3e-6), 0.4 * pulse(t, 6e-6, f0=5e6)])
+    freqs = np.geomspace(0.2e6, 8e6, 48)
+    full = morlet_cwt(x, 1e-9, freqs)
+    step = cwt_step(1e-9, 8e6)
+    assert step == 8 and cwt_step(20e-9, 8e6) == 1
+    coarse = morlet_cwt(x, 1e-9, freqs, step=step)
+    assert coarse.shape == (2, 48, -(-10002 // step))
+    assert np.max(np.abs(coarse - full[..., ::step])) <= tiers.KERNEL * np.max(np.abs(full))
+    with pytest.raises(ValueError, match="power of two"):
+        morlet_cwt(x, 1e-9, freqs, step=3)
+
+
+def test_the_misfits_on_the_decimated_grid_are_those_of_every_sample():  # cross-method tier
+    """The misfits are sums over the time-frequency plane: on cwt_step's grid (10 samples a period
+    of the highest frequency) they are those over every sample to well within the tier (measured:
+    5e-4 relative on the report's runs at most, the phase misfit)."""
+    from verification import metrics
+    t = np.arange(20001) * 0.5e-9
+    a, b = Trace(t, 0.3 * pulse(t, 4.02e-6), 1.05 * pulse(t, 4.01e-6)), Trace(t, 0.3 * pulse(t, 4e-6), pulse(t, 4e-6))
+    coarse = compare(a, b, t[-1])
+    fine = metrics._compare(a, b, t[-1], 0.2e6, 8e6, step=1)
+    assert coarse.envelope_misfit == pytest.approx(fine.envelope_misfit, rel=tiers.CROSS_METHOD)
+    assert coarse.phase_misfit == pytest.approx(fine.phase_misfit, rel=tiers.CROSS_METHOD)
+    assert coarse.rel_l2 == fine.rel_l2
+
+
+def test_compare_remembers_by_value():  # kernel tier
+    b = trace(0.3 * pulse(T, 4e-6), pulse(T, 4e-6))
+    a = trace(0.3 * pulse(T, 4.1e-6), pulse(T, 4.1e-6))
+    first = compare(a, b, 10e-6)
+    again = compare(trace(a.u1.copy(), a.u3.copy()), trace(b.u1.copy(), b.u3.copy()), 10e-6)
+    assert again == first and again is not first
+    other = compare(trace(a.u1 * (1 + 1e-15), a.u3), b, 10e-6)  # one bit of difference is another input
+    assert other.rel_l2 != first.rel_l2 or other.envelope_misfit != first.envelope_misfit

@@ -34,6 +34,12 @@ public:
     MpiSession& operator=(const MpiSession&) = delete;
     [[nodiscard]] static int rank();
     [[nodiscard]] static int size();
+    // This process's rank and the number of processes as the launcher (mpirun, srun) states them
+    // in the environment, before MPI is initialised: 0 and 1 without one. The solver checks its
+    // input before it pays for MPI's start-up (about 0.8 s with OpenMPI), and these say which rank
+    // speaks for all and how many share the cores.
+    [[nodiscard]] static int launched_rank();
+    [[nodiscard]] static int launched_size();
     // The largest `value` over the ranks (collective): the one exit code every rank returns.
     [[nodiscard]] static int max_over_ranks(int value);
 
