@@ -132,6 +132,11 @@ int solver_main(int argc, char** argv, const SolverDescription& solver) {
                    ": needs --checkpoint FILE");
     if (app.count("--stop-at-step") && ck.stop_at_step < 1) return bad("--stop-at-step: must be >= 1");
     if (!ck.path.empty() && ck.path == output) return bad("--checkpoint: must not be the results file -o");
+    try {
+        (void)progress_every_s();
+    } catch (const std::invalid_argument& e) {
+        return bad(e.what());
+    }
 
     Scene scene;
     try {

@@ -3,8 +3,12 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
 
 namespace wave {
 
@@ -38,12 +42,24 @@ void check_interrupt() {
     if (interrupt_requested()) throw Interrupted();
 }
 
+double progress_every_s() {
+    const char* v = std::getenv("WAVE_PROGRESS_EVERY");
+    if (v == nullptr || *v == '\0') return 5.0;
+    char* end = nullptr;
+    const double s = std::strtod(v, &end);
+    if (end == v || *end != '\0' || !(s > 0.0) || !std::isfinite(s))
+        throw std::invalid_argument(std::string("WAVE_PROGRESS_EVERY: '") + v +
+                                    "' is not a positive number of seconds");
+    return s;
+}
+
 Progress::Progress(std::string label, std::int64_t total_steps, double end_time, bool quiet)
     : label_(std::move(label)),
       total_(total_steps),
       end_time_(end_time),
       quiet_(quiet),
       tty_(::isatty(STDERR_FILENO) != 0),
+      every_s_(tty_ ? 0.25 : progress_every_s()),
       start_(Clock::now()),
       last_print_(start_) {}
 
@@ -51,7 +67,7 @@ void Progress::update(std::int64_t step, double t) {
     if (quiet_ || (step & 15) != 0) return;
     const auto now = Clock::now();
     const double since = std::chrono::duration<double>(now - last_print_).count();
-    if (since < (tty_ ? 0.25 : 5.0)) return;
+    if (since < every_s_) return;
     last_print_ = now;
     const double elapsed = std::chrono::duration<double>(now - start_).count();
     const double eta = step > 0 ? elapsed * static_cast<double>(total_ - step) / step : -1.0;

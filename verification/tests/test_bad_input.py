@@ -3,6 +3,8 @@ partial results file): every file in scenes/bad/, bad and
 conflicting arguments, an unwritable output path, a missing scene, an absurd spacing, a forced
 blow-up and SIGINT. Each: the right exit code, one line naming the key or argument, and no results
 file (nor a temporary) left behind."""
+import concurrent.futures
+import os
 import select
 import signal
 import subprocess
@@ -46,13 +48,18 @@ def test_there_are_enough_bad_scenes():
 
 @pytest.mark.parametrize("method", METHODS)
 def test_every_bad_scene_is_refused(method, tmp_path):
-    failures = []
-    for scene in BAD:
-        proc, out = run(method, scene, tmp_path=tmp_path)
+    # Two at a time (the machine's cores): fem_solver spends ~0.4 s loading deal.II's libraries.
+    def check(scene):
+        folder = tmp_path / scene.stem
+        folder.mkdir()
+        proc, out = run(method, scene, tmp_path=folder)
         key = expected_key(scene)
         msg = proc.stderr.strip()
         if proc.returncode != 2 or key not in msg or len(msg.splitlines()) != 1 or out.exists():
-            failures.append(f"{scene.name}: exit {proc.returncode}: {msg}")
+            return f"{scene.name}: exit {proc.returncode}: {msg}"
+        return None
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        failures = [f for f in pool.map(check, BAD) if f]
     assert not failures, "\n".join(failures)
 
 
@@ -110,16 +117,18 @@ def test_forced_blow_up_exits_3_naming_step_and_time(method, tmp_path):
 @pytest.mark.parametrize("method", METHODS)
 def test_sigint_stops_within_a_second_and_leaves_no_file(method, tmp_path):
     """SIGINT once the time loop runs (its first progress line seen: the process has started
-    stepping; fem_solver alone spends ~1 s loading deal.II before main can install a handler)."""
+    stepping; fem_solver alone spends ~0.5 s loading deal.II before main can install a handler).
+    The progress lines come every 0.3 s here (WAVE_PROGRESS_EVERY), not every 5 s."""
     out = tmp_path / "result.h5"
     # A long run that stays bounded: the MPS's default `polar` rotation grows slowly and blows up
     # within ~50 us on this scene (the stability suite's finding), so it runs with `bond` here.
     extra = ["--rotation", "bond"] if method == "mps" else []
-    # Long enough to outlast the first progress line (5 s): the FEM's coarse CI mesh does 1e-2 s
-    # in about 4 s on a fast machine, and finished before it there.
+    # Long enough to outlast the first progress line by far (the FEM's coarse CI mesh does 1e-2 s
+    # in about 4 s on a fast machine).
     end = "1e-1" if method == "fem" else "1e-2"
     p = subprocess.Popen([str(executable(f"{method}_solver")), str(CI_SCENE), "-o", str(out),
-                          "--end", end, *extra], stderr=subprocess.PIPE, text=True)
+                          "--end", end, *extra], stderr=subprocess.PIPE, text=True,
+                         env=os.environ | {"WAVE_PROGRESS_EVERY": "0.3"})
     deadline = time.monotonic() + 120
     seen = ""
     while time.monotonic() < deadline:
@@ -138,3 +147,13 @@ def test_sigint_stops_within_a_second_and_leaves_no_file(method, tmp_path):
     assert p.returncode == 130, err
     assert "interrupted" in err
     assert not out.exists() and not list(tmp_path.glob("result.h5*"))
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("value", ["0", "-1", "soon", "nan"])
+def test_a_bad_progress_interval_is_refused(method, value, tmp_path):
+    """WAVE_PROGRESS_EVERY (seconds between progress lines off a terminal) must be a positive number."""
+    out = tmp_path / "result.h5"
+    proc = subprocess.run([str(executable(f"{method}_solver")), str(CI_SCENE), "-o", str(out)],
+                          capture_output=True, text=True, timeout=60, env=os.environ | {"WAVE_PROGRESS_EVERY": value})
+    assert_refused(proc, out, tmp_path, "WAVE_PROGRESS_EVERY")

@@ -1,5 +1,6 @@
 // Progress of a long run on stderr: one line updated in place on a terminal, a line every few
-// seconds otherwise, nothing with --quiet. Also the SIGINT flag the time loops poll.
+// seconds otherwise (WAVE_PROGRESS_EVERY seconds, default 5), nothing with --quiet. Also the
+// SIGINT flag the time loops poll.
 #pragma once
 
 #include <chrono>
@@ -8,6 +9,11 @@
 #include <string>
 
 namespace wave {
+
+// The seconds between progress lines when stderr is not a terminal: the environment's
+// WAVE_PROGRESS_EVERY (a positive number; a log of a cluster job may want fewer, a test sooner
+// ones), else 5. Throws std::invalid_argument naming the variable for anything else.
+[[nodiscard]] double progress_every_s();
 
 class Progress {
 public:
@@ -23,6 +29,7 @@ private:
     double end_time_;
     bool quiet_;
     bool tty_;
+    double every_s_;
     Clock::time_point start_;
     Clock::time_point last_print_;
     bool printed_ = false;
