@@ -36,6 +36,7 @@ config.EXACT_SCENE_VARIANTS at the scene's spacing, computes the exact histories
 from __future__ import annotations
 
 import base64
+import contextlib
 import dataclasses
 import datetime
 import json
@@ -751,11 +752,28 @@ def collect_homogeneity(name: str, scene_file: str, notes: list[str], progress) 
     return out
 
 
+# The wall seconds this process spent computing (or fetching from the cache) what the report
+# analyses: solver runs, exact solutions, Fourier tables. The rest of its wall time is its own
+# analysis and drawing (summary.json report_computing_time_s, report_analysis_time_s).
+_computing = {"s": 0.0}
+
+
+@contextlib.contextmanager
+def computing():
+    t = time.monotonic()
+    try:
+        yield
+    finally:
+        _computing["s"] += time.monotonic() - t
+
+
 def exact_solution(name: str, scene_file: str, notes: list[str]) -> "exact.ExactFile | None":
     """The scene's exact histories (results/exact/, computed on first use: exact.cached_exact)."""
     from verification.runner import results_dir
     try:
-        return exact.read_exact(exact.cached_exact(ROOT / scene_file, results_dir()))
+        with computing():
+            path = exact.cached_exact(ROOT / scene_file, results_dir())
+        return exact.read_exact(path)
     except exact.ExactError as e:
         notes.append(f"{name}: no exact solution: {e}")
         return None
@@ -1098,8 +1116,9 @@ def fourier_section(res: Path, summary: dict) -> dict | None:
         why = f"{tool} is not built"
         if not path.exists() and tool.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
-            proc = subprocess.run([str(tool), "--variant", v, "--material", "steel", "-o", str(path)],
-                                  capture_output=True, text=True)
+            with computing():
+                proc = subprocess.run([str(tool), "--variant", v, "--material", "steel", "-o", str(path)],
+                                      capture_output=True, text=True)
             why = f"mps_fourier exit {proc.returncode}: {proc.stderr.strip()[-300:]}"
         if path.exists():
             tables[v] = json.loads(path.read_text())
@@ -1271,18 +1290,15 @@ def main(args) -> int:
     total = sum(2 * len(report_specs(n, f)) for n, f in scenes.items())
     print_plan(scenes)
 
-    runs_s = {"s": 0.0}
+    _computing["s"] = 0.0
 
     def progress(spec: RunSpec, label: str):
         counter["n"] += 1
         cached = cache_path(spec).exists()
         print(f"[report {counter['n']}/{total}] {label}: {spec.describe()}"
               + (" (cached)" if cached else ""), file=sys.stderr, flush=True)
-        t = time.monotonic()
-        try:
+        with computing():
             return run(spec, threads=args.threads, show_progress=not args.quiet)
-        finally:
-            runs_s["s"] += time.monotonic() - t
 
     summary = {"generated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
                "scenes": {}}
@@ -1296,16 +1312,16 @@ def main(args) -> int:
     summary["notes"] = notes
     summary["warnings"] = warnings
     summary["report_wall_time_s"] = time.monotonic() - t0
-    # The wall time split: fetching the runs (solvers run, or cache entries read and checked)
-    # and the rest, the report's own analysis and drawing (with the page and summary written below).
-    summary["report_runs_time_s"] = runs_s["s"]
-    summary["report_analysis_time_s"] = summary["report_wall_time_s"] - runs_s["s"]
+    # The wall time split: computing what is analysed (solver runs, exact solutions, Fourier
+    # tables; or fetching them from the cache) and the rest, the report's own analysis and drawing.
+    summary["report_computing_time_s"] = _computing["s"]
+    summary["report_analysis_time_s"] = summary["report_wall_time_s"] - _computing["s"]
     page = {"notes": notes + warnings, "scenes": page_scenes, "extra": extra,
             "generated": summary["generated"], "wall_time_s": summary["report_wall_time_s"]}
     _write_atomically(out_dir / "summary.json", json.dumps(summary, indent=1, default=float))
     _write_atomically(out_dir / "index.html", render_page(page))
     print(f"[report] wrote {out_dir / 'index.html'} and summary.json in "
-          f"{summary['report_wall_time_s']:.0f} s (runs {summary['report_runs_time_s']:.0f} s, analysis and "
+          f"{summary['report_wall_time_s']:.0f} s (computing {summary['report_computing_time_s']:.0f} s, analysis and "
           f"drawing {summary['report_analysis_time_s']:.0f} s)", file=sys.stderr)
     for n in notes:
         print(f"[report] note: {n}", file=sys.stderr)

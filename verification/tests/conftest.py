@@ -1,4 +1,6 @@
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -65,3 +67,17 @@ def slurm_cluster():
                 os.environ.pop("SLURM_CONF", None)
             else:
                 os.environ["SLURM_CONF"] = old
+
+
+@pytest.fixture(scope="session")
+def ci_report_run(tmp_path_factory):
+    """`report --ci` on the CI scenes from an empty cache of its own, once a session: (its results
+    folder, its report folder). The browser's tests read the report; the fault tests start from a
+    copy of its cache (the solvers are deterministic: a report on that copy gives the summary of one
+    from an empty cache)."""
+    base = tmp_path_factory.mktemp("ci_report")
+    proc = subprocess.run([sys.executable, "-m", "verification", "report", "--ci", "--quiet", "--out",
+                           str(base / "report")], cwd=ROOT, capture_output=True, text=True, timeout=1800,
+                          env=os.environ | {"WAVE_RESULTS_DIR": str(base / "results")})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return base / "results", base / "report"

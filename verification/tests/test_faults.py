@@ -338,7 +338,7 @@ def test_a_stored_reference_without_a_checksum_is_checked_in_full_and_recorded(r
 # --- 3. a report interrupted and run again ------------------------------------------------------
 
 REPORT_SCENE = "steel_plate_ci"  # one CI scene keeps these quick; the slow test runs both
-TIMING_KEYS = {"wall_time_s", "setup_time_s", "stepping_time_s", "report_wall_time_s", "report_runs_time_s",
+TIMING_KEYS = {"wall_time_s", "setup_time_s", "stepping_time_s", "report_wall_time_s", "report_computing_time_s",
                "report_analysis_time_s", "harness_wall_s",
                "cost_per_step_rel", "cost_per_step_s", "generated"}
 
@@ -346,7 +346,7 @@ TIMING_KEYS = {"wall_time_s", "setup_time_s", "stepping_time_s", "report_wall_ti
 def summary_without_timing(summary: dict, results: Path) -> dict:
     """The summary less what differs between two runs of the same report on the same files
     because it is measured, not computed: the date (`generated`), every wall time (`wall_time_s`,
-    `setup_time_s`, `stepping_time_s`, `report_wall_time_s` and its split `report_runs_time_s`,
+    `setup_time_s`, `stepping_time_s`, `report_wall_time_s` and its split `report_computing_time_s`,
     `report_analysis_time_s`) and what is derived from wall times
     alone (`cost_per_step_s`, `cost_per_step_rel`; `time_to_error`, which picks the fastest run; and the `finding`
     sentences, which quote wall times); and the results folder in the cached runs' paths
@@ -377,9 +377,11 @@ def run_report(results: Path, out: Path, scenes=(REPORT_SCENE,)) -> subprocess.C
 
 
 @pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory):
-    """The report on one CI scene from an empty cache, not interrupted: its summary and its cache."""
+def uninterrupted(tmp_path_factory, ci_report_run):
+    """The report on one CI scene, not interrupted, on a copy of the cache of conftest's CI report
+    (which started from an empty one): its summary and its cache."""
     base = tmp_path_factory.mktemp("uninterrupted")
+    shutil.copytree(ci_report_run[0], base / "results")
     proc = run_report(base / "results", base / "report")
     assert proc.returncode == 0, proc.stderr[-3000:]
     return summary_without_timing(json.loads((base / "report" / "summary.json").read_text()), base / "results"), \
