@@ -32,12 +32,17 @@ TERMINAL_STATES = {"COMPLETED", "FAILED", "TIMEOUT", "CANCELLED", "NODE_FAIL", "
 
 
 class LocalExecutor:
+    """Runs the solver here. keep_fds: file descriptors the solver inherits (the cache entry's lock,
+    runner.entry_lock: held until the solver ends, even if the harness is killed first)."""
     name = "local"
+
+    def __init__(self, keep_fds: tuple[int, ...] = ()):
+        self.keep_fds = tuple(keep_fds)
 
     def execute(self, spec, out: Path, threads: int | None, show_progress: bool) -> tuple[int, str]:
         proc = subprocess.run(spec.command(out, threads=threads, quiet=not show_progress),
                               stdout=subprocess.DEVNULL, stderr=None if show_progress else subprocess.PIPE,
-                              text=True)
+                              text=True, pass_fds=self.keep_fds)
         msg = (proc.stderr or "").strip().splitlines()
         return proc.returncode, (msg[-1] if msg else "see the output above")
 

@@ -11,8 +11,10 @@ Two kinds of cache entry (results/):
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
+import fcntl
 import hashlib
 import json
 import os
@@ -252,26 +254,33 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
         if cached is not None:
             return cached
     out.parent.mkdir(parents=True, exist_ok=True)
-    _remove_stale_temporaries(out)
-    prefix = f"{label} " if label else ""
-    print(f"[harness] {prefix}running {spec.describe()}", file=sys.stderr, flush=True)
-    started = datetime.datetime.now(datetime.timezone.utc)
-    t0 = time.monotonic()
-    # The executor (verification/executors.py: this machine, or a Slurm job) puts a whole results
-    # file at `out` or says why not; what follows is the same for both.
-    returncode, message = (executor or LocalExecutor()).execute(spec, out, threads, show_progress)
-    if returncode != 0:
-        raise SolverFailed(spec, returncode, message)
-    # The checksum of the bytes the solver wrote, taken before they are read and trusted.
-    digest = integrity.sha256_of(out)
-    try:
-        result = read_results(out)
-    except (OSError, KeyError, ValueError) as e:
-        integrity.set_aside(out)
-        raise SolverFailed(spec, returncode, f"wrote an unreadable results file ({integrity.one_line(e)})") from None
-    integrity.record(out, digest)
-    _write_meta(out, spec, result, threads, started, time.monotonic() - t0)
-    return result
+    with entry_lock(out) as lock_fd:
+        if out.exists():  # another process has computed it while this one waited
+            cached = _trusted_entry(out, spec, threads)
+            if cached is not None:
+                return cached
+        _remove_stale_temporaries(out)
+        prefix = f"{label} " if label else ""
+        print(f"[harness] {prefix}running {spec.describe()}", file=sys.stderr, flush=True)
+        started = datetime.datetime.now(datetime.timezone.utc)
+        t0 = time.monotonic()
+        # The executor (verification/executors.py: this machine, or a Slurm job) puts a whole
+        # results file at `out` or says why not; what follows is the same for both.
+        returncode, message = (executor or LocalExecutor(keep_fds=(lock_fd,))).execute(spec, out, threads,
+                                                                                       show_progress)
+        if returncode != 0:
+            raise SolverFailed(spec, returncode, message)
+        # The checksum of the bytes the solver wrote, taken before they are read and trusted.
+        digest = integrity.sha256_of(out)
+        try:
+            result = read_results(out)
+        except (OSError, KeyError, ValueError) as e:
+            integrity.set_aside(out)
+            raise SolverFailed(spec, returncode,
+                               f"wrote an unreadable results file ({integrity.one_line(e)})") from None
+        integrity.record(out, digest)
+        _write_meta(out, spec, result, threads, started, time.monotonic() - t0)
+        return result
 
 
 def _write_meta(out: Path, spec: RunSpec, result: RunResults, threads: int | None,
@@ -346,6 +355,27 @@ def _remove_stale_temporaries(out: Path) -> None:
         except PermissionError:
             continue
         tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def entry_lock(out: Path):
+    """An exclusive lock (flock) on `<entry>.lock` while this process computes the entry; yields its
+    file descriptor, which the local executor hands on to the solver, so that the lock outlives a
+    harness killed while its solver runs, until that solver ends. Another process that wants the
+    same entry waits for it, then reads the entry rather than run the same spec beside it: two
+    solvers renaming onto one entry would leave the later's bytes under the earlier's recorded
+    checksum (a results file carries its wall time, so two runs of one spec differ in bytes)."""
+    fd = os.open(out.with_name(out.name + ".lock"), os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            print(f"[harness] waiting for another process, which is computing {_shown(out)}",
+                  file=sys.stderr, flush=True)
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield fd
+    finally:
+        os.close(fd)  # releases the lock (the solver's copy of it has ended with the solver)
 
 
 def cached_runs(scene_name: str) -> list[tuple[RunSpec, RunResults]]:

@@ -15,6 +15,7 @@ the report killed at several points in a row, marked slow.
 """
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import re
@@ -23,6 +24,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -270,6 +272,59 @@ def test_a_killed_solvers_temporary_is_removed_before_the_entry_is_computed_agai
     assert not stale.exists() and integrity.check(entry).ok
 
 
+def test_an_entry_another_process_is_computing_is_waited_for_not_computed_twice(cache, capfd):
+    """Another process computes the entry (a solver a killed harness left running holds the entry's
+    lock, runner.entry_lock): the harness waits for it and reads its entry rather than run the same
+    spec beside it (two renames onto one entry leave the later's bytes under the earlier's checksum)."""
+    entry, first = cache
+    finished = entry.with_name("finished.h5")
+    entry.rename(finished)
+    integrity.sidecar(entry).unlink()
+    entry.with_suffix(".json").unlink()
+    # The other process: it takes the lock, puts the whole file in place after 1.5 s (a rename,
+    # as the solvers do) and ends.
+    lock = entry.with_name(entry.name + ".lock")
+    writer = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time\n"
+                               "fd = os.open(sys.argv[3], os.O_RDWR | os.O_CREAT); fcntl.flock(fd, fcntl.LOCK_EX)\n"
+                               "print('locked', flush=True); time.sleep(1.5); os.replace(sys.argv[1], sys.argv[2])",
+                               str(finished), str(entry), str(lock)], stdout=subprocess.PIPE, text=True)
+    assert writer.stdout.readline().strip() == "locked"
+    try:
+        t0 = time.monotonic()
+        again = runner.run(CACHE_SPEC, show_progress=False)
+        waited = time.monotonic() - t0
+    finally:
+        writer.wait()
+    err = capfd.readouterr().err
+    assert "waiting for another process" in err and "running" not in err, err  # read, not recomputed
+    assert waited >= 1.0
+    assert integrity.check(entry).ok and entry.with_suffix(".json").exists()
+    assert np.array_equal(again.receivers["A"].u3, first.receivers["A"].u3)
+
+
+def test_the_solver_holds_the_entry_lock_after_its_harness_is_killed(tmp_path):
+    """The lock is handed on to the solver: with the harness killed (SIGKILL) while the solver runs,
+    the entry stays locked until that solver ends."""
+    results = tmp_path / "results"
+    code = ("from verification import runner; from verification.runner import RunSpec; "
+            "runner.run(RunSpec('mps', 'scenes/steel_plate_ci.toml', end=2e-6), show_progress=False)")
+    harness = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=os.environ | {"WAVE_RESULTS_DIR": str(results)},
+                               stderr=subprocess.DEVNULL)
+    solver = hold(wait_for_solver(harness))
+    harness.kill()
+    harness.wait()
+    lock = next((results / "cache" / "steel_plate_ci").glob("*.lock"))
+    fd = os.open(lock, os.O_RDWR)
+    try:
+        with pytest.raises(BlockingIOError):
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        os.kill(solver, signal.SIGCONT)
+        wait_for_orphans(results)
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # free once the solver has ended
+    finally:
+        os.close(fd)
+
+
 # --- 2b. damaged stored references --------------------------------------------------------------
 
 REF_SCENE = "steel_plate_ci"
@@ -475,16 +530,21 @@ def test_sigint_during_a_solver_run_then_again_gives_the_same_summary(uninterrup
 
 
 def test_sigkill_of_the_harness_then_again_gives_the_same_summary(uninterrupted, tmp_path):
+    """The harness killed while its solver runs: the solver, orphaned, goes on, and here it is held
+    (SIGSTOP) until 3 s into the next report, so that it is still writing when that report reaches
+    the same entry (the next report must wait for it, not run the same spec beside it)."""
     expected, base = uninterrupted
     results, out = fresh_cache(tmp_path, base), tmp_path / "report"
     p = start_report(results, out)
-    wait_for_solver(p)
-    time.sleep(0.5)
+    orphan = hold(wait_for_solver(p))
     p.kill()
     p.communicate(timeout=60)
+    resume = threading.Timer(3.0, os.kill, (orphan, signal.SIGCONT))
+    resume.start()
     try:
         assert_same_summary(results, out, expected)
     finally:
+        resume.join()
         wait_for_orphans(results)
 
 
