@@ -16,6 +16,17 @@ option(WAVE_NATIVE "Compile the solver kernels with -march=native" OFF)
 option(WAVE_WITH_FEM "Build the deal.II FEM reference (fem_reference/)" ON)
 option(WAVE_WITH_BENCHMARKS "Build the Google Benchmark kernels" ON)
 
+# The gold linker (binutils, beside GNU ld) where the compiler takes it: GNU ld spends 37 s on
+# each executable that links deal.II (its 200 libraries' symbol tables), gold 2 s (docs/performance.md).
+option(WAVE_GOLD_LINKER "Link with -fuse-ld=gold when the toolchain has it" ON)
+if(WAVE_GOLD_LINKER)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX "-fuse-ld=gold" WAVE_HAVE_GOLD)
+  if(WAVE_HAVE_GOLD)
+    add_link_options(-fuse-ld=gold)
+  endif()
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(WaveDependencies)
 
