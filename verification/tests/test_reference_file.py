@@ -7,6 +7,7 @@ tier (REGRESSION); the rest are harness units."""
 import dataclasses
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -89,10 +90,12 @@ def test_level_cache_keys_ignore_sources_and_follow_numerics_version(monkeypatch
     assert runner.cache_key(spec, keyed="numerics") != level
 
 
-def test_report_after_a_source_edit_runs_no_reference_level(monkeypatch, tmp_path):
+def test_report_after_a_source_edit_runs_no_reference_level(monkeypatch, tmp_path, ci_report_run):
     """Every solver's source hash changed (what an edited comment in common/ does): the report
-    recomputes the three scene runs and no reference level, and the reference is not stale."""
+    recomputes the three scene runs and no reference level, and the reference is not stale. (The
+    scene's exact solution, which no solver source keys, is copied from the session's CI report.)"""
     monkeypatch.setenv("WAVE_RESULTS_DIR", str(tmp_path / "results"))
+    shutil.copytree(ci_report_run[0] / "exact", tmp_path / "results" / "exact")
     for m in runner.METHODS:
         monkeypatch.setitem(runner._source_hashes, m, runner.solver_version(m) + "-edited")
     started = []
