@@ -42,7 +42,7 @@ find_program(WAVE_CLANGXX NAMES clang++-14 clang++)
 if(WAVE_CLANGXX)
   add_test(NAME fuzz.scene_parser
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${WAVE_CLANGXX}
-                   ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz 12)
+                   ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz 6)
   set_tests_properties(fuzz.scene_parser PROPERTIES TIMEOUT 600 LABELS fuzz)
   # The slow tier's run: 1 000 000 inputs (-runs; fails if 1500 s pass first), its own work dir.
   add_test(NAME fuzz.scene_parser_1M

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Build the scene-parser fuzz target with clang and run it.
 # usage: run_fuzz.sh CLANGXX SOURCE_DIR WORK_DIR SECONDS [RUNS]
-#   without RUNS: for SECONDS (CI: 12 s, ctest label fuzz; with the build of the target, ~16 s, under 30 s);
+#   without RUNS: for SECONDS (CI: 6 s, ctest label fuzz; with the build of the target (17 s) beside the other
+#   tests of ctest -j2, about 26 s: under the 30 s CI allows it);
 #   with RUNS: until RUNS inputs have run (-runs), failing when SECONDS pass first (the slow tier's
 #   fuzz.scene_parser_1M: 1 000 000 inputs, ctest labels fuzz;slow).
 # The last line is the count: "fuzz: N inputs in S s".
