@@ -371,6 +371,7 @@ def exact_rows(scene_name: str, ex: "exact.ExactFile", extra: list[tuple[RunSpec
             _left_out(r, err, left_out)
             continue
         rows.append({"series": exact_series_name(spec), "speed_series": series_name(spec),
+                     "mirror_x1": "--mirror-x1" in spec.extra,
                      "spacing": float(r.attrs["spacing"]), "wall_time_s": float(r.attrs["wall_time_s"]),
                      "n_unknowns": int(r.attrs["n_unknowns"]), "n_steps": int(r.attrs["n_steps"]),
                      "threads": r.attrs.get("threads"), "errors": _brief(errors)})
@@ -378,14 +379,19 @@ def exact_rows(scene_name: str, ex: "exact.ExactFile", extra: list[tuple[RunSpec
 
 
 def exact_orders(rows: list[dict], receivers: list[str]) -> dict:
-    """Per series: its spacings (one row each, the fastest of equal runs) and the observed order at
-    each receiver (least-squares slope of log error on log spacing; None with one spacing)."""
+    """Per series: its spacings (one row each) and the observed order at each receiver (least-squares
+    slope of log error on log spacing; None with one spacing). Of the rows at one spacing the whole
+    plate's run is taken before the mirror half's (the same histories to 1e-14, not bit for bit),
+    then the fastest: which errors enter never depends on wall times (it did: the report's orders
+    moved by 1e-15 between two runs on a loaded machine, which the fault tests saw)."""
     out = {}
     for series in sorted({r["series"] for r in rows}):
         best: dict = {}
         for r in rows:
             key = float(f"{r['spacing']:.9g}")
-            if r["series"] == series and (key not in best or r["wall_time_s"] < best[key]["wall_time_s"]):
+            rank = (r.get("mirror_x1", False), r["wall_time_s"])
+            if r["series"] == series and (key not in best or
+                                          rank < (best[key].get("mirror_x1", False), best[key]["wall_time_s"])):
                 best[key] = r
         pts = [best[h] for h in sorted(best, reverse=True)]
         entry = {"spacings": [p["spacing"] for p in pts],

@@ -119,6 +119,18 @@ def test_order_of_an_exact_power_law():
     assert o["efit"]["A"] is None and o["efit"]["spacings"] == [1e-4]
 
 
+def test_the_row_at_a_spacing_does_not_depend_on_wall_times():  # kernel tier
+    """A scene run and the mirror half's level at one spacing: the whole plate's errors enter the
+    orders whichever ran faster (the fastest decided it before, and a loaded machine moved the
+    report's orders by 1e-15)."""
+    def row(mirror, wall, err):
+        return {"series": "fem", "spacing": 5e-4, "mirror_x1": mirror, "wall_time_s": wall,
+                "errors": {"A": {"rel_l2": err}}}
+    for mirror_wall in (0.5, 2.0):
+        o = report.exact_orders([row(False, 1.0, 0.0101), row(True, mirror_wall, 0.0102)], ["A"])
+        assert o["fem"]["rel_l2"]["A"] == [0.0101]
+
+
 # --- harness units: bad input, names, the page -------------------------------------------------
 
 def test_read_exact_gives_windows_and_left_out(ci_exact):

@@ -508,11 +508,24 @@ def fresh_cache(tmp_path: Path, uninterrupted_results: Path) -> Path:
     return results
 
 
+def differences(got, want, path: str = "") -> list[str]:
+    """Where two summaries differ, as 'path: got != want' lines (the assertion's message: a failure
+    names the fields, not just the first keys of two long dicts)."""
+    if isinstance(got, dict) and isinstance(want, dict):
+        out = [f"{path}.{k}: only in {'got' if k in got else 'want'}" for k in sorted(set(got) ^ set(want))]
+        for k in sorted(set(got) & set(want)):
+            out += differences(got[k], want[k], f"{path}.{k}")
+        return out
+    if isinstance(got, list) and isinstance(want, list) and len(got) == len(want):
+        return [d for i, (a, b) in enumerate(zip(got, want)) for d in differences(a, b, f"{path}[{i}]")]
+    return [] if got == want else [f"{path}: {str(got)[:200]} != {str(want)[:200]}"]
+
+
 def assert_same_summary(results: Path, out: Path, expected: dict) -> None:
     proc = run_report(results, out)
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
-    got = json.loads((out / "summary.json").read_text())
-    assert summary_without_timing(got, results) == expected
+    got = summary_without_timing(json.loads((out / "summary.json").read_text()), results)
+    assert got == expected, "\n".join(differences(got, expected)[:30]) + "\n" + proc.stderr[-2000:]
 
 
 def test_sigint_during_a_solver_run_then_again_gives_the_same_summary(uninterrupted, tmp_path):
