@@ -384,14 +384,14 @@ def exact_orders(rows: list[dict], receivers: list[str]) -> dict:
     plate's run is taken before the mirror half's (the same histories to 1e-14, not bit for bit),
     then the fastest: which errors enter never depends on wall times (it did: the report's orders
     moved by 1e-15 between two runs on a loaded machine, which the fault tests saw)."""
+    def preferred(r: dict) -> tuple:
+        return r.get("mirror_x1", False), r["wall_time_s"]
     out = {}
     for series in sorted({r["series"] for r in rows}):
         best: dict = {}
         for r in rows:
             key = float(f"{r['spacing']:.9g}")
-            rank = (r.get("mirror_x1", False), r["wall_time_s"])
-            if r["series"] == series and (key not in best or
-                                          rank < (best[key].get("mirror_x1", False), best[key]["wall_time_s"])):
+            if r["series"] == series and (key not in best or preferred(r) < preferred(best[key])):
                 best[key] = r
         pts = [best[h] for h in sorted(best, reverse=True)]
         entry = {"spacings": [p["spacing"] for p in pts],

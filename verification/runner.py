@@ -249,16 +249,13 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
     levels by its numerics version), else by running the solver. Each computed entry gets a .json:
     its settings and its provenance."""
     out = cache_path(spec, keyed)
-    if out.exists():
-        cached = _trusted_entry(out, spec, threads)
-        if cached is not None:
-            return cached
+    if (cached := _cached_entry(out, spec, threads)) is not None:
+        return cached
     out.parent.mkdir(parents=True, exist_ok=True)
     with entry_lock(out) as lock_fd:
-        if out.exists():  # another process has computed it while this one waited
-            cached = _trusted_entry(out, spec, threads)
-            if cached is not None:
-                return cached
+        # another process may have computed it while this one waited for the lock
+        if (cached := _cached_entry(out, spec, threads)) is not None:
+            return cached
         _remove_stale_temporaries(out)
         prefix = f"{label} " if label else ""
         print(f"[harness] {prefix}running {spec.describe()}", file=sys.stderr, flush=True)
@@ -302,6 +299,11 @@ def _write_meta(out: Path, spec: RunSpec, result: RunResults, threads: int | Non
         tmp.replace(meta_path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _cached_entry(out: Path, spec: RunSpec, threads: int | None) -> RunResults | None:
+    """The entry's results if it is in the cache and trusted (_trusted_entry), else None."""
+    return _trusted_entry(out, spec, threads) if out.exists() else None
 
 
 def _shown(path: Path) -> str:
