@@ -51,6 +51,9 @@ def main(argv=None) -> int:
         "answer-table", help="the answer table (Markdown) from a report's summary.json; --readme FILE rewrites it there"))
     homogeneity.add_arguments(sub.add_parser(
         "homogeneity", help="a run at the scene's amplitude against one at 1/100 of it, scaled: is the method linear?"))
+    from verification import compare
+    compare.add_arguments(sub.add_parser(
+        "compare", help="score results made anywhere (HDF5, CSV, SPECFEM2D) against the scene's best truth"))
     args = p.parse_args(argv)
     from verification.runner import SolverFailed
     try:
@@ -108,6 +111,9 @@ def _dispatch(args) -> int:
     if args.command == "answer-table":
         from verification import answer_table
         return answer_table.main(args)
+    if args.command == "compare":
+        from verification import compare
+        return compare.main(args)
     if args.command == "homogeneity":
         from verification import homogeneity
         return homogeneity.main(args)

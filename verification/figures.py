@@ -300,3 +300,42 @@ def reference_diagnostics_figure(diag: dict, path: Path, title: str) -> Path:
         ax2.legend(fontsize=8)
     fig.suptitle(title)
     return _save(fig, path)
+
+
+def compare_figure(truth: dict, windows: dict[str, float], runs: dict[str, RunResults], path: Path,
+                   title: str) -> Path:
+    """`./suite compare`: |u|, u1 and u3 of every input over the truth at each receiver, each row over
+    its receiver's window (the seed's Fig. 2 in the first column)."""
+    receivers = list(truth)
+    fig, axes = plt.subplots(len(receivers), 3, figsize=(13, 3.0 * len(receivers)), squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for row, name in enumerate(receivers):
+        end = windows[name]
+        for col, (label, fn) in enumerate((("|u|", lambda tr: tr.magnitude),
+                                           ("u1", lambda tr: tr.u1), ("u3", lambda tr: tr.u3))):
+            ax = axes[row][col]
+            tr = truth[name]
+            keep = tr.t <= end
+            if label == "u1" and np.max(np.abs(tr.u1[keep])) <= 1e-9 * np.max(tr.magnitude[keep]):
+                # zero in the truth (a receiver on the symmetry axis): a file's round-off, not drawn
+                peak = max((float(np.max(np.abs(r.receivers[name].u1))) for r in runs.values()
+                            if name in r.receivers), default=0.0)
+                ax.text(0.5, 0.5, f"u1 = 0 in the truth\nlargest |u1| of the files: {peak:.1e} m",
+                        ha="center", va="center", transform=ax.transAxes, fontsize=10)
+                ax.set_title(f"{label} at {name}", fontsize=10)
+                ax.set_xticks([]), ax.set_yticks([])
+                continue
+            ax.plot(tr.t[keep] * 1e6, fn(tr)[keep] * 1e6, color="black", lw=2.2, alpha=0.45, label="truth")
+            for i, (key, r) in enumerate(runs.items()):
+                if name not in r.receivers:
+                    continue
+                a = r.receivers[name]
+                keep = (a.t >= 0) & (a.t <= end)
+                ax.plot(a.t[keep] * 1e6, fn(a)[keep] * 1e6, color=colours[i % len(colours)], lw=1.0, label=key)
+            ax.set_title(f"{label} at {name} (until {end * 1e6:.2f} µs)", fontsize=10)
+            ax.set_xlabel("t (µs)")
+            ax.set_ylabel(f"{label} (µm)")
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, path)
