@@ -8,6 +8,12 @@ import sys
 
 
 def main(argv=None) -> int:
+    from verification import methods
+    try:
+        known = methods.registry().names
+    except methods.RegistryError as e:
+        print(f"suite: error: {e}", file=sys.stderr)
+        return 2
     p = argparse.ArgumentParser(prog="suite", description="Verification suite for elastic-wave solvers")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -28,7 +34,7 @@ def main(argv=None) -> int:
 
     c = sub.add_parser("convergence", help="error, wall time and observed order over spacings")
     c.add_argument("--scene", required=True, help="scene name (steel_plate) or file")
-    c.add_argument("--method", required=True, choices=("mps", "efit", "fem"))
+    c.add_argument("--method", required=True, choices=known, help="a registered method (methods.toml)")
     c.add_argument("--spacings", required=True, help="comma-separated spacings in m, e.g. 4e-4,2e-4,1e-4")
     c.add_argument("--variant", action="append", default=[],
                    help="OPTION=v1,v2: run the solver option --OPTION at each value side by side")

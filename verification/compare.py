@@ -39,11 +39,12 @@ from verification.results import RunResults, Trace
 
 EXIT_BAD_INPUT = 2
 # A frame mapping looks wrong when a component that carries at least this share of the truth's norm
-# anti-correlates with it below FLIPPED, or when the arrival is shifted by more than SHIFTED of the
-# source's period.
+# anti-correlates with it below FLIPPED, or, for a text file (whose time axis the user maps), when
+# the arrival is shifted by more than SHIFTED of the source's period (a coarse dispersive run lags
+# by a tenth of it; a forgotten SPECFEM2D t0 is 1.2 periods).
 CARRIES = 0.05
 FLIPPED = -0.5
-SHIFTED = 0.05
+SHIFTED = 0.25
 
 
 class CompareError(ValueError):
@@ -204,7 +205,7 @@ def suite_runs(scene_file: Path, methods: list[str], threads: int | None, quiet:
     for m in methods:
         if m not in METHODS:
             raise CompareError(f"--methods: '{m}' is not one of {', '.join(METHODS)}")
-        spec = RunSpec(m, str(scene_file), ranks=config.FEM_RANKS if m == "fem" else 1)
+        spec = RunSpec(m, str(scene_file), ranks=config.ranks(m))
         r = run(spec, threads=threads, show_progress=not quiet, label="compare")
         out.append(Input(f"suite {m}", spec.describe(), r, float(r.attrs["spacing"]),
                          float(r.attrs["wall_time_s"]), f"suite {m}"))
@@ -245,7 +246,7 @@ def score(inputs: list[Input], tr: Truth, period: float | None) -> tuple[list[di
                 if share >= CARRIES and r < FLIPPED:
                     own.append(f"{inp.label}: {c} at {rec} correlates at {r:+.2f} with the truth: its sign looks "
                                "flipped (check --frame)")
-            if period and abs(e["shift_s"]) > SHIFTED * period:
+            if inp.series in ("csv", "specfem2d") and period and abs(e["shift_s"]) > SHIFTED * period:
                 own.append(f"{inp.label}: at {rec} it arrives {abs(e['shift_s']) * 1e6:.3f} µs "
                            f"{'late' if e['shift_s'] > 0 else 'early'} ({abs(e['shift_s']) / period:.2f} of the "
                            "source's period): its time axis looks shifted (check --time-shift)")

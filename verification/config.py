@@ -12,14 +12,16 @@ Scenes in RAISED_LEVELS (scenes/reference_levels.toml) use the levels given ther
 seed plates: finer ones). The runs are made by `./suite reference build` and kept in
 verification/references/ (verification/reference_build.py); the report only reads them.
 
-FEM runs use 2 MPI ranks (the solver scales with ranks, not threads; one rank and two give the same
-histories to 1e-14), so every method uses the machine's two cores.
+Which method is the reference and which the cross-check is the registry's policy (methods.toml,
+verification/methods.py: fem and efit); each method's runs use the MPI ranks its entry gives (the FEM
+2: it scales with ranks, not threads), so every method uses the machine's two cores.
 """
 from __future__ import annotations
 
 import tomllib
 from pathlib import Path
 
+from verification.methods import registry
 from verification.runner import METHODS, ROOT, RunSpec
 from verification.runner import scene_spacing as runner_scene_spacing
 
@@ -69,7 +71,13 @@ CROSSCHECK_REFINEMENT = 2  # finest cross-check level = scene EFIT spacing / thi
 # domain and puts cell faces at the patch edges (the FEM's requirement; 2 does not for the seed's
 # 0.5 mm cells and patch edges at 47.5 / 52.5 mm, 5/3 does).
 COARSE_FACTORS = (2.0, 5.0 / 3.0, 1.5, 4.0 / 3.0)
-FEM_RANKS = 2
+
+
+def ranks(method: str) -> int:
+    """The MPI ranks of a method's runs (its registry entry)."""
+    return registry()[method].ranks
+
+
 # Levels in place of the default three, by scene name and method, coarsest first (m): data beside
 # the scenes (scenes/reference_levels.toml).
 _LEVELS_TOML = tomllib.loads((ROOT / "scenes" / "reference_levels.toml").read_text())
@@ -115,7 +123,7 @@ def scene_spacing(scene_file: str, method: str) -> float:
 
 def scene_runs(scene_file: str) -> dict[str, RunSpec]:
     """The three methods at the scene's own resolutions."""
-    return {m: RunSpec(m, scene_file, ranks=FEM_RANKS if m == "fem" else 1) for m in METHODS}
+    return {m: RunSpec(m, scene_file, ranks=ranks(m)) for m in METHODS}
 
 
 def _tiles(table: dict, h: float) -> bool:
@@ -127,19 +135,20 @@ def _tiles(table: dict, h: float) -> bool:
 
 
 def level_specs(scene_file: str, method: str) -> list[RunSpec]:
-    """Three levels of `method`, coarsest first: the reference (fem) or the cross-check (efit)."""
+    """Three levels of `method`, coarsest first: the reference's or the cross-check's (the registry's
+    policy: fem, efit)."""
     h = scene_spacing(scene_file, method)
-    fine = h / (REFERENCE_REFINEMENT if method == "fem" else CROSSCHECK_REFINEMENT)
+    crosscheck = method == registry().crosscheck
+    fine = h / (CROSSCHECK_REFINEMENT if crosscheck else REFERENCE_REFINEMENT)
     table = scene_table(scene_file)
     coarse = next((float(f"{f * h:.12g}") for f in COARSE_FACTORS if _tiles(table, f * h)), None)
     # No coarser level tiles the scene (a coarse CI scene): refine once more instead.
     levels = (coarse, h, fine) if coarse is not None else (h, fine, fine / 2)
     levels = RAISED_LEVELS.get((table.get("name"), method), levels)
-    ranks = FEM_RANKS if method == "fem" else 1
-    how = dict((CROSSCHECK_SETTINGS if method == "efit" else REFERENCE_SETTINGS).get(table.get("name"), {}))
+    how = dict((CROSSCHECK_SETTINGS if crosscheck else REFERENCE_SETTINGS).get(table.get("name"), {}))
     how["extra"] = (*how.get("extra", ()), *LEVEL_OPTIONS.get((table.get("name"), method), ()))
     spacing = lambda x: None if x == h else x  # noqa: E731 (the scene's own: one cache entry)
-    return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks, **how) for x in levels]
+    return [RunSpec(method, scene_file, spacing=spacing(x), ranks=ranks(method), **how) for x in levels]
 
 
 def end_time(scene_file: str) -> float:

@@ -83,7 +83,7 @@ def study(scene: str, method: str, spacings: list[float], variants, threads=None
             if len(pts) >= 2 else None
         for p in pts:
             p["order"] = orders[label]
-    return {"scene": name, "method": method, "reference": {"method": "fem", "spacing": ref.attrs["spacing"],
+    return {"scene": name, "method": method, "reference": {"method": ref.attrs.get("method", "fem"), "spacing": ref.attrs["spacing"],
                                                           "degree": ref.attrs.get("degree"),
                                                           "extrapolation": stored.extrapolations["reference"],
                                                           "file": str(stored.path), "stale": bool(stale),

@@ -152,7 +152,8 @@ def main(args) -> int:
         return 2
     try:
         _check_number(args.factor, "--factor")
-        ranks = 2 if args.method == "fem" else 1
+        from verification import config
+        ranks = config.ranks(args.method)
         spec = RunSpec(args.method, str(scene), spacing=args.spacing, end=args.end,
                        extra=tuple(args.solver_options), ranks=ranks)
         h = check(spec, factor=args.factor, threads=args.threads)

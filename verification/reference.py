@@ -227,10 +227,13 @@ def reference_diagnostics(levels: dict[str, list[RunResults]], ref: RunResults, 
                  for c, f in zip(runs, runs[1:])]
         out["methods"][method] = {"levels": rows, "level_bands": pairs,
                                   "limits": {k: scalar_limit(h, tuple(r[k] for r in rows[-3:])) for k in SCALARS}}
-    if {"fem", "efit"} <= set(out["methods"]):
+    if len(out["methods"]) == 2:
+        # `levels` is {reference method: ..., cross-check method: ...} (the registry's policy: fem,
+        # efit); the gap keeps its contract name efit_minus_fem: cross-check minus reference.
+        reference_method, crosscheck_method = out["methods"]
         gap = {}
         for k in SCALARS:
-            a, b = (out["methods"][m]["limits"][k] for m in ("efit", "fem"))
+            a, b = (out["methods"][m]["limits"][k] for m in (crosscheck_method, reference_method))
             fa, fb = a["finest"], b["finest"]
             la, lb = a["limit"], b["limit"]
             if k.startswith("centroid"):

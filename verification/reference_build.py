@@ -40,6 +40,7 @@ from verification import config, executors, tiers
 from verification.christoffel import Material
 from verification.dispersion import PHASE_TOLERANCE_RAD, efit_phase_errors, resolved_band_edge
 from verification.metrics import compare, errors_against, same_axis_rel_l2
+from verification.methods import registry
 from verification.reference import band_split, direct_window_end, reference_diagnostics, richardson
 from verification.reference_file import (KINDS, Level, ReferenceFileError, StoredReference, read_reference,
                                          reference_path, write_reference)
@@ -121,7 +122,7 @@ def diagnostics(table: dict, fem: list[RunResults], efit: list[RunResults], ref:
     recs = {r["name"]: r for r in table["receivers"]}
     rec = recs.get("A") or next(iter(recs.values()))
     material, src_xy, rec_xy = Material.from_scene(table), (table["source"]["center"], 0.0), (rec["x1"], rec["x3"])
-    diag = reference_diagnostics({"fem": fem, "efit": efit}, ref, cross, rec["name"], end,
+    diag = reference_diagnostics({registry().reference: fem, registry().crosscheck: efit}, ref, cross, rec["name"], end,
                                  direct_window_end(material, src_xy, rec_xy))
     diag["efit_dispersion"] = efit_phase_errors(
         material, [(float(r.attrs["spacing"]), float(r.attrs["dt"])) for r in _by_spacing(efit)], src_xy, rec_xy)
@@ -134,7 +135,7 @@ def analyse(table: dict, fem: list[RunResults], efit: list[RunResults], end: flo
     if len(fem) != 3:
         raise ValueError(f"the reference needs three FEM levels, got {len(fem)}")
     ref, ex_ref = richardson(fem, end)
-    summary: dict = {"reference": {"method": "fem", "spacings": ex_ref.spacings, "degree": ref.attrs.get("degree"),
+    summary: dict = {"reference": {"method": registry().reference, "spacings": ex_ref.spacings, "degree": ref.attrs.get("degree"),
                                    "kind": "richardson" if ex_ref.extrapolated else "finest run",
                                    "note": ex_ref.note},
                      "finest_fem_run": errors_against(_by_spacing(fem)[-1], ref, end)}
@@ -143,7 +144,7 @@ def analyse(table: dict, fem: list[RunResults], efit: list[RunResults], end: flo
     if len(efit) == 3:
         cross, ex_cross = richardson(efit, end)
         extrapolations["crosscheck"] = ex_cross.as_dict()
-        summary["crosscheck"] = {"method": "efit", "spacings": ex_cross.spacings, "note": ex_cross.note,
+        summary["crosscheck"] = {"method": registry().crosscheck, "spacings": ex_cross.spacings, "note": ex_cross.note,
                                  "kind": "richardson" if ex_cross.extrapolated else "finest run"}
         summary["uncertainty"] = uncertainty_figures(table, ref, cross, fem, efit, ex_ref.extrapolated, end)
         summary["finest_efit_run"] = errors_against(_by_spacing(efit)[-1], ref, end)

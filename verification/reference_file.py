@@ -31,11 +31,13 @@ import h5py
 import numpy as np
 
 from verification import integrity
+from verification.methods import registry
 from verification.results import RunResults, Snapshot, Trace, _attr
 from verification.runner import ROOT, RunSpec
 
 FORMAT = "wave-reference/1"
-KINDS = {"reference": "fem", "crosscheck": "efit"}  # kind -> method
+# kind -> method: the registry's policy (methods.toml: fem, efit)
+KINDS = {"reference": registry().reference, "crosscheck": registry().crosscheck}
 _COMPRESS = {"compression": "gzip", "compression_opts": 9, "shuffle": True}
 
 

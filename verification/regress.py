@@ -45,7 +45,7 @@ class Check:
 
 
 def built_methods() -> list[str]:
-    return [m for m in METHODS if (build_dir() / "bin" / f"{m}_solver").exists()]
+    return [m for m in METHODS if RunSpec(m, "").executable().exists()]
 
 
 def baseline_path(scene: str, method: str) -> Path:
@@ -101,7 +101,7 @@ def regression_checks(scene: str, scene_file: str, method: str, r: RunResults) -
         d = same_axis_rel_l2(r.receivers[name], tr)
         hint = "" if d <= REGRESSION_TOL else (
             f" (numerics version {now} unchanged: if the change is meant to move results, raise "
-            f"numerics_version in {NUMERICS_VERSION_FILES[solver]}; inf: the time axis differs)")
+            f"numerics_version in {NUMERICS_VERSION_FILES.get(solver, solver)}; inf: the time axis differs)")
         checks.append(Check(f"{scene}/{method}/{name} rel-L2 vs baseline{hint}", d, REGRESSION_TOL))
     return checks
 
@@ -117,7 +117,7 @@ def update_baseline(scene: str, scene_file: str, label: str, r: RunResults, spec
         for c in moved:
             print(f"[regress] refused: {c.line()}", file=sys.stderr)
         print(f"[regress] {path.relative_to(ROOT)} kept: it moved beyond the regression tier under an "
-              f"unchanged numerics version (raise it in {NUMERICS_VERSION_FILES[r.attrs['method']]}, or --force "
+              f"unchanged numerics version (raise it in {NUMERICS_VERSION_FILES.get(r.attrs['method'], r.attrs['method'])}, or --force "
               "when the CI scene itself changed)", file=sys.stderr)
         return [c for c in moved if not c.ok]
     write_baseline(path, r, spec)

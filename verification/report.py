@@ -693,8 +693,19 @@ def render_part(macro: str, data: dict) -> str:
     return _render(lambda: str(getattr(parts.module, macro)(_tracked(data, macro))), f"report part {macro}")
 
 
-METHOD_LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM",
-                 "mps_drp_face": "MPS drp/face (the best treatment)"}
+# The pages' names of the built-in methods and of the best MPS treatment; any other registered method
+# goes by its registry label (methods.toml).
+_LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM",
+           "mps_drp_face": "MPS drp/face (the best treatment)"}
+
+
+def method_label(key: str) -> str:
+    if key in _LABELS:
+        return _LABELS[key]
+    from verification.methods import registry
+    return registry().methods[key].label if key in registry().methods else key
+
+
 HEADLINE_TARGETS = (0.03, 0.01)
 
 
@@ -821,7 +832,7 @@ def finding(method: str, entry: dict, run_: RunResults, ref: RunResults, end: fl
     """One sentence on what the suite found for a method, from the numbers alone."""
     e = entry["errors"]["A"]
     removed = rel_l2_shift_removed(run_.receivers["A"], ref.receivers["A"], end, e["shift_s"])
-    text = (f"{METHOD_LABELS[method]} at {entry['spacing'] * 1e3:.4g} mm is {e['rel_l2']:.1%} off at A in "
+    text = (f"{method_label(method)} at {entry['spacing'] * 1e3:.4g} mm is {e['rel_l2']:.1%} off at A in "
             f"{entry['wall_time_s']:.3g} s")
     if removed < 0.5 * e["rel_l2"]:
         text += (f", mostly an arrival-time shift of {e['shift_s'] * 1e9:+.1f} ns ({removed:.1%} with the shift "
@@ -844,7 +855,7 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     part when `exact_file` is given: no solver is started and nothing is drawn."""
     ref, cross = stored.reference, stored.crosscheck
     s = stored.summary
-    summary: dict = {"reference": {"method": "fem", "spacing": ref.attrs["spacing"], "degree": ref.attrs.get("degree"),
+    summary: dict = {"reference": {"method": ref.attrs.get("method", "fem"), "spacing": ref.attrs["spacing"], "degree": ref.attrs.get("degree"),
                                    "kind": s["reference"]["kind"], "extrapolation": stored.extrapolations["reference"],
                                    "stale": bool(stale), "stale_reasons": stale,
                                    "file": str(stored.path.relative_to(ROOT)) if stored.path.is_relative_to(ROOT)
@@ -868,11 +879,11 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     headline_entries |= {k: e for k, e in entries.items() if k != "mps"}
     # The report's other runs (the MPS variants of an exact scene) by label, e.g. mps_drp_face.
     summary["homogeneity"] = linearity or {}
-    if "fem" in runs:
-        summary["reference_self_convergence"] = errors_against(runs["fem"], ref, end)
+    if (reference_method := ref.attrs.get("method", "fem")) in runs:
+        summary["reference_self_convergence"] = errors_against(runs[reference_method], ref, end)
     if cross is not None and "uncertainty" in s:
         unc = {rec: dict(u) for rec, u in s["uncertainty"].items()}
-        unc["crosscheck"] = {"method": "efit", "spacing": cross.attrs["spacing"],
+        unc["crosscheck"] = {"method": cross.attrs.get("method", "efit"), "spacing": cross.attrs["spacing"],
                              "extrapolation": stored.extrapolations.get("crosscheck")}
         unc["finest_efit_run"] = s["finest_efit_run"]
         unc["finest_fem_run"] = s["finest_fem_run"]
@@ -949,7 +960,7 @@ def headline_section(name: str, summary: dict, figure: dict | None = None) -> di
     for m, e in h["methods"].items():
         tte = [e["time_to_error"][f"{t:g}"] for t in HEADLINE_TARGETS]
         ex = e.get("rel_l2_exact") or {}
-        rows.append([METHOD_LABELS[m]] + [f"{e['rel_l2'][r]:.2%}" if r in e["rel_l2"] else f"missing: rel-L2 at {r}"
+        rows.append([method_label(m)] + [f"{e['rel_l2'][r]:.2%}" if r in e["rel_l2"] else f"missing: rel-L2 at {r}"
                                           for r in receivers]
                     + [f"{ex[r]:.2%}" if r in ex else None for r in exact_recs]
                     + [e["wall_time_s"], e["n_unknowns"], e["dt"] * 1e9]

@@ -25,12 +25,13 @@ import time
 import tomllib
 from pathlib import Path
 
-from verification import integrity
+from verification import integrity, methods
 from verification.executors import LocalExecutor
 from verification.results import RunResults, read_results
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("mps", "efit", "fem")
+# The registered methods (methods.toml, or the file WAVE_METHODS names: verification/methods.py).
+METHODS = methods.registry().names
 
 
 def build_dir() -> Path:
@@ -82,21 +83,16 @@ class RunSpec:
         return " ".join(parts)
 
     def executable(self) -> Path:
-        return build_dir() / "bin" / f"{self.method}_solver"
+        return methods.registry()[self.method].executable(build_dir())
 
     def command(self, output: Path, threads: int | None = None, quiet: bool = True) -> list[str]:
-        cmd = [str(self.executable()), str(self.scene_path), "-o", str(output)]
-        if self.spacing is not None:
-            cmd += ["--spacing", repr(self.spacing)]
-        if self.end is not None:
-            cmd += ["--end", repr(self.end)]
-        if self.courant is not None:
-            cmd += ["--courant", repr(self.courant)]
-        if threads:
-            # Under MPI the ranks share the cores: threads per rank = threads / ranks.
-            cmd += ["--threads", str(max(1, threads // self.ranks))]
-        if quiet:
-            cmd.append("--quiet")
+        """The run's command line from the method's registry entry (the suite's solver command line,
+        contract §3, for the three built-in solvers), then its own options (`extra`)."""
+        # Under MPI the ranks share the cores: threads per rank = threads / ranks.
+        cmd = methods.registry()[self.method].argv(build_dir(), self.scene_path, output, spacing=self.spacing,
+                                                   end=self.end, courant=self.courant,
+                                                   threads=max(1, threads // self.ranks) if threads else None,
+                                                   quiet=quiet)
         cmd += list(self.extra)
         if self.ranks > 1:
             # --quiet: without it mpirun follows a rank's non-zero exit (e.g. 4, a full disk) with a
@@ -105,22 +101,25 @@ class RunSpec:
         return cmd
 
 
-SOLVER_SOURCES = {"mps": "mps", "efit": "efit_reference", "fem": "fem_reference"}
-SHARED_SOURCES = ("common", "cmake", "CMakeLists.txt")
 _source_hashes: dict[str, str] = {}
 
 
+def all_sources() -> list[str]:
+    """Every registered method's sources (for the commit's '+dirty')."""
+    return list(dict.fromkeys(s for m in methods.registry().methods.values() for s in m.sources))
+
+
 def solver_version(method: str) -> str:
-    """Content hash of the sources that make the solver (its folder, common/, the build files;
-    not the Markdown files in them). Content, not commit: a commit elsewhere (a README, the
-    harness) keeps the cache valid, any change to the solver's code invalidates it. ./suite
-    builds before the harness runs."""
-    exe = build_dir() / "bin" / f"{method}_solver"
+    """Content hash of the sources that make the solver (its registry entry's `sources`: for the
+    built-in solvers its folder, common/, the build files; not the Markdown files in them). Content,
+    not commit: a commit elsewhere (a README, the harness) keeps the cache valid, any change to the
+    solver's code invalidates it. ./suite builds before the harness runs."""
+    exe = methods.registry()[method].executable(build_dir())
     if not exe.exists():
         raise FileNotFoundError(f"{exe} is not built (./suite build)")
     if method not in _source_hashes:
         h = hashlib.sha256()
-        for top in (SOLVER_SOURCES[method], *SHARED_SOURCES):
+        for top in methods.registry()[method].sources:
             p = ROOT / top
             files = (sorted(f for f in p.rglob("*") if f.is_file() and f.suffix != ".md")
                      if p.is_dir() else [p])
@@ -132,8 +131,8 @@ def solver_version(method: str) -> str:
 
 
 # Where each solver declares its numerics version (the constant the messages point to).
-NUMERICS_VERSION_FILES = {"mps": "mps/include/mps/kernels.hpp", "efit": "efit_reference/include/efit/kernels.hpp",
-                          "fem": "fem_reference/include/fem/fem_reference.hpp"}
+NUMERICS_VERSION_FILES = {name: m.numerics_version_file or f"its registry entry ({methods.registry().path.name})"
+                          for name, m in methods.registry().methods.items()}
 _descriptions: dict[str, dict] = {}
 
 
@@ -142,10 +141,20 @@ def describe(method: str) -> dict:
     spacing key and default, and every choice a scene offers (e.g. choices["mps.variant"]). The
     harness asks instead of copying the solvers' names and defaults."""
     if method not in _descriptions:
-        exe = build_dir() / "bin" / f"{method}_solver"
+        m = methods.registry()[method]
+        if not m.describe:
+            # A solver without --describe: its registry entry says it.
+            _descriptions[method] = {"method": method, "numerics_version": m.numerics_version,
+                                     "spacing_key": m.spacing_key, "default_spacing": m.default_spacing,
+                                     "choices": {}}
+            return _descriptions[method]
+        exe = m.executable(build_dir())
         if not exe.exists():
             raise FileNotFoundError(f"{exe} is not built (./suite build)")
-        proc = subprocess.run([str(exe), "--describe"], capture_output=True, text=True)
+        # The command up to the scene, then --describe (a script's interpreter and script stay).
+        prefix = [m.expand(c, build_dir(), scene="", output="") for c in m.command[:next(
+            i for i, c in enumerate(m.command) if "{scene}" in c)]]
+        proc = subprocess.run([*prefix, "--describe"], capture_output=True, text=True)
         try:
             d = json.loads(proc.stdout)
             for key in ("numerics_version", "spacing_key", "default_spacing", "choices"):
@@ -169,7 +178,7 @@ def commit() -> str:
         head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                               text=True, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--",
-                                *SOLVER_SOURCES.values(), *SHARED_SOURCES], capture_output=True,
+                                *all_sources()], capture_output=True,
                                text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
