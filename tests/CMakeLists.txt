@@ -1,5 +1,5 @@
 # GoogleTest suites. Each test names its tier by the constants of tiers.hpp (the same numbers as
-# verification/tiers.py): kernel identities (1e-12), regression against stored results (1e-10),
+# verification/analysis/tiers.py): kernel identities (1e-12), regression against stored results (1e-10),
 # cross-method / analytic agreement (1e-2).
 include(GoogleTest)
 

@@ -1,5 +1,5 @@
 // The three tolerance tiers of the suite's tests (style.md §7), declared once for C++. They mirror
-// verification/tiers.py (KERNEL, REGRESSION, CROSS_METHOD) number for number; a pytest
+// verification/analysis/tiers.py (KERNEL, REGRESSION, CROSS_METHOD) number for number; a pytest
 // (verification/tests/test_tiers.py) reads this file and fails when the two differ. Each test
 // names the tier it is in by its constant; a threshold that belongs to one test only (a quoted
 // value's rounding, a study's expected order) is a named constant at the top of that test file.

@@ -16,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from verification.runner import build_dir, results_dir
+from verification.runs.runner import build_dir, results_dir
 
 BENCHES = {"efit": "bench_efit", "mps": "bench_mps", "fem": "bench_fem"}
 
@@ -121,8 +121,8 @@ WHOLE_RUN_END = 5e-6
 def whole_runs(threads_list=(1, 2)) -> dict:
     """Each solver's time loop (stepping_time_s) at 1 and 2 threads (FEM: ranks), unknown-steps/s."""
     import tempfile
-    from verification.results import read_results
-    from verification.runner import RunSpec
+    from verification.analysis.results import read_results
+    from verification.runs.runner import RunSpec
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         for method in ("mps", "efit", "fem"):

@@ -8,7 +8,7 @@ import sys
 
 
 def main(argv=None) -> int:
-    from verification import methods
+    from verification.runs import methods
     try:
         known = methods.registry().names
     except methods.RegistryError as e:
@@ -40,19 +40,21 @@ def main(argv=None) -> int:
                    help="OPTION=v1,v2: run the solver option --OPTION at each value side by side")
     c.add_argument("--threads", type=int, default=None)
     c.add_argument("--quiet", action="store_true")
-    from verification import executors
+    from verification.runs import executors
     executors.add_argument(c)
 
     b = sub.add_parser("bench", help="kernel benchmarks of the three solvers -> results/bench.json")
     b.add_argument("--min-time", type=float, default=None, help="Google Benchmark min time (s)")
 
-    from verification import exact, reference_build, stability
+    from verification import stability
+    from verification.truth import exact, reference_build
     exact.add_arguments(sub.add_parser(
         "exact", help="the exact half-space histories of a traction scene (Lamb's problem) -> results file"))
     reference_build.add_arguments(sub.add_parser(
         "reference", help="build, verify or show a scene's stored reference (verification/references/)"))
     stability.add_arguments(sub.add_parser("stability", help="stability limits and energy on the hard cases (scenes/hard)"))
-    from verification import answer_table, homogeneity
+    from verification.page import answer_table
+    from verification.runs import homogeneity
     answer_table.add_arguments(sub.add_parser(
         "answer-table", help="the answer table (Markdown) from a report's summary.json; --readme FILE rewrites it there"))
     homogeneity.add_arguments(sub.add_parser(
@@ -61,7 +63,7 @@ def main(argv=None) -> int:
     compare.add_arguments(sub.add_parser(
         "compare", help="score results made anywhere (HDF5, CSV, SPECFEM2D) against the scene's best truth"))
     args = p.parse_args(argv)
-    from verification.runner import SolverFailed
+    from verification.runs.runner import SolverFailed
     try:
         code = _dispatch(args)
         # The work is done and written: a Ctrl-C from here to the exit (the interpreter's shutdown,
@@ -95,9 +97,10 @@ WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS}
 
 
 def _dispatch(args) -> int:
-    from verification import exact, reference_build, stability
+    from verification import stability
+    from verification.truth import exact, reference_build
     if args.command == "report":
-        from verification import report
+        from verification.page import report
         return report.main(args)
     if args.command == "regress":
         from verification import regress
@@ -115,12 +118,12 @@ def _dispatch(args) -> int:
     if args.command == "exact":
         return exact.main(args)
     if args.command == "answer-table":
-        from verification import answer_table
+        from verification.page import answer_table
         return answer_table.main(args)
     if args.command == "compare":
         from verification import compare
         return compare.main(args)
     if args.command == "homogeneity":
-        from verification import homogeneity
+        from verification.runs import homogeneity
         return homogeneity.main(args)
     return 2

@@ -1,13 +1,13 @@
 """`./suite compare --scene S FILE...`: score receiver histories made anywhere against the best truth
 the suite has for scene S.
 
-The truth, receiver by receiver: the exact half-space solution where one applies (verification/exact.py:
+The truth, receiver by receiver: the exact half-space solution where one applies (verification/truth/exact.py:
 an isotropic plate under a traction or displacement patch), over that receiver's window (until a
 reflection can reach it); else the scene's stored reference (verification/references/<scene>.h5, when
 it was built on the same scene text) over the whole run; else the receiver is not scored, and when
 no receiver has a truth the command stops with one line naming the command that builds one.
 
-Inputs (verification/readers.py): the suite's results layout (HDF5), a folder of <receiver>.csv (or a
+Inputs (verification/analysis/readers.py): the suite's results layout (HDF5), a folder of <receiver>.csv (or a
 path with {receiver} in it), a folder of SPECFEM2D seismograms (NET.STA.BX?.semd) with the frame
 mapping given by --frame and --time-shift. Each is scored with the report's measures
 (metrics.compare: rel-L2, peak, shift, Kristeková envelope and phase misfits); several at different
@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from verification import metrics, readers
-from verification.results import RunResults, Trace
+from verification.analysis import metrics, readers
+from verification.analysis.results import RunResults, Trace
 
 EXIT_BAD_INPUT = 2
 # A frame mapping looks wrong when a component that carries at least this share of the truth's norm
@@ -76,7 +76,7 @@ class Input:
 
 
 def _scene(scene: str) -> tuple[Path, dict]:
-    from verification import exact
+    from verification.truth import exact
     try:
         path = exact.resolve_scene(scene)
         return path, tomllib.loads(path.read_text())
@@ -88,9 +88,9 @@ def _scene(scene: str) -> tuple[Path, dict]:
 
 def truth(scene_file: Path, table: dict) -> Truth:
     """The best truth per receiver (module docstring)."""
-    from verification import exact, reference_build
-    from verification.reference_file import ReferenceFileError, read_reference, reference_path
-    from verification.runner import results_dir
+    from verification.truth import exact, reference_build
+    from verification.truth.reference_file import ReferenceFileError, read_reference, reference_path
+    from verification.runs.runner import results_dir
     name = table.get("name", scene_file.stem)
     receivers = [r["name"] for r in table.get("receivers", [])]
     t = Truth(name, {}, {}, {}, {}, {}, {})
@@ -199,8 +199,8 @@ def load_inputs(files: list[str], receivers: list[str], args) -> list[Input]:
 
 def suite_runs(scene_file: Path, methods: list[str], threads: int | None, quiet: bool) -> list[Input]:
     """The suite's own solvers on the scene at its resolutions (cached as every scene run)."""
-    from verification import config
-    from verification.runner import METHODS, RunSpec, run
+    from verification.runs import config
+    from verification.runs.runner import METHODS, RunSpec, run
     out = []
     for m in methods:
         if m not in METHODS:
@@ -289,7 +289,7 @@ def errors_csv(rows: list[dict]) -> str:
 
 
 def _page(summary: dict, figures: dict[str, Path]) -> str:
-    from verification import report
+    from verification.page import report
     recs = list(summary["truth"])
     truth_table = report._table(["receiver", "truth", "window", "stored uncertainty"],
                                 [[r, v["kind"], v["source"], v.get("uncertainty")]
@@ -317,7 +317,7 @@ def _page(summary: dict, figures: dict[str, Path]) -> str:
 def write_outputs(out_dir: Path, summary: dict, inputs: list[Input], tr: Truth) -> None:
     """Everything into a temporary folder beside out_dir, then swapped in: an interrupted or failed
     write leaves the previous output whole."""
-    from verification import figures
+    from verification.page import figures
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = out_dir.with_name(f"{out_dir.name}.part{os.getpid()}")
     old = out_dir.with_name(f"{out_dir.name}.old{os.getpid()}")
@@ -372,7 +372,7 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from verification.runner import ROOT
+    from verification.runs.runner import ROOT
     try:
         scene_file, table = _scene(args.scene)
         receivers = [r["name"] for r in table.get("receivers", [])]

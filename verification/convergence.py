@@ -10,10 +10,11 @@ import json
 import sys
 from pathlib import Path
 
-from verification import config, executors, figures
-from verification.metrics import compare, observed_order
-from verification.reference_build import ReferenceMissing, load
-from verification.runner import ROOT, RunSpec, results_dir, run, run_all
+from verification.page import figures
+from verification.runs import config, executors
+from verification.analysis.metrics import compare, observed_order
+from verification.truth.reference_build import ReferenceMissing, load
+from verification.runs.runner import ROOT, RunSpec, results_dir, run, run_all
 
 
 def resolve_scene(scene: str) -> tuple[str, str]:

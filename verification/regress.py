@@ -19,10 +19,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from verification import config, tiers
-from verification.metrics import compare, observed_order, same_axis_rel_l2
-from verification.results import RunResults, Trace
-from verification.runner import METHODS, NUMERICS_VERSION_FILES, ROOT, RunSpec, build_dir, run
+from verification.analysis import tiers
+from verification.runs import config
+from verification.analysis.metrics import compare, observed_order, same_axis_rel_l2
+from verification.analysis.results import RunResults, Trace
+from verification.runs.runner import METHODS, NUMERICS_VERSION_FILES, ROOT, RunSpec, build_dir, run
 
 BASELINE_DIR = ROOT / "verification" / "baselines"
 REGRESSION_TOL = tiers.REGRESSION

@@ -45,8 +45,8 @@ import tomllib
 
 import numpy as np
 
-from verification.results import RunResults
-from verification.runner import ROOT, RunSpec, SolverFailed, describe, results_dir, run
+from verification.analysis.results import RunResults
+from verification.runs.runner import ROOT, RunSpec, SolverFailed, describe, results_dir, run
 
 STEPS = 2000                 # steps of every bisection trial (module docstring)
 LONG_STEPS = 100_000         # the long run

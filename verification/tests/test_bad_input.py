@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from verification.runner import METHODS
+from verification.runs.runner import METHODS
 from verification.tests.conftest import ROOT, executable
 
 BAD = sorted((ROOT / "scenes" / "bad").glob("*.toml"))

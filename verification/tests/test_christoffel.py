@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from verification.christoffel import Material, group_velocity, phase_velocity
+from verification.analysis.christoffel import Material, group_velocity, phase_velocity
 
 STEEL = Material(7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9)
 CFRP = Material(1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9)

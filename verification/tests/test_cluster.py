@@ -5,9 +5,10 @@ checkpoint; every result equal to the local executor's bit for bit."""
 import numpy as np
 import pytest
 
-from verification import config, convergence, integrity, runner
-from verification.executors import LocalExecutor, SlurmExecutor
-from verification.results import read_results
+from verification import convergence
+from verification.runs import config, integrity, runner
+from verification.runs.executors import LocalExecutor, SlurmExecutor
+from verification.analysis.results import read_results
 
 pytestmark = pytest.mark.cluster
 SCENE = "scenes/steel_plate_ci.toml"

@@ -1,5 +1,5 @@
 """`./suite compare`: results made anywhere against the scene's best truth (verification/compare.py,
-verification/readers.py).
+verification/analysis/readers.py).
 
 Tiers: the worked example (SPECFEM2D's own output against the exact solution) is cross-method
 (~1e-3, measured 3.4e-4 at A); a file against the very truth it was written from, and the observed
@@ -63,7 +63,7 @@ def peer(tmp_path_factory):
 
 
 def exact_traces(results: Path):
-    from verification import exact
+    from verification.truth import exact
     path = exact.cached_exact_path(PEER / "scene.toml", results)
     return exact.read_exact(path)
 
@@ -139,7 +139,7 @@ def test_files_at_several_spacings_give_the_observed_order(peer, tmp_path):
     for h in (4e-4, 2e-4, 1e-4):
         bent = {}
         for name, tr in ex.run.receivers.items():
-            from verification.results import Trace
+            from verification.analysis.results import Trace
             bent[name] = Trace(tr.t, tr.u1 + (h / 1e-3) ** 2 * np.roll(tr.u1, 40),
                                tr.u3 + (h / 1e-3) ** 2 * np.roll(tr.u3, 40))
         files.append(write_csv(tmp_path / f"h{h:g}", bent))

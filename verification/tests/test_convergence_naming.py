@@ -30,7 +30,7 @@ def test_parse_variants_combines_options():
 
 
 def test_report_labels_a_face_lattice_run_beside_its_variant():
-    from verification.report import mps_variant_label
+    from verification.page.report import mps_variant_label
     assert mps_variant_label(()) == "seed"
     assert mps_variant_label(("--variant", "drp")) == "drp"
     assert mps_variant_label(("--variant", "drp", "--boundary", "cell")) == "drp"

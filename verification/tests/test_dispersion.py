@@ -1,4 +1,4 @@
-"""EFIT's grid dispersion (verification/dispersion.py).
+"""EFIT's grid dispersion (verification/analysis/dispersion.py).
 
 Kernel tier (~1e-12): at the 1-D magic step (v dt = h along an axis) the staggered leapfrog is
 exact, so the phase error vanishes. The rest checks the relation's known behaviour: second order in
@@ -7,9 +7,9 @@ import math
 
 import pytest
 
-from verification import tiers
-from verification.christoffel import Material, phase_velocity
-from verification.dispersion import discrete_wavenumber, efit_phase_errors, phase_error
+from verification.analysis import tiers
+from verification.analysis.christoffel import Material, phase_velocity
+from verification.analysis.dispersion import discrete_wavenumber, efit_phase_errors, phase_error
 
 CFRP = Material(1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9)
 
@@ -55,7 +55,7 @@ def test_resolved_band_edge_is_where_the_phase_error_reaches_the_tolerance():
     """The band edge (reference uncertainty (a)): within the tolerance below it, beyond it just
     above (the scan's step and the 1 kHz bisection), and it rises as the grid is refined (the
     spatial error ~ f^3 h^2 at fixed dt/h: halving h raises the edge by about 2^(2/3))."""
-    from verification.dispersion import resolved_band_edge
+    from verification.analysis.dispersion import resolved_band_edge
     h, dt, src, rec = 1e-5, 1e-9, (0.05, 0.0), (0.05, 0.025)
     edge = resolved_band_edge(CFRP, h, dt, src, rec, tolerance=0.1)
     worst = lambda f: max(abs(phase_error(CFRP, f, math.pi / 2, h, dt, m, 0.025)) for m in ("qP", "qS"))  # noqa: E731

@@ -1,4 +1,4 @@
-"""The exact reference for Lamb's problem (verification/exact.py) and its command.
+"""The exact reference for Lamb's problem (verification/truth/exact.py) and its command.
 
 Kernel tier (identities of an analytic formula): the two independent routes (Cagniard-de Hoop and
 the wavenumber-frequency integral) agree at A and C within the issue's bound ROUTE_AGREEMENT_TOL;
@@ -21,10 +21,11 @@ import h5py
 import numpy as np
 import pytest
 
-from verification import exact, tiers
-from verification.exact import cagniard, first_arrival, rel_l2, valid_until, wavenumber
-from verification.metrics import compare, observed_order
-from verification.results import read_results
+from verification.analysis import tiers
+from verification.truth import exact
+from verification.truth.exact import cagniard, first_arrival, rel_l2, valid_until, wavenumber
+from verification.analysis.metrics import compare, observed_order
+from verification.analysis.results import read_results
 from verification.tests.conftest import ROOT, edited_scene, executable
 
 SCENE = ROOT / "scenes" / "steel_plate_traction.toml"
@@ -258,7 +259,7 @@ def test_non_isotropic_seed_scene_is_refused(tmp_path):
 # --- cross-method tier: a solver against the exact solution -------------------------------------
 
 def _fem_errors(tmp_path, monkeypatch, spacing=None):
-    from verification import runner
+    from verification.runs import runner
     executable("fem_solver")
     monkeypatch.setenv("WAVE_RESULTS_DIR", str(tmp_path / "results"))
     spec = runner.RunSpec("fem", str(CI_SCENE), spacing=spacing, extra=("--mirror-x1",))

@@ -1,4 +1,4 @@
-"""The displacement patch's exact solution (verification/exact.py, "The displacement patch": the
+"""The displacement patch's exact solution (verification/truth/exact.py, "The displacement patch": the
 frictionless flat punch, route "punch_wavenumber") and its command.
 
 The route is numerical (a Chebyshev-Galerkin contact solve at complex frequencies, a complex
@@ -20,9 +20,9 @@ import h5py
 import numpy as np
 import pytest
 
-from verification import exact
-from verification.exact import PUNCH, punch, punch_contact, punch_face, rel_l2, valid_until
-from verification.results import read_results
+from verification.truth import exact
+from verification.truth.exact import PUNCH, punch, punch_contact, punch_face, rel_l2, valid_until
+from verification.analysis.results import read_results
 from verification.tests.conftest import ROOT, edited_scene
 
 SCENE = ROOT / "scenes" / "steel_plate.toml"

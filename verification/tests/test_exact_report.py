@@ -1,7 +1,7 @@
-"""The report's exact part (verification/report.py, scenes with an exact half-space solution) and its
+"""The report's exact part (verification/page/report.py, scenes with an exact half-space solution) and its
 windowed comparison (metrics.window_errors, exact.read_exact, exact.cached_exact).
 
-Tiers (verification/tiers.py):
+Tiers (verification/analysis/tiers.py):
 * KERNEL: the windowed comparison's identities: the exact histories against themselves give 0, a
   copy scaled by (1 + s) gives |s|, a copy changed only after the window gives 0 (on the real exact
   file of steel_plate_traction_ci and on hand-made traces); the observed order of an exact power law.
@@ -15,9 +15,12 @@ import h5py
 import numpy as np
 import pytest
 
-from verification import config, exact, report, tiers
-from verification.metrics import ComparisonError, window_errors
-from verification.results import RunResults, Trace
+from verification.analysis import tiers
+from verification.page import report
+from verification.runs import config
+from verification.truth import exact
+from verification.analysis.metrics import ComparisonError, window_errors
+from verification.analysis.results import RunResults, Trace
 from verification.tests.conftest import ROOT
 
 CI_SCENE = ROOT / config.EXACT_SCENES["steel_plate_traction_ci"]
@@ -155,7 +158,7 @@ def test_read_exact_refuses_other_files(tmp_path):
         exact.read_exact(bad)
     solver = tmp_path / "solver.h5"   # a results file, not an exact one
     with h5py.File(solver, "w") as f:
-        from verification.results import REQUIRED_ATTRIBUTES
+        from verification.analysis.results import REQUIRED_ATTRIBUTES
         for k in REQUIRED_ATTRIBUTES:
             f.attrs[k] = "fem" if k == "method" else 0
         g = f.create_group("receivers/A")
@@ -180,7 +183,7 @@ def test_window_errors_bad_input():
 
 
 def test_series_names_of_the_exact_part():
-    from verification.runner import RunSpec
+    from verification.runs.runner import RunSpec
     s = "scenes/steel_plate_traction.toml"
     assert report.exact_series_name(RunSpec("mps", s)) == "mps seed"
     assert report.exact_series_name(RunSpec("mps", s, extra=("--variant", "drp", "--boundary", "face"))) == "mps drp/face"

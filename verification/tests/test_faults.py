@@ -32,8 +32,9 @@ import h5py
 import numpy as np
 import pytest
 
-from verification import integrity, reference_build, runner
-from verification.runner import METHODS, RunSpec
+from verification.runs import integrity, runner
+from verification.truth import reference_build
+from verification.runs.runner import METHODS, RunSpec
 from verification.tests.conftest import ROOT, executable
 
 CI_SCENE = ROOT / "scenes" / "steel_plate_ci.toml"
@@ -306,7 +307,7 @@ def test_the_solver_holds_the_entry_lock_after_its_harness_is_killed(tmp_path):
     """The lock is handed on to the solver: with the harness killed (SIGKILL) while the solver runs,
     the entry stays locked until that solver ends."""
     results = tmp_path / "results"
-    code = ("from verification import runner; from verification.runner import RunSpec; "
+    code = ("from verification import runner; from verification.runs.runner import RunSpec; "
             "runner.run(RunSpec('mps', 'scenes/steel_plate_ci.toml', end=2e-6), show_progress=False)")
     harness = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=os.environ | {"WAVE_RESULTS_DIR": str(results)},
                                stderr=subprocess.DEVNULL)

@@ -2,8 +2,9 @@
 an error (kernel tier: exact). The front check's units are in test_wavefronts.py."""
 import numpy as np
 
-from verification import bench, report
-from verification.runner import RunSpec, cache_key
+from verification import bench
+from verification.page import report
+from verification.runs.runner import RunSpec, cache_key
 
 
 def test_normalise_reads_each_solvers_counter_names():
@@ -57,7 +58,7 @@ def test_time_to_error_interpolates_and_limits_extrapolation():
 
 # Harness unit: the speed-against-error series keep one point per spacing, the fastest run.
 def test_speed_points_keep_the_fastest_run_per_spacing():
-    from verification import report
+    from verification.page import report
     pts = [{"method": "fem", "spacing": 0.0008333333333333334, "wall_time_s": 34.2, "rel_l2": 0.051},
            {"method": "fem", "spacing": 0.000833333333333, "wall_time_s": 3.5, "rel_l2": 0.051},
            {"method": "fem", "spacing": 0.0005, "wall_time_s": 17.9, "rel_l2": 0.024},

@@ -1,4 +1,4 @@
-"""The homogeneity check (verification/homogeneity.py): which problem each method solves.
+"""The homogeneity check (verification/runs/homogeneity.py): which problem each method solves.
 
 * The check itself (no solver): the scaled scene, its refusals, the residual (kernel tier).
 * CI, one coarse case per method and MPS variant (steel_plate_ci, 10 us, the scene's resolutions):
@@ -12,9 +12,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from verification import homogeneity, tiers
-from verification.results import RunResults, Trace
-from verification.runner import RunSpec
+from verification.analysis import tiers
+from verification.runs import homogeneity
+from verification.analysis.results import RunResults, Trace
+from verification.runs.runner import RunSpec
 from verification.tests.conftest import ROOT, executable
 
 CI_SCENE = "scenes/steel_plate_ci.toml"

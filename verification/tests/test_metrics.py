@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from verification import tiers
-from verification.metrics import (ComparisonError, Errors, compare, first_arrival,
+from verification.analysis import tiers
+from verification.analysis.metrics import (ComparisonError, Errors, compare, first_arrival,
                                   observed_order)
-from verification.results import Trace
+from verification.analysis.results import Trace
 
 
 def pulse(t, t0, f0=2e6):
@@ -79,7 +79,7 @@ def test_errors_record_has_the_contract_keys():
 def test_the_decimated_wavelet_transform_is_the_full_one_at_its_samples():  # kernel tier
     """metrics.morlet_cwt(step=m) keeps every m-th sample of the full transform: the product
     spectrum has no content (below 1e-100) above the coarse grid's band when cwt_step chose m."""
-    from verification.metrics import cwt_step, morlet_cwt
+    from verification.analysis.metrics import cwt_step, morlet_cwt
     t = np.arange(10002) * 1e-9
     x = np.vstack([pulse(t, 3e-6), 0.4 * pulse(t, 6e-6, f0=5e6)])
     freqs = np.geomspace(0.2e6, 8e6, 48)
@@ -97,7 +97,7 @@ def test_the_misfits_on_the_decimated_grid_are_those_of_every_sample():  # cross
     """The misfits are sums over the time-frequency plane: on cwt_step's grid (10 samples a period
     of the highest frequency) they are those over every sample to well within the tier (measured:
     5e-4 relative on the report's runs at most, the phase misfit)."""
-    from verification import metrics
+    from verification.analysis import metrics
     t = np.arange(20001) * 0.5e-9
     a, b = Trace(t, 0.3 * pulse(t, 4.02e-6), 1.05 * pulse(t, 4.01e-6)), Trace(t, 0.3 * pulse(t, 4e-6), pulse(t, 4e-6))
     coarse = compare(a, b, t[-1])

@@ -5,7 +5,7 @@ exists and opens with its summary."""
 import json
 import re
 
-from verification import answer_table
+from verification.page import answer_table
 from verification.tests.conftest import ROOT
 
 README = ROOT / "README.md"

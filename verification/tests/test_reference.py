@@ -1,4 +1,4 @@
-"""Richardson extrapolation of the reference (verification/reference.py) on synthetic histories
+"""Richardson extrapolation of the reference (verification/analysis/reference.py) on synthetic histories
 u_h(t) = u*(t) + C h^p e(t): the observed order and u* come back (kernel tier, ~1e-9: the only
 error is the cubic spline onto the finest run's axis), and a non-converging sequence is refused."""
 from pathlib import Path
@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from verification import tiers
-from verification.reference import richardson, solve_order
-from verification.results import RunResults, Trace
+from verification.analysis import tiers
+from verification.analysis.reference import richardson, solve_order
+from verification.analysis.results import RunResults, Trace
 
 
 def synthetic(h: float, p: float, dt: float, c: float | None = None) -> RunResults:
@@ -44,7 +44,7 @@ def test_non_converging_levels_fall_back_to_the_finest():
 
 # Harness unit: the levels the report runs (config.level_specs), coarsest first.
 def test_level_specs_default_and_raised():
-    from verification import config
+    from verification.runs import config
     fem = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "fem")]
     assert fem == [6.25e-4, 3.125e-4, 1.5625e-4]  # raised, on the graded mesh (its options below)
     cfem = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "fem")]
@@ -70,9 +70,9 @@ def test_level_specs_default_and_raised():
 
 
 # --- the diagnostics of where the uncertainty lies (reference.band_split, scalar_limit, ...) ---
-from verification.christoffel import Material  # noqa: E402
-from verification.metrics import compare  # noqa: E402
-from verification.reference import (band_split, direct_window_end, reference_diagnostics,  # noqa: E402
+from verification.analysis.christoffel import Material  # noqa: E402
+from verification.analysis.metrics import compare  # noqa: E402
+from verification.analysis.reference import (band_split, direct_window_end, reference_diagnostics,  # noqa: E402
                                     scalar_limit)
 
 
@@ -137,7 +137,7 @@ def test_reference_diagnostics_finds_common_limits_of_opposite_first_order_ampli
     assert abs(gap["norm"]["finest_rel"]) > 3e-3 and abs(gap["norm"]["limits_rel"]) < 1e-6
     # each pair of successive levels split over the bands: Parseval of the pair's difference in
     # the reference's norm, both on the comparison axis of the pair (metrics.common_axis)
-    from verification.metrics import common_axis, resample
+    from verification.analysis.metrics import common_axis, resample
     for method, runs in (("fem", fem), ("efit", efit)):
         pairs = d["methods"][method]["level_bands"]
         assert [p["spacings"] for p in pairs] == [[runs[0].attrs["spacing"], runs[1].attrs["spacing"]],
@@ -155,7 +155,7 @@ def test_reference_diagnostics_finds_common_limits_of_opposite_first_order_ampli
 # under another name): 5/3 of the scene's cell size (2x does not put faces at the patch edges,
 # 47.5 / 52.5 mm), the scene's, half of it.
 def test_level_specs_default_coarse_factor(tmp_path):
-    from verification import config
+    from verification.runs import config
     text = (config.ROOT / "scenes/cfrp_plate.toml").read_text().replace('name = "cfrp_plate"', 'name = "unraised"')
     scene = tmp_path / "unraised.toml"
     scene.write_text(text)

@@ -1,7 +1,7 @@
-"""The reference as data (verification/reference_file.py, reference_build.py): the stored file, its
+"""The reference as data (verification/truth/reference_file.py, reference_build.py): the stored file, its
 staleness by numerics version, what the report recomputes, and the uncertainty criterion.
 
-Tiers (verification/tiers.py): the file round trip is exact; the stored summary against its
+Tiers (verification/analysis/tiers.py): the file round trip is exact; the stored summary against its
 recomputation from the stored levels, and a rerun level against its stored self, are regression
 tier (REGRESSION); the rest are harness units."""
 import dataclasses
@@ -13,11 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from verification import config, reference_build, report, runner, tiers
-from verification.reference_file import (Level, ReferenceFileError, StoredReference, read_reference,
+from verification.analysis import tiers
+from verification.page import report
+from verification.runs import config, runner
+from verification.truth import reference_build
+from verification.truth.reference_file import (Level, ReferenceFileError, StoredReference, read_reference,
                                          reference_path, write_reference)
-from verification.results import RunResults, Snapshot, Trace
-from verification.runner import RunSpec
+from verification.analysis.results import RunResults, Snapshot, Trace
+from verification.runs.runner import RunSpec
 
 CI_SCENES = list(config.CI_REPORT_SCENES)
 

@@ -1,4 +1,4 @@
-"""The methods registry (methods.toml, verification/methods.py) and a solver the suite did not write
+"""The methods registry (methods.toml, verification/runs/methods.py) and a solver the suite did not write
 joined to it by one entry (examples/fd_solver).
 
 Tiers: harness units (the registry's command lines equal the contract's, bad entries are one line
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from verification import methods
+from verification.runs import methods
 from verification.tests.conftest import ROOT
 
 EXAMPLE_ENTRY = ROOT / "examples" / "fd_solver" / "methods_entry.toml"
@@ -30,7 +30,7 @@ def registry_with(tmp_path: Path, extra: str) -> Path:
 # Harness unit: the registry gives the three built-in solvers the suite's command line (contract §3),
 # argument for argument as the harness wrote it before the registry.
 def test_the_registry_gives_the_contract_command_lines():
-    from verification.runner import METHODS, RunSpec, build_dir
+    from verification.runs.runner import METHODS, RunSpec, build_dir
     reg = methods.load(ROOT / "methods.toml")
     assert reg.names == METHODS == ("mps", "efit", "fem")
     assert (reg.reference, reg.crosscheck) == ("fem", "efit")

@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from verification import regress, tiers
-from verification.results import RunResults, Trace
-from verification.runner import METHODS, RunSpec
+from verification import regress
+from verification.analysis import tiers
+from verification.analysis.results import RunResults, Trace
+from verification.runs.runner import METHODS, RunSpec
 
 
 @pytest.mark.parametrize("method", METHODS)

@@ -8,7 +8,9 @@ import subprocess
 
 import pytest
 
-from verification import config, report, tiers
+from verification.analysis import tiers
+from verification.page import report
+from verification.runs import config
 from verification.tests.conftest import ROOT
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -86,7 +88,7 @@ def test_summary_has_the_exact_keys(ci_report, scene):
     displacement patch (the punch): A and C compared in their windows, B left out and named, every
     method and the variants the report runs (drp, drp/face) with their errors, orders, speed against
     error, and the stored reference against the exact solution beside its uncertainty."""
-    from verification import config
+    from verification.runs import config
     x = json.loads((ci_report / "summary.json").read_text())["scenes"][scene]["exact"]
     assert set(x["receivers"]) == {"A", "C"} and set(x["left_out"]) == {"B"}
     for w in x["receivers"].values():
@@ -140,7 +142,7 @@ def test_every_figure_loads_in_chromium(ci_report):
 
 def test_the_answer_table_is_made_from_the_summary(ci_report, tmp_path):
     """`answer-table`: one row per scene and headline row, in the README between its markers."""
-    from verification import answer_table
+    from verification.page import answer_table
     s = json.loads((ci_report / "summary.json").read_text())
     text = answer_table.table(s)
     rows = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line][1:]

@@ -1,4 +1,4 @@
-"""The report's page from its template (verification/templates/), rendered from small hand-made
+"""The report's page from its template (verification/page/templates/), rendered from small hand-made
 data: no solver is run and nothing is drawn."""
 import json
 import re
@@ -6,7 +6,7 @@ from html.parser import HTMLParser
 
 import pytest
 
-from verification import report
+from verification.page import report
 
 PNG = "data:image/png;base64,iVBORw0KGgo="
 

@@ -6,8 +6,8 @@ import h5py
 import numpy as np
 import pytest
 
-from verification import tiers
-from verification.results import REQUIRED_ATTRIBUTES, read_results
+from verification.analysis import tiers
+from verification.analysis.results import REQUIRED_ATTRIBUTES, read_results
 from verification.tests.conftest import ROOT, executable
 
 

@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from verification import stability, tiers
-from verification.results import RunResults
+from verification import stability
+from verification.analysis import tiers
+from verification.analysis.results import RunResults
 
 CASE = {c.name: c for c in stability.cases()}
 

@@ -10,8 +10,8 @@ import h5py
 import numpy as np
 import pytest
 
-from verification import tiers
-from verification.results import STANDARD_ATTRIBUTES, read_results
+from verification.analysis import tiers
+from verification.analysis.results import STANDARD_ATTRIBUTES, read_results
 from verification.tests.conftest import ROOT, executable
 
 END = 2e-6

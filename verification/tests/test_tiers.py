@@ -1,9 +1,9 @@
-"""The C++ tests' tiers (tests/tiers.hpp) and the Python ones (verification/tiers.py) are the same
+"""The C++ tests' tiers (tests/tiers.hpp) and the Python ones (verification/analysis/tiers.py) are the same
 three numbers: the header's text is parsed, so a change to one file alone fails here."""
 import re
 from pathlib import Path
 
-from verification import tiers
+from verification.analysis import tiers
 
 HEADER = Path(__file__).resolve().parents[2] / "tests" / "tiers.hpp"
 PAIRS = {"kernel": "KERNEL", "regression": "REGRESSION", "cross_method": "CROSS_METHOD"}

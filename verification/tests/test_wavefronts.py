@@ -1,4 +1,4 @@
-"""The CFRP front check (verification/wavefronts.py): its geometry, sampling, crossing and
+"""The CFRP front check (verification/analysis/wavefronts.py): its geometry, sampling, crossing and
 correction on fields whose front is known exactly (kernel tier), the model's two limits and a
 whole measure of a delayed model field (analytic tier), the cases left out, and the stored
 reference's own reach along every ray (cross-method tier, the issue's 0.5 % goal)."""
@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from verification import tiers, wavefronts as wf
-from verification.christoffel import Material, phase_velocity
-from verification.reference_file import read_reference, reference_path
-from verification.results import RunResults, Snapshot
+from verification.analysis import tiers, wavefronts as wf
+from verification.analysis.christoffel import Material, phase_velocity
+from verification.truth.reference_file import read_reference, reference_path
+from verification.analysis.results import RunResults, Snapshot
 from verification.tests.conftest import ROOT
 
 STEEL = Material(7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9)   # isotropic: C13 = C11 - 2 C55

@@ -1,7 +1,7 @@
 """`./suite report`: the three solvers on the built-in scenes against the reference, written as
 report/index.html (self-contained), report/summary.json and the figures as PNG files.
 
-The page's layout is the Jinja2 template verification/templates/report.html.j2 (its parts are
+The page's layout is the Jinja2 template verification/page/templates/report.html.j2 (its parts are
 macros in parts.html.j2); the functions here compute the values and hand it plain data.
 
 On a scene with an exact half-space solution (config.EXACT_SCENES: steel_plate and
@@ -52,15 +52,18 @@ import jinja2
 import numpy as np
 from markupsafe import Markup
 
-from verification import config, exact, figures, homogeneity, reference_build, wavefronts
-from verification.christoffel import Material
-from verification.metrics import (ComparisonError, compare, errors_against, observed_order, rel_l2_shift_removed,
+from verification.analysis import wavefronts
+from verification.page import figures
+from verification.runs import config, homogeneity
+from verification.truth import exact, reference_build
+from verification.analysis.christoffel import Material
+from verification.analysis.metrics import (ComparisonError, compare, errors_against, observed_order, rel_l2_shift_removed,
                                   window_errors)
-from verification.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
-from verification.results import RunResults
-from verification.runner import (METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, read_cached,
+from verification.truth.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
+from verification.analysis.results import RunResults
+from verification.runs.runner import (METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, read_cached,
                                  results_dir, run)
-from verification.runner import scene_spacing as runner_scene_spacing
+from verification.runs.runner import scene_spacing as runner_scene_spacing
 
 SETTINGS_KEYS = ("method", "spacing", "dt", "stable_dt", "courant", "n_steps", "n_unknowns",
                  "threads", "wall_time_s", "setup_time_s", "degree", "re_over_l0", "n0", "rotation",
@@ -70,7 +73,7 @@ SETTINGS_KEYS = ("method", "spacing", "dt", "stable_dt", "courant", "n_steps", "
 def wavefront_entries(table: dict, runs: dict[str, RunResults], stored, variant_runs: dict[str, RunResults],
                       notes: list[str] | None = None) -> dict | None:
     """contract §5 `wavefronts`: each run's qP reach errors along the front check's rays
-    (verification/wavefronts.py), the stored reference's and its cross-check's first, then the three
+    (verification/analysis/wavefronts.py), the stored reference's and its cross-check's first, then the three
     methods, then the cached MPS variant runs; None when the scene has no snapshots. A run whose
     snapshots are not on the scene's grid, or a scene whose source the check's model does not
     describe, goes to `notes` (the scene's `left_out`)."""
@@ -308,7 +311,7 @@ def mps_variant_snapshot_runs(scene_name: str) -> dict[str, RunResults]:
 
 def variants_section(name: str, variants: dict, out_dir: Path) -> dict:
     """The MPS variants' table and convergence figure (page data)."""
-    from verification.metrics import observed_order
+    from verification.analysis.metrics import observed_order
     rows, plot_rows = [], []
     for variant, entries in variants.items():
         order = observed_order([e["spacing"] for e in entries], [e["errors"]["A"]["rel_l2"] for e in entries]) \
@@ -702,7 +705,7 @@ _LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM",
 def method_label(key: str) -> str:
     if key in _LABELS:
         return _LABELS[key]
-    from verification.methods import registry
+    from verification.runs.methods import registry
     return registry().methods[key].label if key in registry().methods else key
 
 
@@ -752,7 +755,7 @@ def report_specs(name: str, scene_file: str) -> dict[str, RunSpec]:
 
 
 def collect_homogeneity(name: str, scene_file: str, notes: list[str], progress) -> dict[str, dict]:
-    """Each report run's non-linearity at the scene's amplitude (verification/homogeneity.py): the
+    """Each report run's non-linearity at the scene's amplitude (verification/runs/homogeneity.py): the
     run against the same run at 1/100 of the amplitude, scaled (label -> homogeneity.residual)."""
     out = {}
     for label, spec in report_specs(name, scene_file).items():
@@ -786,7 +789,7 @@ def computing():
 
 def exact_solution(name: str, scene_file: str, notes: list[str]) -> "exact.ExactFile | None":
     """The scene's exact histories (results/exact/, computed on first use: exact.cached_exact)."""
-    from verification.runner import results_dir
+    from verification.runs.runner import results_dir
     try:
         with computing():
             path = exact.cached_exact(ROOT / scene_file, results_dir())
@@ -1120,7 +1123,7 @@ def fourier_section(res: Path, summary: dict) -> dict | None:
     and the interior stability limit. Written by build/bin/mps_fourier when not yet in results/;
     none when the tool is not built and results/ has none; a variant without its table is said
     missing on the page."""
-    from verification.runner import build_dir
+    from verification.runs.runner import build_dir
     tool = build_dir() / "bin" / "mps_fourier"
     tables, missing = {}, []
     try:
@@ -1162,7 +1165,7 @@ def fourier_section(res: Path, summary: dict) -> dict | None:
 def extra_sections(out_dir: Path, summary: dict) -> dict:
     """What other commands left in results/ (page data): the MPS variants' Fourier tables,
     convergence studies, benchmarks, the stability table."""
-    from verification.runner import results_dir
+    from verification.runs.runner import results_dir
     res = results_dir()
     extra: dict = {"fourier": fourier_section(res, summary), "convergence": [], "bench": None, "stability": None}
     conv = sorted(res.glob("convergence_*.json"))

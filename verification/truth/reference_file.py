@@ -1,5 +1,5 @@
 """A scene's stored reference: one HDF5 file, verification/references/<scene>.h5, built by
-`./suite reference build` (verification/reference_build.py) and read by the report and the
+`./suite reference build` (verification/truth/reference_build.py) and read by the report and the
 convergence studies, which never compute reference levels themselves.
 
 Layout (h5py and h5dump read it; each run group has the results layout of the contract §4):
@@ -30,10 +30,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from verification import integrity
-from verification.methods import registry
-from verification.results import RunResults, Snapshot, Trace, _attr
-from verification.runner import ROOT, RunSpec
+from verification.runs import integrity
+from verification.runs.methods import registry
+from verification.analysis.results import RunResults, Snapshot, Trace, _attr
+from verification.runs.runner import ROOT, RunSpec
 
 FORMAT = "wave-reference/1"
 # kind -> method: the registry's policy (methods.toml: fem, efit)
@@ -172,7 +172,7 @@ def _spec(d: dict) -> RunSpec:
 
 def read_reference(path: Path) -> StoredReference:
     """Read a stored reference; ReferenceFileError (one line naming the file) when it cannot, or when
-    it differs from the checksum recorded beside it (`<scene>.h5.sha256`, verification/integrity.py).
+    it differs from the checksum recorded beside it (`<scene>.h5.sha256`, verification/runs/integrity.py).
     A file without a recorded checksum is trusted if it reads in full, and its checksum recorded."""
     if not path.exists():
         raise ReferenceFileError(f"{_shown(path)}: no such reference file")

@@ -84,7 +84,7 @@ import numpy as np
 from scipy import optimize, special
 from scipy.interpolate import RectBivariateSpline
 
-from verification.christoffel import Material, group_velocity
+from verification.analysis.christoffel import Material, group_velocity
 
 RAYS_DEG = (0.0, 30.0, 60.0, 90.0)   # from x3 towards +x1
 THRESHOLD = 0.1          # the crossing: |u| = THRESHOLD x the qP pulse's own peak along the ray

@@ -3,17 +3,17 @@
 The reference for a scene is built from the finest FEM runs (formulation.md §5, contract §5): FEM
 at the scene's degree at three cell sizes -- a coarser one, the scene's, and half the scene's --
 combined by Richardson extrapolation of the two finest with the order observed over the three
-(verification/reference.py). The independent cross-check is EFIT treated the same way: twice the
+(verification/analysis/reference.py). The independent cross-check is EFIT treated the same way: twice the
 scene's spacing, the scene's, and half of it (run as CROSSCHECK_SETTINGS says). Their
 difference is the reference's own uncertainty, reported beside every error, together with the
 finest runs' differences from the extrapolations. Both run on the mirror half of the symmetric
 plates (CROSSCHECK_SETTINGS, REFERENCE_SETTINGS).
 Scenes in RAISED_LEVELS (scenes/reference_levels.toml) use the levels given there instead (both
 seed plates: finer ones). The runs are made by `./suite reference build` and kept in
-verification/references/ (verification/reference_build.py); the report only reads them.
+verification/references/ (verification/truth/reference_build.py); the report only reads them.
 
 Which method is the reference and which the cross-check is the registry's policy (methods.toml,
-verification/methods.py: fem and efit); each method's runs use the MPI ranks its entry gives (the FEM
+verification/runs/methods.py: fem and efit); each method's runs use the MPI ranks its entry gives (the FEM
 2: it scales with ranks, not threads), so every method uses the machine's two cores.
 """
 from __future__ import annotations
@@ -21,9 +21,9 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from verification.methods import registry
-from verification.runner import METHODS, ROOT, RunSpec
-from verification.runner import scene_spacing as runner_scene_spacing
+from verification.runs.methods import registry
+from verification.runs.runner import METHODS, ROOT, RunSpec
+from verification.runs.runner import scene_spacing as runner_scene_spacing
 
 REPORT_SCENES = {
     "steel_plate": "scenes/steel_plate.toml",
@@ -37,7 +37,7 @@ CI_REPORT_SCENES = {
     "cfrp_plate_ci": "scenes/cfrp_plate_ci.toml",
     "steel_plate_traction_ci": "scenes/steel_plate_traction_ci.toml",
 }
-# Scenes with an exact half-space reference (`python3 -m verification exact`, verification/exact.py):
+# Scenes with an exact half-space reference (`python3 -m verification exact`, verification/truth/exact.py):
 # the seed's steel plate with its displacement patch (the dynamic frictionless punch) and with a
 # traction patch (Lamb's problem), and their coarse CI variants.
 EXACT_SCENES = {

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from verification.results import RunResults, Trace
+from verification.analysis.results import RunResults, Trace
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 SEMD = re.compile(r"^(?P<net>[^.]+)\.(?P<sta>[^.]+)\.(?P<chan>[A-Z0-9]{2}(?P<comp>[XYZ]))\.semd$")
@@ -89,7 +89,7 @@ def _trace(label: str, t, u1, u3) -> Trace:
 def read_hdf5(path: Path) -> RunResults:
     import h5py
 
-    from verification.results import _attr
+    from verification.analysis.results import _attr
     try:
         with h5py.File(path, "r") as f:
             attrs = {k: _attr(v) for k, v in f.attrs.items()}

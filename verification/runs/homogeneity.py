@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from verification.results import RunResults
-from verification.runner import ROOT, RunSpec, results_dir, run
+from verification.analysis.results import RunResults
+from verification.runs.runner import ROOT, RunSpec, results_dir, run
 
 FACTOR = 0.01
 FAIL_ABOVE = 1e-6
@@ -152,7 +152,7 @@ def main(args) -> int:
         return 2
     try:
         _check_number(args.factor, "--factor")
-        from verification import config
+        from verification.runs import config
         ranks = config.ranks(args.method)
         spec = RunSpec(args.method, str(scene), spacing=args.spacing, end=args.end,
                        extra=tuple(args.solver_options), ranks=ranks)

@@ -23,7 +23,7 @@ import hashlib
 
 import numpy as np
 
-from verification.results import Trace
+from verification.analysis.results import Trace
 
 
 class ComparisonError(ValueError):

@@ -4,7 +4,7 @@
   taken from the level cache (results/levels, keyed by the solver's numerics version) or from the
   scene's current stored reference when it holds the same run at the same numerics version, and
   computed otherwise; then the extrapolations, the uncertainty figures and the diagnostics, all
-  written to verification/references/<scene>.h5 (verification/reference_file.py). Before it
+  written to verification/references/<scene>.h5 (verification/truth/reference_file.py). Before it
   starts a run it lists the runs it will make with an estimate of each one's time.
 * verify: reruns the coarsest level of each method and compares it with the stored level at the
   regression tier (tiers.REGRESSION): the stored reference is still what the solvers compute.
@@ -36,16 +36,17 @@ import tempfile
 import time
 from pathlib import Path
 
-from verification import config, executors, tiers
-from verification.christoffel import Material
-from verification.dispersion import PHASE_TOLERANCE_RAD, efit_phase_errors, resolved_band_edge
-from verification.metrics import compare, errors_against, same_axis_rel_l2
-from verification.methods import registry
-from verification.reference import band_split, direct_window_end, reference_diagnostics, richardson
-from verification.reference_file import (KINDS, Level, ReferenceFileError, StoredReference, read_reference,
+from verification.analysis import tiers
+from verification.runs import config, executors
+from verification.analysis.christoffel import Material
+from verification.analysis.dispersion import PHASE_TOLERANCE_RAD, efit_phase_errors, resolved_band_edge
+from verification.analysis.metrics import compare, errors_against, same_axis_rel_l2
+from verification.runs.methods import registry
+from verification.analysis.reference import band_split, direct_window_end, reference_diagnostics, richardson
+from verification.truth.reference_file import (KINDS, Level, ReferenceFileError, StoredReference, read_reference,
                                          reference_path, write_reference)
-from verification.results import RunResults, read_results
-from verification.runner import (ROOT, RunSpec, SolverFailed, cache_path, commit, numerics_version, read_cached,
+from verification.analysis.results import RunResults, read_results
+from verification.runs.runner import (ROOT, RunSpec, SolverFailed, cache_path, commit, numerics_version, read_cached,
                                  results_dir, run, run_all)
 
 UNCERTAINTY_TARGET = 0.005

@@ -25,12 +25,12 @@ import time
 import tomllib
 from pathlib import Path
 
-from verification import integrity, methods
-from verification.executors import LocalExecutor
-from verification.results import RunResults, read_results
+from verification.runs import integrity, methods
+from verification.runs.executors import LocalExecutor
+from verification.analysis.results import RunResults, read_results
 
-ROOT = Path(__file__).resolve().parents[1]
-# The registered methods (methods.toml, or the file WAVE_METHODS names: verification/methods.py).
+ROOT = Path(__file__).resolve().parents[2]
+# The registered methods (methods.toml, or the file WAVE_METHODS names: verification/runs/methods.py).
 METHODS = methods.registry().names
 
 
@@ -270,7 +270,7 @@ def run(spec: RunSpec, *, threads: int | None = None, show_progress: bool = True
         print(f"[harness] {prefix}running {spec.describe()}", file=sys.stderr, flush=True)
         started = datetime.datetime.now(datetime.timezone.utc)
         t0 = time.monotonic()
-        # The executor (verification/executors.py: this machine, or a Slurm job) puts a whole
+        # The executor (verification/runs/executors.py: this machine, or a Slurm job) puts a whole
         # results file at `out` or says why not; what follows is the same for both.
         returncode, message = (executor or LocalExecutor(keep_fds=(lock_fd,))).execute(spec, out, threads,
                                                                                        show_progress)

@@ -13,7 +13,7 @@ import os
 import tomllib
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_FILE = ROOT / "methods.toml"
 # The suite's solver command line (contract §3): a method's options unless its entry says others.
 CONTRACT_OPTIONS = {"spacing": ("--spacing", "{spacing}"), "end": ("--end", "{end}"),

@@ -8,7 +8,7 @@ import h5py
 import numpy as np
 
 # The standard attributes are data shared with the C++ writer: common/standard_attributes.tsv.
-STANDARD_ATTRIBUTES_FILE = Path(__file__).resolve().parents[1] / "common" / "standard_attributes.tsv"
+STANDARD_ATTRIBUTES_FILE = Path(__file__).resolve().parents[2] / "common" / "standard_attributes.tsv"
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from verification.results import RunResults, Trace
+from verification.analysis.results import RunResults, Trace
 
 P_MIN, P_MAX = 0.5, 10.0
 
@@ -137,7 +137,7 @@ def band_split(a: Trace, b: Trace, end: float, edges=BAND_EDGES_HZ, norm_of: Tra
     """||a - b|| per frequency band as a share of ||b|| (or of ||norm_of||: e.g. two levels of one
     method measured against the reference's norm), on (u1, u3), metrics.compare's time axis and
     resampling; and the share of that norm in each band."""
-    from verification.metrics import common_axis, resample
+    from verification.analysis.metrics import common_axis, resample
 
     t = common_axis(a, b, end)
     (a1, a3), (b1, b3) = resample(a, t), resample(b, t)
@@ -163,7 +163,7 @@ def band_split(a: Trace, b: Trace, end: float, edges=BAND_EDGES_HZ, norm_of: Tra
 def direct_window_end(material, source_xy: tuple[float, float], receiver_xy: tuple[float, float]) -> float:
     """Halfway between the qP and the qS arrival from the source centre to a receiver (group
     velocities along the ray, from the Christoffel wave surfaces): the end of the direct-P window."""
-    from verification.christoffel import wave_surface
+    from verification.analysis.christoffel import wave_surface
 
     dx, dz = receiver_xy[0] - source_xy[0], receiver_xy[1] - source_xy[1]
     dist, ang = math.hypot(dx, dz), math.atan2(dz, dx)

@@ -21,7 +21,7 @@ import math
 
 from scipy.optimize import brentq
 
-from verification.christoffel import Material, phase_velocity
+from verification.analysis.christoffel import Material, phase_velocity
 
 
 def _discrete_lambda(m: Material, k: float, phi: float, h: float, mode: str) -> float:

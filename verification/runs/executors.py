@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXIT_CHECKPOINTED = 75          # the solvers' exit after SIGTERM with --checkpoint (README)
 EXIT_BAD_RESTART = 2            # --restart refused the checkpoint (another run's, or damaged)
 TERMINAL_STATES = {"COMPLETED", "FAILED", "TIMEOUT", "CANCELLED", "NODE_FAIL", "OUT_OF_MEMORY",
@@ -109,7 +109,7 @@ class SlurmExecutor:
                  f"#SBATCH --cpus-per-task={per_task}"]
         if self.partition:
             lines.append(f"#SBATCH --partition={self.partition}")
-        lines += ["# Written by verification/executors.py: one submission of one solver run.",
+        lines += ["# Written by verification/runs/executors.py: one submission of one solver run.",
                   # At the time limit Slurm sends SIGTERM to every process of the job: the solver
                   # writes its checkpoint and exits 75; the shell only notes it and records the code.
                   "trap 'echo \"[job] SIGTERM (time limit)\"' TERM",

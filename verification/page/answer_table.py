@@ -15,7 +15,7 @@ import os
 import sys
 from pathlib import Path
 
-from verification.runner import ROOT
+from verification.runs.runner import ROOT
 
 BEGIN, END = "<!-- answer-table: begin -->", "<!-- answer-table: end -->"
 LABELS = {"mps": "MPS, the seed's formulation", "mps_drp_face": "MPS, best treatment (drp/face)",

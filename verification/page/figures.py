@@ -9,8 +9,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from verification.christoffel import Material, wave_surface  # noqa: E402
-from verification.results import RunResults  # noqa: E402
+from verification.analysis.christoffel import Material, wave_surface  # noqa: E402
+from verification.analysis.results import RunResults  # noqa: E402
 
 COLOURS = {"mps": "tab:red", "efit": "tab:blue", "fem": "tab:green", "reference": "black",
            "crosscheck": "tab:purple"}

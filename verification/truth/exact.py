@@ -154,7 +154,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # Raised when a change moves the exact histories (attribute numerics_version of the files written).
 EXACT_NUMERICS_VERSION = 1
 SAMPLES_PER_PERIOD = 500
@@ -1100,7 +1100,7 @@ def scene_end(table: dict, file: str) -> float:
 
 
 def known_scenes() -> dict[str, str]:
-    from verification import config
+    from verification.runs import config
     return {**config.REPORT_SCENES, **config.CI_REPORT_SCENES, **config.EXACT_SCENES}
 
 
@@ -1255,7 +1255,7 @@ def write_exact(scene_file: Path, out: Path, route_check: bool = False) -> dict:
                     "exact 2-D plane-strain half-space response to a uniform normal traction on the patch "
                     "(Lamb's problem), Cagniard-de Hoop (Lamb 1904, Pekeris 1955, de Hoop 1960), strip "
                     "integrated exactly in x1, convolved with the raised cosine by Gauss-Legendre panels; "
-                    "verification/exact.py")
+                    "verification/truth/exact.py")
             else:
                 a["route"] = "punch_wavenumber"
                 a["method_description"] = (
@@ -1264,7 +1264,7 @@ def write_exact(scene_file: Path, out: Path, route_check: bool = False) -> dict:
                     "contact pressure at complex frequencies by a Chebyshev-Galerkin method (T_n / sqrt(1 - xi^2), "
                     "Gladwell 1980) with the face compliance integrated on a complex wavenumber contour; the "
                     "uniform 1-D impedance pressure rho c_P s'(t) by Cagniard-de Hoop, the rest by the "
-                    "wavenumber-frequency integral (Bouchon & Aki 1977) to f_max; verification/exact.py")
+                    "wavenumber-frequency integral (Bouchon & Aki 1977) to f_max; verification/truth/exact.py")
                 a["punch_f_max"] = PUNCH.f_max
                 a["punch_periods"], a["punch_damping"] = PUNCH.periods, PUNCH.damping
                 a["punch_basis_rule"] = (f"even Chebyshev orders n <= kappa_S + {PUNCH.basis_slope:g} kappa_S^(1/3) + "
@@ -1305,7 +1305,7 @@ def write_exact(scene_file: Path, out: Path, route_check: bool = False) -> dict:
 class ExactFile:
     """An exact file as the harness reads it: the histories (a RunResults in the results layout),
     each receiver's `valid_until`, and the receivers left out with their reasons."""
-    run: object                      # verification.results.RunResults
+    run: object                      # verification.analysis.results.RunResults
     valid_until: dict[str, float]
     left_out: dict[str, str]
 
@@ -1319,7 +1319,7 @@ def read_exact(path: Path) -> ExactFile:
     """Read a file `write_exact` wrote; ExactError (one line, naming the file) when it is not one."""
     import h5py
 
-    from verification.results import ResultsLayoutError, read_results
+    from verification.analysis.results import ResultsLayoutError, read_results
     try:
         r = read_results(path)
         with h5py.File(path, "r") as f:

@@ -1,0 +1,1 @@
+"""The report's page: its collection of runs, its sections, figures, templates and the answer table."""
