@@ -11,6 +11,7 @@ import contextlib
 import io
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -210,3 +211,25 @@ def test_a_scene_without_a_truth_names_the_command_that_builds_one(peer, tmp_pat
     assert "my_cfrp: nothing to compare with" in line and "not isotropic" in line
     assert f"./suite reference build --scene {scene}" in line
     assert not (tmp_path / "out").exists()
+
+
+# Harness unit: --methods scores the suite's own solvers beside the files, from the cache (the CI
+# report's runs: nothing is computed here).
+def test_the_suites_own_solvers_are_scored_beside_the_files(ci_report_run, tmp_path):
+    results = tmp_path / "results"
+    shutil.copytree(ci_report_run[0], results)
+    from verification.truth import exact
+    ex = exact.read_exact(exact.cached_exact(ROOT / "scenes" / "steel_plate_traction_ci.toml", results))
+    from verification.truth.reference_file import read_reference, reference_path
+    stored = read_reference(reference_path("steel_plate_traction_ci"))
+    files = write_csv(tmp_path / "csv", ex.run.receivers | {"B": stored.reference.receivers["B"]})
+    proc = compare(["--scene", "steel_plate_traction_ci", files, "--methods", "efit,fem", "--quiet",
+                    "--out", tmp_path / "out"], results)
+    assert "running" not in proc.stderr, proc.stderr
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    labels = [r["label"] for r in s["inputs"]]
+    assert labels == ["csv", "suite efit", "suite fem"], labels
+    assert s["truth"]["B"]["kind"] == "reference" and s["truth"]["A"]["kind"] == "exact"
+    assert s["inputs"][0]["errors"]["A"]["rel_l2"] == 0.0 and s["inputs"][0]["errors"]["B"]["rel_l2"] == 0.0
+    for row in s["inputs"][1:]:
+        assert 0 < row["errors"]["A"]["rel_l2"] < 0.2 and row["wall_time_s"] > 0
