@@ -101,13 +101,16 @@ LEVEL_OPTIONS = {(name, key.removesuffix("_options")): tuple(str(x) for x in opt
 # The coarse CI scenes run the same way (until the blow-up monitor's reference took the first
 # sample after the source, courant 1 at 0.5 mm, a step of 1/9 of the pulse, stopped as a false
 # blow-up at step 10; tests/test_monitor.cpp).
-_CROSSCHECK = {"courant": 1.0, "extra": ("--mirror-x1",)}
+# (the registry's policy, methods.toml: crosscheck_courant, crosscheck_options)
+_CROSSCHECK = {k: v for k, v in (("courant", registry().crosscheck_courant),
+                                 ("extra", registry().crosscheck_options)) if v is not None}
 CROSSCHECK_SETTINGS = {name: _CROSSCHECK for name in (*REPORT_SCENES, *CI_REPORT_SCENES)}
 # How the FEM reference levels run: on the mirror half too (fem_solver --mirror-x1: u1 = 0 on the
 # plane x1 = W/2; the histories, snapshots and energy equal the whole plate's to 2e-14,
 # FemKernel.MirrorHalfEqualsWholePlate, the stability limit to 1e-9) at half the DoFs and about
 # half the wall time. The scene's own FEM run stays the whole plate, as MPS and EFIT do.
-_REFERENCE = {"extra": ("--mirror-x1",)}
+# (the registry's policy: reference_options)
+_REFERENCE = {"extra": registry().reference_options}
 REFERENCE_SETTINGS = {name: _REFERENCE for name in (*REPORT_SCENES, *CI_REPORT_SCENES)}
 
 

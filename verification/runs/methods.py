@@ -72,6 +72,9 @@ class Registry:
     methods: dict[str, Method]
     reference: str
     crosscheck: str
+    reference_options: tuple[str, ...] = ()        # the reference levels' own solver options
+    crosscheck_options: tuple[str, ...] = ()       # the cross-check levels'
+    crosscheck_courant: float | None = None        # the cross-check levels' courant (None: the scene's)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -163,11 +166,26 @@ def load(path: Path) -> Registry:
             raise RegistryError(f"{_shown(path)}: methods.{name}: must be a table")
         out[name] = _method(path, name, t)
     policy = table.get("policy", {})
+    unknown = sorted(set(policy) - {"reference", "crosscheck", "reference_options", "crosscheck_options",
+                                    "crosscheck_courant"})
+    if unknown:
+        raise RegistryError(f"{_shown(path)}: policy.{unknown[0]}: not a policy key")
     for key in ("reference", "crosscheck"):
         if policy.get(key) not in out:
             raise RegistryError(f"{_shown(path)}: policy.{key}: {policy.get(key)!r} is not a registered method "
                                 f"({', '.join(out)})")
-    return Registry(path, out, policy["reference"], policy["crosscheck"])
+    options = {}
+    for key in ("reference_options", "crosscheck_options"):
+        v = policy.get(key, [])
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            raise RegistryError(f"{_shown(path)}: policy.{key}: must be a list of strings, not {v!r}")
+        options[key] = tuple(v)
+    courant = policy.get("crosscheck_courant")
+    if courant is not None and (isinstance(courant, bool) or not isinstance(courant, (int, float))
+                                or not 0 < courant <= 1):
+        raise RegistryError(f"{_shown(path)}: policy.crosscheck_courant: must be in (0, 1], not {courant!r}")
+    return Registry(path, out, policy["reference"], policy["crosscheck"], options["reference_options"],
+                    options["crosscheck_options"], None if courant is None else float(courant))
 
 
 def registry_file() -> Path:

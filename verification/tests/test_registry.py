@@ -130,3 +130,21 @@ def test_the_report_runs_a_registered_solver(example, tmp_path):
     assert "FD2 (the numpy example)" in page
     assert "running fd2 steel_plate_traction_ci" in proc.stderr          # the example computed ...
     assert "running mps steel_plate_traction_ci\n" not in proc.stderr      # ... the built-in ones cached
+
+
+# Harness unit: the reference policy is data too. With the example solver as the cross-check the
+# reference build plans its levels (a dry run: nothing computed), with the policy's options.
+def test_the_policy_names_the_cross_check(tmp_path):
+    reg = registry_with(tmp_path, EXAMPLE_ENTRY.read_text())
+    reg.write_text(reg.read_text().replace('crosscheck = "efit"\ncrosscheck_options = ["--mirror-x1"]\n'
+                                           'crosscheck_courant = 1.0', 'crosscheck = "fd2"'))
+    assert methods.load(reg).crosscheck == "fd2"
+    proc = subprocess.run([sys.executable, "-m", "verification", "reference", "build", "--scene",
+                           "steel_plate_traction_ci", "--dry-run"], cwd=ROOT, capture_output=True, text=True,
+                          env=os.environ | {"WAVE_METHODS": str(reg), "WAVE_RESULTS_DIR": str(tmp_path / "results")},
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    lines = [ln.split() for ln in proc.stderr.splitlines() if ln.strip().startswith("crosscheck")]
+    assert len(lines) == 3 and all(ln[1] == "fd2" for ln in lines), proc.stderr
+    assert not any("--mirror-x1" in ln or "courant=1" in ln for ln in lines)
+    assert any(ln.strip().startswith("reference  fem") and "--mirror-x1" in ln for ln in proc.stderr.splitlines())
