@@ -307,7 +307,7 @@ def test_the_solver_holds_the_entry_lock_after_its_harness_is_killed(tmp_path):
     """The lock is handed on to the solver: with the harness killed (SIGKILL) while the solver runs,
     the entry stays locked until that solver ends."""
     results = tmp_path / "results"
-    code = ("from verification import runner; from verification.runs.runner import RunSpec; "
+    code = ("from verification.runs import runner; from verification.runs.runner import RunSpec; "
             "runner.run(RunSpec('mps', 'scenes/steel_plate_ci.toml', end=2e-6), show_progress=False)")
     harness = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=os.environ | {"WAVE_RESULTS_DIR": str(results)},
                                stderr=subprocess.DEVNULL)
@@ -461,7 +461,7 @@ def wait_for_solver(p: subprocess.Popen, timeout: float = 300) -> int:
     """The pid of a solver the report started (a child of the harness), once there is one."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        assert p.poll() is None, f"the report ended before a solver started: {p.stderr.read()[-2000:]}"
+        assert p.poll() is None, f"the report ended before a solver started: {(p.stderr.read() if p.stderr else '')[-2000:]}"
         for child in _children(p.pid):
             cmd = _cmdline(Path(f"/proc/{child}"))
             if "_solver" in cmd and " -o " in cmd:  # a run (not a --describe)
