@@ -61,9 +61,6 @@ class Truth:
     absent: dict[str, str]             # receiver -> why it has no truth
     uncertainty: dict[str, float]      # receiver -> the stored reference's uncertainty (rel-L2)
 
-    def run(self) -> RunResults:
-        return RunResults(Path("truth"), {"method": "truth"}, self.traces, None, None, [], None)
-
 
 @dataclasses.dataclass
 class Input:
@@ -307,8 +304,8 @@ def _page(summary: dict, figures: dict[str, Path]) -> str:
             "orders": [f"{s}: " + ", ".join(f"{r} {o:.2f}" for r, o in v.items()) for s, v in summary["orders"].items()],
             "warnings": summary["warnings"], "generated": summary["generated"],
             "figures": {k: report._img(p) for k, p in figures.items()},
-            "inputs": [[r["label"], r["source"], r["format"], r["frame"]] for r in summary["inputs"]]}
-    data["inputs"] = report._table(["file", "read from", "format", "frame"], data["inputs"])
+            "inputs": report._table(["file", "read from", "format", "frame"],
+                                    [[r["label"], r["source"], r["format"], r["frame"]] for r in summary["inputs"]])}
     env = report.template_env()
     return report._render(lambda: env.get_template("compare.html.j2").render(report._tracked(data, "")),
                           "compare page")

@@ -143,6 +143,7 @@ def run(s: dict, quiet: bool) -> dict:
             for name, xr, zr in s["receivers"]}
     ds13, dx13 = np.zeros((n3 + 1, n1)), np.zeros((n3, n1 + 1))
     e11, e33 = np.zeros((n3 + 1, n1 + 1)), np.zeros((n3 + 1, n1 + 1))
+    before = np.zeros((2, n1 + 1))                   # the faces' prescribed s33 of the last step
     dtr = dt / rho
     last = time.monotonic()
     setup = time.monotonic() - t0
@@ -161,7 +162,7 @@ def run(s: dict, quiet: bool) -> dict:
         np.subtract(v3[1:], v3[:-1], out=e33[1:-1])             # e33 on the faces: set there below
         e11 /= h
         e33 /= h
-        before = (s33[0].copy(), s33[-1].copy())     # the faces' prescribed s33 of step n
+        before[0], before[1] = s33[0], s33[-1]
         s11 += dt * (c11 * e11 + c13 * e33)
         s33 += dt * (c13 * e11 + c33 * e33)
         # ... then on the faces x3 = 0, H: s33 prescribed; e33 there follows from it

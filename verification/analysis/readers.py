@@ -64,10 +64,6 @@ def parse_frame(text: str, time_shift: float = 0.0) -> Frame:
     return Frame(parts["u1"], parts["u3"], float(time_shift))
 
 
-def _shown(p: Path) -> str:
-    return str(p)
-
-
 def _check_axis(label: str, t: np.ndarray) -> None:
     if len(t) < 2:
         raise ReadError(f"{label}: fewer than two samples")
@@ -94,18 +90,18 @@ def read_hdf5(path: Path) -> RunResults:
         with h5py.File(path, "r") as f:
             attrs = {k: _attr(v) for k, v in f.attrs.items()}
             if "receivers" not in f:
-                raise ReadError(f"{_shown(path)}: no /receivers group (the results layout, contract §4)")
+                raise ReadError(f"{path}: no /receivers group (the results layout, contract §4)")
             receivers = {}
             for name, g in f["receivers"].items():
                 missing = [d for d in ("t", "u1", "u3") if d not in g]
                 if missing:
-                    raise ReadError(f"{_shown(path)}: /receivers/{name}/{missing[0]} missing")
+                    raise ReadError(f"{path}: /receivers/{name}/{missing[0]} missing")
                 t, u1, u3 = (g[d][()] for d in ("t", "u1", "u3"))
                 if not (len(t) == len(u1) == len(u3)):
-                    raise ReadError(f"{_shown(path)}: /receivers/{name}: t, u1 and u3 differ in length")
-                receivers[name] = _trace(f"{_shown(path)}: /receivers/{name}", t, u1, u3)
+                    raise ReadError(f"{path}: /receivers/{name}: t, u1 and u3 differ in length")
+                receivers[name] = _trace(f"{path}: /receivers/{name}", t, u1, u3)
     except OSError as e:
-        raise ReadError(f"{_shown(path)}: unreadable HDF5 file ({e})") from None
+        raise ReadError(f"{path}: unreadable HDF5 file ({e})") from None
     attrs.setdefault("format", "results layout (HDF5)")
     return RunResults(path, attrs, receivers, None, None, [], None)
 
@@ -116,27 +112,27 @@ def read_csv_trace(path: Path, time_shift: float = 0.0) -> Trace:
     try:
         lines = path.read_text().splitlines()
     except (OSError, UnicodeDecodeError) as e:
-        raise ReadError(f"{_shown(path)}: unreadable ({getattr(e, 'strerror', None) or e})") from None
+        raise ReadError(f"{path}: unreadable ({getattr(e, 'strerror', None) or e})") from None
     rows = [(n, ln) for n, ln in enumerate(lines, 1) if ln.strip() and not ln.lstrip().startswith("#")]
     if not rows:
-        raise ReadError(f"{_shown(path)}: empty")
+        raise ReadError(f"{path}: empty")
     header = [h.strip().lower() for h in rows[0][1].split(",")]
     cols = {}
     for key in ("t", "u1", "u3"):
         if key not in header:
-            raise ReadError(f"{_shown(path)}:{rows[0][0]}: the header names no column '{key}' "
+            raise ReadError(f"{path}:{rows[0][0]}: the header names no column '{key}' "
                             f"(it has {', '.join(header)}; expected t,u1,u3)")
         cols[key] = header.index(key)
     data = np.empty((len(rows) - 1, 3))
     for i, (n, ln) in enumerate(rows[1:]):
         fields = ln.split(",")
         if len(fields) != len(header):
-            raise ReadError(f"{_shown(path)}:{n}: {len(fields)} fields, the header has {len(header)}")
+            raise ReadError(f"{path}:{n}: {len(fields)} fields, the header has {len(header)}")
         try:
             data[i] = [float(fields[cols[k]]) for k in ("t", "u1", "u3")]
         except ValueError:
-            raise ReadError(f"{_shown(path)}:{n}: not a number in '{ln.strip()}'") from None
-    return _trace(_shown(path), data[:, 0] + time_shift, data[:, 1], data[:, 2])
+            raise ReadError(f"{path}:{n}: not a number in '{ln.strip()}'") from None
+    return _trace(str(path), data[:, 0] + time_shift, data[:, 1], data[:, 2])
 
 
 def read_csv(pattern: str, receivers: list[str], time_shift: float = 0.0) -> RunResults:
@@ -161,19 +157,19 @@ def _read_semd(path: Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as e:
-        raise ReadError(f"{_shown(path)}: unreadable ({getattr(e, 'strerror', None) or e})") from None
+        raise ReadError(f"{path}: unreadable ({getattr(e, 'strerror', None) or e})") from None
     t, u = [], []
     for n, ln in enumerate(text.splitlines(), 1):
         if not ln.strip():
             continue
         fields = ln.split()
         if len(fields) != 2:
-            raise ReadError(f"{_shown(path)}:{n}: {len(fields)} columns, a SPECFEM2D seismogram has 2 (time, value)")
+            raise ReadError(f"{path}:{n}: {len(fields)} columns, a SPECFEM2D seismogram has 2 (time, value)")
         try:
             t.append(float(fields[0]))
             u.append(float(fields[1]))
         except ValueError:
-            raise ReadError(f"{_shown(path)}:{n}: not a number in '{ln.strip()}'") from None
+            raise ReadError(f"{path}:{n}: not a number in '{ln.strip()}'") from None
     return np.array(t), np.array(u)
 
 
@@ -186,21 +182,21 @@ def read_specfem2d(folder: Path, frame: Frame, stations: dict[str, str] | None =
         if m:
             found.setdefault(m.group("sta"), {})[m.group("comp")] = f
     if not found:
-        raise ReadError(f"{_shown(folder)}: no SPECFEM2D seismograms (NET.STA.BX?.semd)")
+        raise ReadError(f"{folder}: no SPECFEM2D seismograms (NET.STA.BX?.semd)")
     by_station = {v: k for k, v in (stations or {}).items()}
     out = {}
     for sta, comps in found.items():
         need = {frame.u1[1], frame.u3[1]}
         lacking = sorted(need - set(comps))
         if lacking:
-            raise ReadError(f"{_shown(folder)}: station {sta} has no {lacking[0]} component "
+            raise ReadError(f"{folder}: station {sta} has no {lacking[0]} component "
                             f"(found {', '.join(p.name for p in comps.values())})")
         (t1, x1), (t3, x3) = _read_semd(comps[frame.u1[1]]), _read_semd(comps[frame.u3[1]])
         if len(t1) != len(t3) or np.max(np.abs(t1 - t3)) > 1e-9 * max(np.max(np.abs(t1)), 1e-300):
-            raise ReadError(f"{_shown(folder)}: station {sta}: its {frame.u1[1]} and {frame.u3[1]} files have "
+            raise ReadError(f"{folder}: station {sta}: its {frame.u1[1]} and {frame.u3[1]} files have "
                             "different time columns")
         name = by_station.get(sta, sta)
-        out[name] = _trace(f"{_shown(comps[frame.u1[1]])}", t1 + frame.time_shift, frame.u1[0] * x1,
+        out[name] = _trace(str(comps[frame.u1[1]]), t1 + frame.time_shift, frame.u1[0] * x1,
                            frame.u3[0] * x3)
     return RunResults(Path(folder), {"format": "SPECFEM2D ASCII seismograms", "frame": frame.describe()},
                       out, None, None, [], None)

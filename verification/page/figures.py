@@ -30,6 +30,13 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _zero_panel(ax, title: str, text: str) -> None:
+    """A panel that draws no curve, only says why (a component zero in the truth, e.g. by symmetry)."""
+    ax.set_title(title)
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=10)
+    ax.set_xticks([]), ax.set_yticks([])
+
+
 def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path, title: str,
                   zero_by_symmetry: dict[str, set[str]] | None = None) -> Path:
     """|u|(t), u1(t), u3(t) at each receiver for every run (the seed's Fig. 2 in the first panel).
@@ -46,10 +53,8 @@ def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path,
             if label in zero.get(name, set()):
                 peak = max((float(np.max(np.abs(fn(r.receivers[name])))) for r in runs.values()
                             if name in r.receivers), default=0.0)
-                ax.text(0.5, 0.5, f"{label} = 0 by symmetry\n(receiver on the symmetry axis)\n"
-                        f"largest |{label}| of the runs: {peak:.1e} m", ha="center", va="center",
-                        transform=ax.transAxes, fontsize=10)
-                ax.set_xticks([]), ax.set_yticks([])
+                _zero_panel(ax, f"{label} at {name}", f"{label} = 0 by symmetry\n(receiver on the symmetry axis)\n"
+                            f"largest |{label}| of the runs: {peak:.1e} m")
                 continue
             for key, r in runs.items():
                 if name not in r.receivers:
@@ -320,10 +325,7 @@ def compare_figure(truth: dict, windows: dict[str, float], runs: dict[str, RunRe
                 # zero in the truth (a receiver on the symmetry axis): a file's round-off, not drawn
                 peak = max((float(np.max(np.abs(r.receivers[name].u1))) for r in runs.values()
                             if name in r.receivers), default=0.0)
-                ax.text(0.5, 0.5, f"u1 = 0 in the truth\nlargest |u1| of the files: {peak:.1e} m",
-                        ha="center", va="center", transform=ax.transAxes, fontsize=10)
-                ax.set_title(f"{label} at {name}", fontsize=10)
-                ax.set_xticks([]), ax.set_yticks([])
+                _zero_panel(ax, f"{label} at {name}", f"u1 = 0 in the truth\nlargest |u1| of the files: {peak:.1e} m")
                 continue
             ax.plot(tr.t[keep] * 1e6, fn(tr)[keep] * 1e6, color="black", lw=2.2, alpha=0.45, label="truth")
             for i, (key, r) in enumerate(runs.items()):

@@ -61,6 +61,7 @@ from verification.analysis.metrics import (ComparisonError, compare, errors_agai
                                   window_errors)
 from verification.truth.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
 from verification.analysis.results import RunResults
+from verification.runs.methods import registry
 from verification.runs.runner import (METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, read_cached,
                                  results_dir, run)
 from verification.runs.runner import scene_spacing as runner_scene_spacing
@@ -705,7 +706,6 @@ _LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM",
 def method_label(key: str) -> str:
     if key in _LABELS:
         return _LABELS[key]
-    from verification.runs.methods import registry
     return registry().methods[key].label if key in registry().methods else key
 
 

@@ -49,6 +49,11 @@ class Method:
     def executable(self, build: Path) -> Path:
         return Path(self.expand(self.command[0], build, scene="", output=""))
 
+    def describe_command(self, build: Path) -> list[str]:
+        """The command up to the scene, then --describe (a script's interpreter and script stay)."""
+        head = self.command[:next(i for i, c in enumerate(self.command) if "{scene}" in c)]
+        return [self.expand(c, build, scene="", output="") for c in head] + ["--describe"]
+
     def argv(self, build: Path, scene: Path, output: Path, *, spacing=None, end=None, courant=None,
              threads=None, quiet=True) -> list[str]:
         """The command line of one run (without MPI's launcher and without the solver's own options)."""

@@ -151,10 +151,7 @@ def describe(method: str) -> dict:
         exe = m.executable(build_dir())
         if not exe.exists():
             raise FileNotFoundError(f"{exe} is not built (./suite build)")
-        # The command up to the scene, then --describe (a script's interpreter and script stay).
-        prefix = [m.expand(c, build_dir(), scene="", output="") for c in m.command[:next(
-            i for i, c in enumerate(m.command) if "{scene}" in c)]]
-        proc = subprocess.run([*prefix, "--describe"], capture_output=True, text=True)
+        proc = subprocess.run(m.describe_command(build_dir()), capture_output=True, text=True)
         try:
             d = json.loads(proc.stdout)
             for key in ("numerics_version", "spacing_key", "default_spacing", "choices"):

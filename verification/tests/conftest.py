@@ -1,3 +1,4 @@
+import contextlib
 import os
 import subprocess
 import sys
@@ -18,6 +19,20 @@ def edited_scene(src: Path, tmp_path: Path, **changes) -> Path:
     p = tmp_path / "scene.toml"
     p.write_text(text)
     return p
+
+
+@contextlib.contextmanager
+def results_dir_env(path: Path):
+    """WAVE_RESULTS_DIR set to `path` in this process for the block, restored after it."""
+    old = os.environ.get("WAVE_RESULTS_DIR")
+    os.environ["WAVE_RESULTS_DIR"] = str(path)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("WAVE_RESULTS_DIR")
+        else:
+            os.environ["WAVE_RESULTS_DIR"] = old
 
 
 def build_dir() -> Path:

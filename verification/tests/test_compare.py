@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from verification.tests.conftest import ROOT, edited_scene
+from verification.tests.conftest import ROOT, edited_scene, results_dir_env
 
 PEER = Path(os.environ.get("WAVE_PEERS_DIR", ROOT.parent / "shared" / "peers")) / "specfem2d_steel_traction"
 FRAME = ["--frame", "u1=-BXX,u3=+BXZ", "--time-shift", "6e-7"]   # the peer's README
@@ -36,16 +36,8 @@ def compare(args, results: Path, check: bool = True, subprocess_: bool = False):
     else:
         from verification import cli
         out, err = io.StringIO(), io.StringIO()
-        old = os.environ.get("WAVE_RESULTS_DIR")
-        os.environ["WAVE_RESULTS_DIR"] = str(results)
-        try:
-            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-                code = cli.main(argv)
-        finally:
-            if old is None:
-                os.environ.pop("WAVE_RESULTS_DIR")
-            else:
-                os.environ["WAVE_RESULTS_DIR"] = old
+        with results_dir_env(results), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = cli.main(argv)
         proc = subprocess.CompletedProcess(argv, code, out.getvalue(), err.getvalue())
     if check:
         assert proc.returncode == 0, proc.stderr

@@ -35,7 +35,7 @@ import pytest
 from verification.runs import integrity, runner
 from verification.truth import reference_build
 from verification.runs.runner import METHODS, RunSpec
-from verification.tests.conftest import ROOT, executable
+from verification.tests.conftest import ROOT, executable, results_dir_env
 
 CI_SCENE = ROOT / "scenes" / "steel_plate_ci.toml"
 # Long enough for every results file to exceed the small disk (16 to 27 KB); EFIT on a coarser
@@ -169,16 +169,9 @@ def good_entry(tmp_path_factory):
     """One cache entry made by the harness (its .h5, .sha256 and .json), copied into each test's
     own results folder by `cache`."""
     d = tmp_path_factory.mktemp("good_cache")
-    old = os.environ.get("WAVE_RESULTS_DIR")
-    os.environ["WAVE_RESULTS_DIR"] = str(d)
-    try:
+    with results_dir_env(d):
         r = runner.run(CACHE_SPEC, show_progress=False)
         path = runner.cache_path(CACHE_SPEC)
-    finally:
-        if old is None:
-            os.environ.pop("WAVE_RESULTS_DIR")
-        else:
-            os.environ["WAVE_RESULTS_DIR"] = old
     return d, path.relative_to(d), r
 
 
