@@ -9,7 +9,7 @@
 namespace {
 struct Options {
     double re = 0.0;
-    std::string n0, rotation, neighbours, variant, boundary, kinematics;
+    std::string n0, rotation, neighbours, variant, boundary, kinematics, patch_edge;
     double jitter = -1.0;
     bool source_at_face = false;
 };
@@ -41,6 +41,10 @@ int main(int argc, char** argv) {
                        "Equations: " + join_choices(wave::kMpsKinematics) +
                            " (scene mps.kinematics; small_strain: linear elastodynamics, the default)")
             ->check(CLI::IsMember(wave::kMpsKinematics));
+        app.add_option("--patch-edge", opt.patch_edge,
+                       "Displacement patch edges: " + join_choices(wave::kMpsPatchEdges) +
+                           " (scene mps.patch_edge; auto: spring for the variants, prescribed for the seed)")
+            ->check(CLI::IsMember(wave::kMpsPatchEdges));
         app.add_flag("--source-at-face", opt.source_at_face,
                      "Variants: impose the displacement source at the face (rows 0, 1 extrapolated)");
         app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");
@@ -54,6 +58,7 @@ int main(int argc, char** argv) {
         if (!opt.variant.empty()) s.mps.variant = opt.variant;
         if (!opt.boundary.empty()) s.mps.boundary = opt.boundary;
         if (!opt.kinematics.empty()) s.mps.kinematics = opt.kinematics;
+        if (!opt.patch_edge.empty()) s.mps.patch_edge = opt.patch_edge;
     };
     d.estimate_memory_bytes = [](const wave::Scene& s) {
         const wave::mps::ModelSettings m = wave::mps::settings_from_scene(s);

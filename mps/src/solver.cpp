@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "mps/patch_edge.hpp"
 #include "wave/sampling.hpp"
 
 namespace wave::mps {
@@ -56,11 +57,19 @@ ModelSettings settings_from_scene(const Scene& scene) {
     return s;
 }
 
-StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap) {
+StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap, double edge_spring_over_c33) {
     ModelSettings s = full;
     if (cap > 0) s.n1 = std::min(s.n1, cap), s.n3 = std::min(s.n3, cap);
     Operator op(s);
     const auto n = static_cast<std::size_t>(op.size());
+    const std::int64_t sprung = s.n1 / 2;  // top row, middle
+    double g = 0.0;
+    if (edge_spring_over_c33 > 0.0) {
+        const FaceVolumes& fv = op.volumes();
+        const auto it = std::lower_bound(fv.index.begin(), fv.index.end(), sprung);
+        const double v = (it != fv.index.end() && *it == sprung) ? 1.0 - fv.deficit[static_cast<std::size_t>(it - fv.index.begin())] : 1.0;
+        g = edge_spring_over_c33 * s.material.C33 / (s.material.rho * v * s.l0 * s.l0);
+    }
     std::vector<double> u(2 * n), a(2 * n);
     // Amplitude of the probe displacement: 1e-6 l0 keeps the geometric non-linearity of the
     // rotation (relative O(theta)) far below the estimate's tolerance.
@@ -73,6 +82,7 @@ StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap) {
         op.acceleration(std::span(u).first(n), std::span(u).last(n), std::span(a).first(n),
                         std::span(a).last(n));
         for (std::size_t i = 0; i < 2 * n; ++i) y[i] = -a[i] / eps;
+        if (g > 0.0) y[n + static_cast<std::size_t>(sprung)] += g * x[n + static_cast<std::size_t>(sprung)];
     };
     PowerIterationOptions o;
     o.max_iterations = 4000;
@@ -109,27 +119,57 @@ StableDt Solver::setup() {
     u1_.assign(n, 0.0), u3_.assign(n, 0.0), v1_.assign(n, 0.0), v3_.assign(n, 0.0);
     a1_.assign(n, 0.0), a3_.assign(n, 0.0), un1_.assign(n, 0.0), un3_.assign(n, 0.0);
 
-    // Source particles: the top row's particles whose centre lies on the patch.
+    // Source particles: the top row's particles whose centre lies on the patch; with the patch-edge
+    // springs (mps/patch_edge.hpp: a variant's uniform displacement patch), those the edge rule
+    // prescribes, and the springs next to the edges.
+    const FaceVolumes& fv = op_->volumes();
+    auto volume = [&](std::int64_t p) {
+        const auto it = std::lower_bound(fv.index.begin(), fv.index.end(), p);
+        return (it != fv.index.end() && *it == p) ? 1.0 - fv.deficit[static_cast<std::size_t>(it - fv.index.begin())] : 1.0;
+    };
+    const std::string& pe = scene_.mps.patch_edge;
+    if (pe == "spring" && ms_.variant == Variant::seed)
+        throw BadInput("mps.patch_edge: \"spring\" needs mps.variant = corrected, lsmps or drp (the seed keeps its prescribed patch)");
+    if (pe == "spring" && opt_.source_at_face)
+        throw BadInput("mps.patch_edge: \"spring\" and --source-at-face exclude each other; give --patch-edge prescribed");
+    if (pe == "spring" && !(scene_.source.kind == SourceKind::displacement && scene_.source.profile == SourceProfile::uniform))
+        throw BadInput("mps.patch_edge: \"spring\" needs a displacement source with the uniform profile (a hann patch has no edge)");
+    const bool springs = !opt_.source_at_face && scene_.source.kind == SourceKind::displacement &&
+                         scene_.source.profile == SourceProfile::uniform &&
+                         (pe == "spring" || (pe == "auto" && ms_.variant != Variant::seed));
+    if (springs) {
+        patch_edge_ = "spring";
+        edge_calibration_ = calibrate_patch_edge(ms_);
+        edge_k0_ = edge_calibration_.k0_over_c33;
+    }
+    const double half = 0.5 * scene_.source.width;
     for (std::int64_t i = 0; i < ms_.n1; ++i) {
         const double x = op_->x1()[i];
-        if (scene_.source.on_patch(x)) {
-            source_index_.push_back(i);
-            source_profile_.push_back(scene_.source.profile_at(x));
+        if (!springs) {
+            if (scene_.source.on_patch(x)) source_index_.push_back(i), source_profile_.push_back(scene_.source.profile_at(x));
+            continue;
+        }
+        const PatchEdgeRole role = patch_edge_role(x, scene_.source.center, half, ms_.l0);
+        if (role.kind == PatchEdgeRole::prescribed) {
+            source_index_.push_back(i), source_profile_.push_back(1.0);
+        } else if (role.kind == PatchEdgeRole::spring) {
+            const double k = spring_over_c33(edge_k0_, role.fraction);
+            edge_spring_max_ = std::max(edge_spring_max_, k);
+            spring_index_.push_back(i);
+            spring_rate_.push_back(k * scene_.material.C33 / (scene_.material.rho * volume(i) * ms_.l0 * ms_.l0));
+            spring_profile_.push_back(1.0);
         }
     }
     if (source_index_.empty()) throw BadInput("source.width: no particle centre lies on the patch");
-    const FaceVolumes& fv = op_->volumes();
     if (ms_.boundary == Boundary::face) {
         // The traction's force on a face particle: p times the length of the patch it stands for
         // ([x - l0/2, x + l0/2] within the patch and the plate: l0/2 at a patch edge on a particle),
         // on its mass rho v l0^2; as the multiplier of the cell lattice's p / (rho l0).
-        const double l0 = ms_.l0, half = 0.5 * scene_.source.width, c = scene_.source.center;
+        const double l0 = ms_.l0, c = scene_.source.center;
         for (const std::int64_t p : source_index_) {
             const double x = op_->x1()[p];
             const double lo = std::max({x - 0.5 * l0, c - half, 0.0}), hi = std::min({x + 0.5 * l0, c + half, scene_.width});
-            const auto it = std::lower_bound(fv.index.begin(), fv.index.end(), p);
-            const double v = (it != fv.index.end() && *it == p) ? 1.0 - fv.deficit[it - fv.index.begin()] : 1.0;
-            traction_weight_.push_back(std::max(0.0, hi - lo) / (v * l0));
+            traction_weight_.push_back(std::max(0.0, hi - lo) / (volume(p) * l0));
         }
     }
     old_v1_.assign(fv.index.size(), 0.0), old_v3_.assign(fv.index.size(), 0.0);
@@ -146,7 +186,7 @@ StableDt Solver::setup() {
     }
 
     // A jittered set is its own random sample: its limit is taken on the whole set.
-    sdt_ = stable_dt(ms_, ms_.jitter > 0.0 ? 0 : 96);
+    sdt_ = stable_dt(ms_, ms_.jitter > 0.0 ? 0 : 96, edge_spring_max_);
     return sdt_.dt;
 }
 
@@ -175,6 +215,15 @@ void Solver::impose_source(double t) {
 
 void Solver::before_update(std::span<double> a1, std::span<double> a3) {
     const double t = step_t_;
+    if (!spring_index_.empty()) {
+        // The patch-edge springs: k (s(t_n) - u3^n) on a(u^n), a conservative force (a potential
+        // 1/2 k (u3 - s)^2 moving with the source).
+        const double sv = scene_.source.time_function.value(t);
+        for (std::size_t e = 0; e < spring_index_.size(); ++e) {
+            const auto p = static_cast<std::size_t>(spring_index_[e]);
+            a3[p] += spring_rate_[e] * (sv * spring_profile_[e] - u3_[p]);
+        }
+    }
     if (scene_.source.kind == SourceKind::traction) {
         // sigma33 = -p on the patch of the face x3 = 0 (outward normal -e3): the traction on the
         // body is +p e3, a force p l0 per unit thickness on each patch particle of mass rho l0^2.
@@ -283,6 +332,18 @@ void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
         if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
     }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
+    r.set("patch_edge", patch_edge_);
+    if (patch_edge_ == "spring") {
+        r.set("patch_edge_springs", static_cast<std::int64_t>(spring_index_.size()));
+        r.set("patch_edge_k0_over_c33", edge_k0_);
+        r.set("patch_edge_spring_max_over_c33", edge_spring_max_);
+        r.set("patch_edge_calibration",
+              "model " + std::to_string(edge_calibration_.n1) + " x " + std::to_string(edge_calibration_.n3) + ", " +
+                  std::to_string(edge_calibration_.steps) + " steps; trial springs " +
+                  std::to_string(edge_calibration_.trial_over_c33[0]) + ", " + std::to_string(edge_calibration_.trial_over_c33[1]) +
+                  " C33: edge fractions " + std::to_string(edge_calibration_.trial_fraction[0]) + ", " +
+                  std::to_string(edge_calibration_.trial_fraction[1]));
+    }
     r.set("source_position",
           std::string(ms_.boundary == Boundary::face ? "face x3 = 0 (the face lattice's top row)"
                       : opt_.source_at_face          ? "face x3 = 0 (rows 0, 1 extrapolated linearly)"

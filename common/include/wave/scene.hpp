@@ -68,6 +68,11 @@ inline const std::vector<std::string> kMpsVariants{"seed", "corrected", "lsmps",
 // Where the MPS lattice sits (mps/README.md "Boundary"): "cell" (the seed's: particles at the cell
 // centres) or "face" (particles on the faces, volume fractions 1/2 and 1/4; variants only).
 inline const std::vector<std::string> kMpsBoundaries{"cell", "face"};
+// How the MPS meets a displacement patch's edges (mps/README.md "Patch edge"): "auto" (the
+// variants: "spring" on a uniform patch; the seed: "prescribed"), "spring" (the particle nearest an
+// edge tied to s(t) by a spring calibrated on the lattice, so that the discrete patch is as wide as
+// the scene's), "prescribed" (every particle whose centre lies on the patch follows s(t)).
+inline const std::vector<std::string> kMpsPatchEdges{"auto", "spring", "prescribed"};
 inline const std::vector<std::string> kMpsRotations{"polar", "bond", "none"};
 // Which equations the MPS discretises (mps/include/mps/kernels.hpp Kinematics): "small_strain"
 // (linear elastodynamics, what every reference solves: the default) or "green_lagrange"
@@ -88,7 +93,7 @@ inline const std::vector<SceneChoice> kSceneChoices{
     {"source.time_function", &kTimeFunctions}, {"mps.n0", &kMpsN0},
     {"mps.rotation", &kMpsRotations},    {"mps.neighbours", &kMpsNeighbours},
     {"mps.variant", &kMpsVariants},      {"mps.boundary", &kMpsBoundaries},
-    {"mps.kinematics", &kMpsKinematics}};
+    {"mps.kinematics", &kMpsKinematics}, {"mps.patch_edge", &kMpsPatchEdges}};
 
 // "a | b | c": the values for a --help line.
 [[nodiscard]] std::string join_choices(const std::vector<std::string>& values, const char* sep = " | ");
@@ -104,6 +109,7 @@ struct MpsSettings {
     std::string variant = "seed";    // one of kMpsVariants; "seed" is the seed's formulation
     std::string boundary = "cell";   // one of kMpsBoundaries
     std::string kinematics = "small_strain";  // one of kMpsKinematics
+    std::string patch_edge = "auto";          // one of kMpsPatchEdges
 };
 
 struct EfitSettings {

@@ -16,7 +16,10 @@ namespace wave::mps {
 // Covers every variant (seed, corrected, lsmps, drp) and neighbour path.
 // 2: the kinematics became a choice (Kinematics below) and the scenes run small_strain; a
 //    green_lagrange run is bit-identical to version 1's.
-inline constexpr int numerics_version = 2;
+// 3: the variants meet a uniform displacement patch's edges with calibrated springs
+//    (mps/patch_edge.hpp; mps.patch_edge = auto): their results on such scenes moved. The seed, the
+//    traction scenes and mps.patch_edge = prescribed are bit-identical to version 2.
+inline constexpr int numerics_version = 3;
 
 enum class Rotation { polar, bond, none };
 

@@ -5,9 +5,11 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "mps/model.hpp"
+#include "mps/patch_edge.hpp"
 #include "wave/cli.hpp"
 #include "wave/results.hpp"
 #include "wave/scene.hpp"
@@ -28,7 +30,10 @@ struct StableDtResult {
     StableDt dt;
     std::int64_t n1 = 0, n3 = 0;  // the lattice it was computed on
 };
-[[nodiscard]] StableDtResult stable_dt(const ModelSettings& s, std::int64_t cap = 96);
+// edge_spring_over_c33 > 0: the patch-edge spring (mps/patch_edge.hpp) of that stiffness on the top
+// row's middle particle too (a local stiffening; the free neighbours it has there, where the scene's
+// edge has prescribed ones, can only raise the spectrum: the estimate stays on the safe side).
+[[nodiscard]] StableDtResult stable_dt(const ModelSettings& s, std::int64_t cap = 96, double edge_spring_over_c33 = 0.0);
 
 // Options of the executable that are not scene keys.
 struct SolverOptions {
@@ -80,6 +85,12 @@ private:
     double step_t_ = 0.0, d_ua_ = 0.0;
     std::vector<std::int64_t> source_index_;
     std::vector<double> source_profile_;
+    // Patch-edge springs (mps/patch_edge.hpp): particle, k / (rho v l0^2), profile; the calibration.
+    std::vector<std::int64_t> spring_index_;
+    std::vector<double> spring_rate_, spring_profile_;
+    std::string patch_edge_ = "prescribed";
+    double edge_k0_ = 0.0, edge_spring_max_ = 0.0;
+    PatchEdgeCalibration edge_calibration_;
     std::vector<double> traction_weight_;  // face lattice: patch length / (v l0) per source particle
     std::vector<double> old_v1_, old_v3_;  // the velocities of the particles with v < 1 (energy)
     Interpolator receivers_, snapshot_points_;
