@@ -62,6 +62,9 @@ def main(argv=None) -> int:
     from verification import compare
     compare.add_arguments(sub.add_parser(
         "compare", help="score results made anywhere (HDF5, CSV, SPECFEM2D) against the scene's best truth"))
+    from verification import decompose
+    decompose.add_arguments(sub.add_parser(
+        "decompose", help="where an MPS run's error lives: time step, patch edges, plane wave, sampling"))
     args = p.parse_args(argv)
     from verification.runs.runner import SolverFailed
     try:
@@ -123,6 +126,9 @@ def _dispatch(args) -> int:
     if args.command == "compare":
         from verification import compare
         return compare.main(args)
+    if args.command == "decompose":
+        from verification import decompose
+        return decompose.main(args)
     if args.command == "homogeneity":
         from verification.runs import homogeneity
         return homogeneity.main(args)

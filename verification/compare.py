@@ -29,13 +29,13 @@ import json
 import os
 import shutil
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from verification.analysis import metrics, readers
 from verification.analysis.results import RunResults, Trace
+from verification.truth.best import Truth, TruthError, scene_table, truth
 
 EXIT_BAD_INPUT = 2
 # A frame mapping looks wrong when a component that carries at least this share of the truth's norm
@@ -47,19 +47,8 @@ FLIPPED = -0.5
 SHIFTED = 0.25
 
 
-class CompareError(ValueError):
+class CompareError(TruthError):
     """Bad input to the compare command (one line)."""
-
-
-@dataclasses.dataclass
-class Truth:
-    scene: str
-    traces: dict[str, Trace]
-    windows: dict[str, float]          # receiver -> window end (s)
-    kinds: dict[str, str]              # receiver -> "exact" | "reference"
-    sources: dict[str, str]            # receiver -> where it comes from
-    absent: dict[str, str]             # receiver -> why it has no truth
-    uncertainty: dict[str, float]      # receiver -> the stored reference's uncertainty (rel-L2)
 
 
 @dataclasses.dataclass
@@ -70,79 +59,6 @@ class Input:
     spacing: float | None
     wall_time_s: float | None
     series: str
-
-
-def _scene(scene: str) -> tuple[Path, dict]:
-    from verification.truth import exact
-    try:
-        path = exact.resolve_scene(scene)
-        return path, tomllib.loads(path.read_text())
-    except exact.ExactError as e:
-        raise CompareError(f"--scene: {e}") from None
-    except (OSError, tomllib.TOMLDecodeError) as e:
-        raise CompareError(f"--scene: {scene}: unreadable scene file ({e})") from None
-
-
-def truth(scene_file: Path, table: dict) -> Truth:
-    """The best truth per receiver (module docstring)."""
-    from verification.truth import exact, reference_build
-    from verification.truth.reference_file import ReferenceFileError, read_reference, reference_path
-    from verification.runs.runner import results_dir
-    name = table.get("name", scene_file.stem)
-    receivers = [r["name"] for r in table.get("receivers", [])]
-    t = Truth(name, {}, {}, {}, {}, {}, {})
-    why_not_exact = None
-    try:
-        exact.problem_from_scene(table, str(scene_file))
-    except exact.ExactError as e:
-        why_not_exact = str(e)
-    if why_not_exact is None:
-        path = exact.cached_exact_path(scene_file, results_dir())
-        if not path.exists():
-            print(f"[compare] computing the exact solution of {name} (seconds a receiver; cached in "
-                  f"{path.parent})", file=sys.stderr, flush=True)
-        ex = exact.read_exact(exact.cached_exact(scene_file, results_dir()))
-        for rec in ex.run.receivers:
-            t.traces[rec] = ex.run.receivers[rec]
-            t.windows[rec] = ex.window_end(rec)
-            t.kinds[rec] = "exact"
-            t.sources[rec] = f"exact half-space solution, until {t.windows[rec] * 1e6:.3f} µs"
-        for rec, why in ex.left_out.items():
-            t.absent[rec] = f"no exact solution ({why})"
-    else:
-        for rec in receivers:
-            t.absent[rec] = f"no exact solution ({why_not_exact})"
-    missing = [r for r in receivers if r not in t.traces]
-    ref_path = reference_path(name)
-    if missing and ref_path.exists():
-        try:
-            stored = read_reference(ref_path)
-        except ReferenceFileError as e:
-            raise CompareError(str(e)) from None
-        if stored.scene_toml.strip() != scene_file.read_text().strip():
-            for rec in missing:
-                t.absent[rec] += f"; the stored reference {ref_path.name} was built on another text of the scene"
-        else:
-            unc = stored.summary.get("uncertainty", {})
-            for rec in missing:
-                if rec not in stored.reference.receivers:
-                    continue
-                t.traces[rec] = stored.reference.receivers[rec]
-                t.windows[rec] = float(stored.end)
-                t.kinds[rec] = "reference"
-                u = unc.get(rec, {})
-                t.uncertainty[rec] = u.get("uncertainty") if isinstance(u, dict) else u
-                t.sources[rec] = f"stored reference ({ref_path.name}, built {stored.built.get('date', '?')}), 0 to " \
-                                 f"{stored.end * 1e6:.3g} µs"
-                t.absent.pop(rec, None)
-    elif missing:
-        for rec in missing:
-            t.absent[rec] += "; no stored reference"
-    if not t.traces:
-        reasons = "; ".join(f"{r}: {why}" for r, why in t.absent.items()) or "the scene has no receivers"
-        raise CompareError(f"{name}: nothing to compare with ({reasons}); build a stored reference with: "
-                           f"{reference_build.build_command(name, str(scene_file))}")
-    return t
 
 
 def _csv_floats(text: str | None, n: int, option: str) -> list[float | None]:
@@ -371,7 +287,7 @@ def add_arguments(p) -> None:
 def main(args) -> int:
     from verification.runs.runner import ROOT
     try:
-        scene_file, table = _scene(args.scene)
+        scene_file, table = scene_table(args.scene)
         receivers = [r["name"] for r in table.get("receivers", [])]
         inputs = load_inputs(args.files, receivers, args)
         tr = truth(scene_file, table)
@@ -380,7 +296,7 @@ def main(args) -> int:
                                  args.threads, args.quiet)
         period = table.get("source", {}).get("period")
         rows, warnings = score(inputs, tr, float(period) if isinstance(period, (int, float)) else None)
-    except (CompareError, readers.ReadError) as e:
+    except (TruthError, readers.ReadError) as e:
         print(f"compare: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     recs = list(tr.traces)

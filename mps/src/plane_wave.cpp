@@ -9,17 +9,20 @@
 
 namespace wave::mps {
 
-PlaneWaveOffset plane_wave_offset(Variant variant, PlaneWaveSource source, double l0, double courant, double D) {
+PlaneWaveOffset plane_wave_offset(Variant variant, PlaneWaveSource source, double l0, double courant, double D,
+                                  const wave::Material& material) {
     if (source != PlaneWaveSource::row && variant == Variant::seed)
         throw BadInput("plane wave: the face source and the face lattice need a variant");
     ModelSettings s;
     s.variant = variant;
     s.l0 = l0;
     if (source == PlaneWaveSource::lattice) s.boundary = Boundary::face;
-    s.material = Material{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
-    const double cP = std::sqrt(s.material.C11 / s.material.rho), T = 0.5e-6, tend = D / cP + 1.2 * T;
-    // Half width: a disturbance from a side face (at most c_P) does not reach the centre by tend.
-    s.n1 = 2 * static_cast<std::int64_t>((cP * tend + 10 * s.l0) / s.l0);
+    s.material = material;
+    const double cP = std::sqrt(s.material.C33 / s.material.rho), T = 0.5e-6, tend = D / cP + 1.2 * T;
+    // Half width: a disturbance from a side face (at most the fastest speed, c_P along x1 or x3)
+    // does not reach the centre by tend.
+    const double c_fast = std::sqrt(std::max(s.material.C11, s.material.C33) / s.material.rho);
+    s.n1 = 2 * static_cast<std::int64_t>((c_fast * tend + 10 * s.l0) / s.l0);
     s.n3 = static_cast<std::int64_t>((D + cP * 1.2 * T) / s.l0) + 20;
     Operator op(s);
     const auto n = static_cast<std::size_t>(op.size());

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 
 #include "mps/patch_edge.hpp"
 #include "wave/sampling.hpp"
@@ -137,12 +138,9 @@ StableDt Solver::setup() {
     const bool springs = !opt_.source_at_face && scene_.source.kind == SourceKind::displacement &&
                          scene_.source.profile == SourceProfile::uniform &&
                          (pe == "spring" || (pe == "auto" && ms_.variant != Variant::seed));
-    if (springs) {
-        patch_edge_ = "spring";
-        edge_calibration_ = calibrate_patch_edge(ms_);
-        edge_k0_ = edge_calibration_.k0_over_c33;
-    }
+    if (springs) patch_edge_ = "spring";
     const double half = 0.5 * scene_.source.width;
+    std::vector<std::pair<std::int64_t, double>> sprung;  // particle, edge fraction
     for (std::int64_t i = 0; i < ms_.n1; ++i) {
         const double x = op_->x1()[i];
         if (!springs) {
@@ -150,15 +148,21 @@ StableDt Solver::setup() {
             continue;
         }
         const PatchEdgeRole role = patch_edge_role(x, scene_.source.center, half, ms_.l0);
-        if (role.kind == PatchEdgeRole::prescribed) {
-            source_index_.push_back(i), source_profile_.push_back(1.0);
-        } else if (role.kind == PatchEdgeRole::spring) {
-            const double k = spring_over_c33(edge_k0_, role.fraction);
-            edge_spring_max_ = std::max(edge_spring_max_, k);
-            spring_index_.push_back(i);
-            spring_rate_.push_back(k * scene_.material.C33 / (scene_.material.rho * volume(i) * ms_.l0 * ms_.l0));
-            spring_profile_.push_back(1.0);
-        }
+        if (role.kind == PatchEdgeRole::prescribed) source_index_.push_back(i), source_profile_.push_back(1.0);
+        else if (role.kind == PatchEdgeRole::spring) sprung.emplace_back(i, role.fraction);
+    }
+    // The calibration only where a particle needs a spring (none where the edges fall half-way
+    // between particles: the cell lattice at the seed plates' spacings).
+    if (!sprung.empty()) {
+        edge_calibration_ = calibrate_patch_edge(ms_);
+        edge_k0_ = edge_calibration_.k0_over_c33;
+    }
+    for (const auto& [i, e] : sprung) {
+        const double k = spring_over_c33(edge_k0_, e);
+        edge_spring_max_ = std::max(edge_spring_max_, k);
+        spring_index_.push_back(i);
+        spring_rate_.push_back(k * scene_.material.C33 / (scene_.material.rho * volume(i) * ms_.l0 * ms_.l0));
+        spring_profile_.push_back(1.0);
     }
     if (source_index_.empty()) throw BadInput("source.width: no particle centre lies on the patch");
     if (ms_.boundary == Boundary::face) {
@@ -333,8 +337,8 @@ void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
     }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
     r.set("patch_edge", patch_edge_);
-    if (patch_edge_ == "spring") {
-        r.set("patch_edge_springs", static_cast<std::int64_t>(spring_index_.size()));
+    if (patch_edge_ == "spring") r.set("patch_edge_springs", static_cast<std::int64_t>(spring_index_.size()));
+    if (!spring_index_.empty()) {
         r.set("patch_edge_k0_over_c33", edge_k0_);
         r.set("patch_edge_spring_max_over_c33", edge_spring_max_);
         r.set("patch_edge_calibration",

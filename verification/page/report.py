@@ -772,6 +772,49 @@ def collect_homogeneity(name: str, scene_file: str, notes: list[str], progress) 
     return out
 
 
+def collect_decomposition(name: str, scene_file: str, notes: list[str]) -> dict[str, dict]:
+    """Where the headline MPS variant's error lives (verification/decompose.py) at the scene's
+    spacing: its runs at a quarter of the courant number and with the other patch-edge treatment
+    land in the cache (label -> decomposition)."""
+    from verification.truth import decomposition
+    out = {}
+    for label, (method, extra) in config.HEADLINE_VARIANTS.items():
+        if method != "mps":
+            continue
+        try:
+            with computing():
+                d = decomposition.decompose(scene_file, None, tuple(extra), quiet=True)
+            d["runs"] = {k: str(Path(v).relative_to(ROOT)) if Path(v).is_relative_to(ROOT) else v
+                         for k, v in d["runs"].items()}
+            out[label] = d
+        except (SolverFailed, FileNotFoundError, decomposition.DecomposeError) as e:
+            notes.append(f"{name}: {label}: no error decomposition: {e}")
+    return out
+
+
+def decomposition_section(dec: dict) -> dict | None:
+    """The page's "Where the MPS error lives" tables (one a headline variant) from summary
+    `mps_decomposition`."""
+    if not dec:
+        return None
+    pct = lambda x: "–" if x is None else f"{x:.2%}"  # noqa: E731
+    parts = []
+    for label, d in dec.items():
+        rows = []
+        for rec, r in d["receivers"].items():
+            pw = r.get("plane_wave", {})
+            rows.append([rec, f"{r['truth']} to {r['window_end_s'] * 1e6:.1f} µs", pct(r["total"]), pct(r["time"]),
+                         pct(r["at_dt_to_0"]), pct(r.get("edge")),
+                         f"{r['edge_width_excess_l0']:+.3f} l0" if "edge_width_excess_l0" in r else "–",
+                         pct(r.get("rest")), pct(pw.get("rel_l2")), r["sampling"]])
+        parts.append({"label": mps_variant_label(tuple(d["extra"])) or label, "spacing_mm": f"{d['spacing'] * 1e3:g}",
+                      "courant": f"{d['courant']:g}", "patch_edge": d["patch_edge"], "notes": d["notes"],
+                      "table": _table(["receiver", "truth", "error", "(a) moves with dt", "at dt → 0", "(d) edge part",
+                                       "edge width excess", "rest (after the edge part)",
+                                       "(b+c) plane wave to its depth", "(e) sampling"], rows)})
+    return {"parts": parts}
+
+
 # The wall seconds this process spent computing (or fetching from the cache) what the report
 # analyses: solver runs, exact solutions, Fourier tables. The rest of its wall time is its own
 # analysis and drawing (summary.json report_computing_time_s, report_analysis_time_s).
@@ -1072,6 +1115,7 @@ def scene_section(name: str, table: dict, end: float, runs: dict[str, RunResults
     section["mps_variants"] = (variants_section(name, summary["mps_variants"], out_dir)
                                if "mps_variants" in summary else None)
     section["exact"] = exact_section(name, summary["exact"], out_dir) if "exact" in summary else None
+    section["mps_decomposition"] = decomposition_section(summary.get("mps_decomposition", {}))
     section["left_out"] = summary["left_out"]
     rows = [[k] + [run_settings(r).get(c) for c in SETTINGS_KEYS[1:]] + ["here"] for k, r in runs.items()]
     for kind, levels in stored.levels.items():
@@ -1106,7 +1150,10 @@ def build_scene(name: str, scene_file: str, out_dir: Path, notes: list[str], pro
     if name in config.EXACT_SCENES:
         exact_file = exact_solution(name, scene_file, notes)
     linearity = collect_homogeneity(name, scene_file, notes, progress)
+    decomposition = collect_decomposition(name, scene_file, notes)
     summary = analyse_scene(table, end, runs, stored, stale, exact_file, linearity, variant_runs)
+    if decomposition:
+        summary["mps_decomposition"] = decomposition
     # The first screen: the seed's Fig. 2 at A beside the answer table.
     overlay = {k: runs[k] for k in METHODS if k in runs} | dict(variant_runs) | {"reference": stored.reference}
     fig2 = _img(figures.fig2_figure(overlay, "A", out_dir / f"{name}_fig2_A.png",

@@ -3,7 +3,7 @@
 Its folders are its floors, bottom up: analysis/ (pure: readers, error measures, Richardson, dispersion;
 no solver runs), runs/ (the methods registry, the runner and its cache, executors, the built-in
 scenes), truth/ (exact solutions, stored references), page/ (the report's page); the commands
-(cli, compare, convergence, regress, bench, stability) sit on top. A module imports only from its
+(cli, compare, convergence, decompose, regress, bench, stability) sit on top. A module imports only from its
 own floor and the floors below it, and no module imports, directly or through others, a module that
 imports it back, counting imports inside functions too (a function-local import is how a circle
 hides)."""
@@ -44,7 +44,8 @@ def floor(module: str) -> int:
 def test_every_module_is_on_a_floor_or_a_command():
     top = sorted(m for m in modules() if m.count(".") == 1 and m.split(".")[1] not in FLOORS)
     assert top == ["verification.__main__", "verification.bench", "verification.cli", "verification.compare",
-                   "verification.convergence", "verification.regress", "verification.stability"], top
+                   "verification.convergence", "verification.decompose", "verification.regress",
+                   "verification.stability"], top
 
 
 def test_a_floor_imports_only_from_itself_and_below():

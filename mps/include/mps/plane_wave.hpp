@@ -26,7 +26,10 @@ struct PlaneWaveOffset {
 };
 
 // Throws BadInput for face / lattice with the seed. Runs on the calling thread's OpenMP setting.
+// The material defaults to the steel of the seed's plate; the wave is the qP wave along x3,
+// c = sqrt(C33 / rho).
+inline const wave::Material kPlaneWaveSteel{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
 [[nodiscard]] PlaneWaveOffset plane_wave_offset(Variant variant, PlaneWaveSource source, double l0, double courant,
-                                                double depth);
+                                                double depth, const wave::Material& material = kPlaneWaveSteel);
 
 }  // namespace wave::mps
