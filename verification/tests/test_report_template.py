@@ -45,6 +45,8 @@ def section(name="plate") -> dict:
                            "errors_figure": fig},
             "speed": {"figure": fig, "max_extrapolation": "3", "table": table},
             "mps_variants": None, "exact": None,
+            "mps_decomposition": {"parts": [{"label": "drp/face", "spacing_mm": "0.1", "courant": "0.5",
+                                             "patch_edge": "spring", "notes": ["(d) edges: a note"], "table": table}]},
             "left_out": ["left out: results/cache/x.h5: KeyError: 'C'"],
             "run_settings": table}
 
@@ -108,7 +110,8 @@ def test_page_renders_every_part():
               "Where the reference uncertainty lies (at A)", "EFIT minus FEM: ||u|| finest runs 1e-3",
               "Errors against the reference", "qP front reach against Christoffel",
               "target 0.5%, worst 0.24%", "90° at 6 µs: outside the plate", "Speed against error",
-              "3x below", "left out: results/cache/x.h5: KeyError: 'C'", "Run settings",
+              "3x below", "Where the MPS error lives", "drp/face , l0 = 0.1 mm, courant 0.5, patch edges: spring",
+              "(d) edges: a note", "left out: results/cache/x.h5: KeyError: 'C'", "Run settings",
               "1.23 – x<y 7", "Generated 2026-12-17T00:00:00+00:00 in 12 s."):
         assert s in t, s
     assert "data-images-loaded" in html  # the browser check's load handler
