@@ -25,7 +25,7 @@ PatchEdgeRole patch_edge_role(double x1, double center, double half_width, doubl
     const double e = 0.5 - (std::abs(x1 - center) - half_width) / l0;
     if (e >= 1.0 - 1e-9) return {PatchEdgeRole::prescribed, 1.0};
     if (e <= 1e-9) return {PatchEdgeRole::free, 0.0};
-    if (e > kMaxSpringFraction) return {PatchEdgeRole::prescribed, 1.0};
+    if (e >= kMaxSpringFraction - 1e-9) return {PatchEdgeRole::prescribed, 1.0};
     return {PatchEdgeRole::spring, e};
 }
 
@@ -48,11 +48,6 @@ EdgeFractions edge_fractions(const ModelSettings& like, const EdgeModel& m, doub
     // between two particles, so the edge is moved to the nearest particle centre).
     double half = static_cast<double>(B) * l0;
     if (s.boundary == Boundary::cell) half += 0.5 * l0;
-    const FaceVolumes& fv = op.volumes();
-    auto volume = [&](std::int64_t p) {
-        const auto it = std::lower_bound(fv.index.begin(), fv.index.end(), p);
-        return (it != fv.index.end() && *it == p) ? 1.0 - fv.deficit[static_cast<std::size_t>(it - fv.index.begin())] : 1.0;
-    };
     std::vector<std::int64_t> inner, edges;
     for (std::int64_t i = 0; i < s.n1; ++i) {
         const double d = std::abs(op.x1()[static_cast<std::size_t>(i)] - center) - half;
@@ -64,7 +59,7 @@ EdgeFractions edge_fractions(const ModelSettings& like, const EdgeModel& m, doub
         for (auto* v : {&r.u1, &r.u3, &r.v1, &r.v3, &r.a1, &r.a3}) v->assign(n, 0.0);
         r.prescribed = inner;
         if (edge_prescribed) r.prescribed.insert(r.prescribed.end(), edges.begin(), edges.end());
-        if (k_over_c33 > 0.0) r.sprung = edges, r.g = k_over_c33 * c33 / (rho * volume(edges.front()) * l0 * l0);
+        if (k_over_c33 > 0.0) r.sprung = edges, r.g = k_over_c33 * c33 / (rho * op.volumes().volume(edges.front()) * l0 * l0);
         return r;
     };
     const double dt = 0.5 * stable_dt(s, 96, std::max(k_a, k_b)).dt.dt_max;

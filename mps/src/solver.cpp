@@ -66,10 +66,7 @@ StableDtResult stable_dt(const ModelSettings& full, std::int64_t cap, double edg
     const std::int64_t sprung = s.n1 / 2;  // top row, middle
     double g = 0.0;
     if (edge_spring_over_c33 > 0.0) {
-        const FaceVolumes& fv = op.volumes();
-        const auto it = std::lower_bound(fv.index.begin(), fv.index.end(), sprung);
-        const double v = (it != fv.index.end() && *it == sprung) ? 1.0 - fv.deficit[static_cast<std::size_t>(it - fv.index.begin())] : 1.0;
-        g = edge_spring_over_c33 * s.material.C33 / (s.material.rho * v * s.l0 * s.l0);
+        g = edge_spring_over_c33 * s.material.C33 / (s.material.rho * op.volumes().volume(sprung) * s.l0 * s.l0);
     }
     std::vector<double> u(2 * n), a(2 * n);
     // Amplitude of the probe displacement: 1e-6 l0 keeps the geometric non-linearity of the
@@ -124,10 +121,6 @@ StableDt Solver::setup() {
     // springs (mps/patch_edge.hpp: a variant's uniform displacement patch), those the edge rule
     // prescribes, and the springs next to the edges.
     const FaceVolumes& fv = op_->volumes();
-    auto volume = [&](std::int64_t p) {
-        const auto it = std::lower_bound(fv.index.begin(), fv.index.end(), p);
-        return (it != fv.index.end() && *it == p) ? 1.0 - fv.deficit[static_cast<std::size_t>(it - fv.index.begin())] : 1.0;
-    };
     const std::string& pe = scene_.mps.patch_edge;
     if (pe == "spring" && ms_.variant == Variant::seed)
         throw BadInput("mps.patch_edge: \"spring\" needs mps.variant = corrected, lsmps or drp (the seed keeps its prescribed patch)");
@@ -161,7 +154,7 @@ StableDt Solver::setup() {
         const double k = spring_over_c33(edge_k0_, e);
         edge_spring_max_ = std::max(edge_spring_max_, k);
         spring_index_.push_back(i);
-        spring_rate_.push_back(k * scene_.material.C33 / (scene_.material.rho * volume(i) * ms_.l0 * ms_.l0));
+        spring_rate_.push_back(k * scene_.material.C33 / (scene_.material.rho * fv.volume(i) * ms_.l0 * ms_.l0));
         spring_profile_.push_back(1.0);
     }
     if (source_index_.empty()) throw BadInput("source.width: no particle centre lies on the patch");
@@ -173,7 +166,7 @@ StableDt Solver::setup() {
         for (const std::int64_t p : source_index_) {
             const double x = op_->x1()[p];
             const double lo = std::max({x - 0.5 * l0, c - half, 0.0}), hi = std::min({x + 0.5 * l0, c + half, scene_.width});
-            traction_weight_.push_back(std::max(0.0, hi - lo) / (volume(p) * l0));
+            traction_weight_.push_back(std::max(0.0, hi - lo) / (fv.volume(p) * l0));
         }
     }
     old_v1_.assign(fv.index.size(), 0.0), old_v3_.assign(fv.index.size(), 0.0);

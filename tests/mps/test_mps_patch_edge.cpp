@@ -44,8 +44,10 @@ TEST(MpsPatchEdge, RoleRule) {  // kernel tier: the rule's arithmetic
     const PatchEdgeRole out = patch_edge_role(c - b - 0.25 * l0, c, b, l0);
     EXPECT_EQ(out.kind, PatchEdgeRole::spring);
     EXPECT_NEAR(out.fraction, 0.25, wave::tiers::kernel);
-    // Above kMaxSpringFraction prescribed; half-way between two particles: the free one.
+    // From kMaxSpringFraction on prescribed (the tie too); half-way between two particles: the free one.
     EXPECT_EQ(patch_edge_role(c + b - 0.4 * l0, c, b, l0).kind, PatchEdgeRole::prescribed);
+    EXPECT_EQ(patch_edge_role(c + b - 0.25 * l0, c, b, l0).kind, PatchEdgeRole::prescribed);
+    EXPECT_EQ(patch_edge_role(c + b - 0.24 * l0, c, b, l0).kind, PatchEdgeRole::spring);
     EXPECT_EQ(patch_edge_role(c + b + 0.5 * l0, c, b, l0).kind, PatchEdgeRole::free);
     EXPECT_NEAR(spring_over_c33(0.6, 0.5), 0.6, wave::tiers::kernel);
 }

@@ -5,6 +5,7 @@
 // neighbour exists) and a general CSR neighbour list (cell lists, any particle set).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -302,6 +303,11 @@ struct FaceVolumes {
     std::vector<std::int64_t> index;  // the particles with v < 1, ascending
     std::vector<double> deficit;      // 1 - v_i
     std::vector<double> inv_v;        // 1 / v_i
+    // v_p: 1 unless p is listed (a binary search of index).
+    [[nodiscard]] double volume(std::int64_t p) const {
+        const auto it = std::lower_bound(index.begin(), index.end(), p);
+        return (it != index.end() && *it == p) ? 1.0 - deficit[static_cast<std::size_t>(it - index.begin())] : 1.0;
+    }
 };
 // On a variational variant's stencil (corrected, drp), after variational_force_stencil; y the Y / rho
 // of pass 1.

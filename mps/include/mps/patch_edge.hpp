@@ -60,10 +60,11 @@ struct EdgeFractions {
 // What a top-row particle at x1 does under a uniform patch [c - b, c + b] on a lattice of spacing l0.
 struct PatchEdgeRole {
     enum Kind { prescribed, spring, free } kind = free;
-    double fraction = 0.0;  // spring: the edge fraction e it must give (0 < e <= kMaxSpringFraction)
+    double fraction = 0.0;  // spring: the edge fraction e it must give (0 < e < kMaxSpringFraction)
 };
-// e = 1/2 - d / l0 with d = |x - c| - b: e >= 1 prescribed, e <= 0 free (each within 1e-9), a spring
-// between; e above kMaxSpringFraction (a stiff spring: k > 3 k0, a shorter stable step) prescribed.
+// e = 1/2 - d / l0 with d = |x - c| - b: e <= 0 free, a spring for 0 < e < kMaxSpringFraction,
+// prescribed from kMaxSpringFraction on (a stiffer spring, k >= 3 k0, would shorten the stable
+// step); each bound within 1e-9, so that a tie does not fall to rounding.
 inline constexpr double kMaxSpringFraction = 0.75;
 [[nodiscard]] PatchEdgeRole patch_edge_role(double x1, double center, double half_width, double l0);
 
