@@ -28,7 +28,7 @@ from __future__ import annotations
 import json
 import sys
 
-from verification.truth.decomposition import DecomposeError, decompose
+from verification.truth.decomposition import HEADER, DecomposeError, decompose, rows
 
 EXIT_BAD_INPUT = 2
 
@@ -40,17 +40,8 @@ def label_of(extra: tuple[str, ...], spacing: float | None) -> str:
 
 def table_lines(d: dict) -> list[str]:
     """A Markdown table of the decomposition (one row a receiver)."""
-    head = ("| receiver | truth | error | (a) moves with dt | at dt → 0 | (d) edge part | edge width excess | "
-            "rest | (b+c) plane wave to its depth | (e) sampling |")
-    lines = [head, "|" + "---|" * (head.count("|") - 1)]
-    pct = lambda x: "–" if x is None else f"{100 * x:.2f} %"
-    for rec, r in d["receivers"].items():
-        pw = r.get("plane_wave", {})
-        lines.append(f"| {rec} | {r['truth']} to {r['window_end_s'] * 1e6:.1f} µs | {pct(r['total'])} | {pct(r['time'])} | "
-                     f"{pct(r['at_dt_to_0'])} | {pct(r.get('edge'))} | "
-                     + (f"{r['edge_width_excess_l0']:+.3f} l0" if "edge_width_excess_l0" in r else "–")
-                     + f" | {pct(r.get('rest'))} | {pct(pw.get('rel_l2'))} | {r['sampling']} |")
-    return lines
+    return ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)] + \
+        ["| " + " | ".join(r) + " |" for r in rows(d)]
 
 
 def add_arguments(p) -> None:

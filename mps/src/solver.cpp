@@ -146,16 +146,14 @@ StableDt Solver::setup() {
     }
     // The calibration only where a particle needs a spring (none where the edges fall half-way
     // between particles: the cell lattice at the seed plates' spacings).
-    if (!sprung.empty()) {
-        edge_calibration_ = calibrate_patch_edge(ms_);
-        edge_k0_ = edge_calibration_.k0_over_c33;
-    }
+    if (!sprung.empty()) edge_calibration_ = calibrate_patch_edge(ms_);
     for (const auto& [i, e] : sprung) {
-        const double k = spring_over_c33(edge_k0_, e);
+        const double k = spring_over_c33(edge_calibration_.k0_over_c33, e);
         edge_spring_max_ = std::max(edge_spring_max_, k);
+        // Prescribed, the particle would put its edge l0 (1 - e) further out.
+        edge_width_l0_ += 1.0 - e;
         spring_index_.push_back(i);
         spring_rate_.push_back(k * scene_.material.C33 / (scene_.material.rho * fv.volume(i) * ms_.l0 * ms_.l0));
-        spring_profile_.push_back(1.0);
     }
     if (source_index_.empty()) throw BadInput("source.width: no particle centre lies on the patch");
     if (ms_.boundary == Boundary::face) {
@@ -218,7 +216,7 @@ void Solver::before_update(std::span<double> a1, std::span<double> a3) {
         const double sv = scene_.source.time_function.value(t);
         for (std::size_t e = 0; e < spring_index_.size(); ++e) {
             const auto p = static_cast<std::size_t>(spring_index_[e]);
-            a3[p] += spring_rate_[e] * (sv * spring_profile_[e] - u3_[p]);
+            a3[p] += spring_rate_[e] * (sv - u3_[p]);
         }
     }
     if (scene_.source.kind == SourceKind::traction) {
@@ -332,8 +330,9 @@ void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
     r.set("patch_edge", patch_edge_);
     if (patch_edge_ == "spring") r.set("patch_edge_springs", static_cast<std::int64_t>(spring_index_.size()));
     if (!spring_index_.empty()) {
-        r.set("patch_edge_k0_over_c33", edge_k0_);
+        r.set("patch_edge_k0_over_c33", edge_calibration_.k0_over_c33);
         r.set("patch_edge_spring_max_over_c33", edge_spring_max_);
+        r.set("patch_edge_width_l0", edge_width_l0_);
         r.set("patch_edge_calibration",
               "model " + std::to_string(edge_calibration_.n1) + " x " + std::to_string(edge_calibration_.n3) + ", " +
                   std::to_string(edge_calibration_.steps) + " steps; trial springs " +

@@ -37,6 +37,17 @@ def _zero_panel(ax, title: str, text: str) -> None:
     ax.set_xticks([]), ax.set_yticks([])
 
 
+# The three panels of a receiver's row: the seed's |u| (Fig. 2), then u1 and u3.
+COMPONENTS = (("|u|", lambda tr: tr.magnitude), ("u1", lambda tr: tr.u1), ("u3", lambda tr: tr.u3))
+
+
+def _history_axis(ax, label: str) -> None:
+    """The axes of a displacement history panel (µs, µm)."""
+    ax.set_xlabel("t (µs)")
+    ax.set_ylabel(f"{label} (µm)")
+    ax.grid(alpha=0.3)
+
+
 def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path, title: str,
                   zero_by_symmetry: dict[str, set[str]] | None = None) -> Path:
     """|u|(t), u1(t), u3(t) at each receiver for every run (the seed's Fig. 2 in the first panel).
@@ -46,8 +57,7 @@ def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path,
     zero = zero_by_symmetry or {}
     fig, axes = plt.subplots(len(receivers), 3, figsize=(13, 3.0 * len(receivers)), squeeze=False)
     for row, name in enumerate(receivers):
-        for col, (label, fn) in enumerate((("|u|", lambda tr: tr.magnitude),
-                                           ("u1", lambda tr: tr.u1), ("u3", lambda tr: tr.u3))):
+        for col, (label, fn) in enumerate(COMPONENTS):
             ax = axes[row][col]
             ax.set_title(f"{label} at {name}")
             if label in zero.get(name, set()):
@@ -64,9 +74,7 @@ def traces_figure(runs: dict[str, RunResults], receivers: list[str], path: Path,
                 if key == "reference":
                     style.update(lw=1.8, alpha=0.5)
                 ax.plot(tr.t * 1e6, fn(tr) * 1e6, label=key, **style)
-            ax.set_xlabel("t (µs)")
-            ax.set_ylabel(f"{label} (µm)")
-            ax.grid(alpha=0.3)
+            _history_axis(ax, label)
     axes[0][0].legend(fontsize=8)
     fig.suptitle(title)
     return _save(fig, path)
@@ -85,9 +93,7 @@ def fig2_figure(runs: dict[str, RunResults], receiver: str, path: Path, title: s
         elif "_" in key:
             style.update(ls="--")
         ax.plot(tr.t * 1e6, tr.magnitude * 1e6, label=key, **style)
-    ax.set_xlabel("t (µs)")
-    ax.set_ylabel(f"|u| at {receiver} (µm)")
-    ax.grid(alpha=0.3)
+    _history_axis(ax, f"|u| at {receiver}")
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
     return _save(fig, path)
@@ -316,8 +322,7 @@ def compare_figure(truth: dict, windows: dict[str, float], runs: dict[str, RunRe
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for row, name in enumerate(receivers):
         end = windows[name]
-        for col, (label, fn) in enumerate((("|u|", lambda tr: tr.magnitude),
-                                           ("u1", lambda tr: tr.u1), ("u3", lambda tr: tr.u3))):
+        for col, (label, fn) in enumerate(COMPONENTS):
             ax = axes[row][col]
             tr = truth[name]
             keep = tr.t <= end
@@ -335,9 +340,7 @@ def compare_figure(truth: dict, windows: dict[str, float], runs: dict[str, RunRe
                 keep = (a.t >= 0) & (a.t <= end)
                 ax.plot(a.t[keep] * 1e6, fn(a)[keep] * 1e6, color=colours[i % len(colours)], lw=1.0, label=key)
             ax.set_title(f"{label} at {name} (until {end * 1e6:.2f} µs)", fontsize=10)
-            ax.set_xlabel("t (µs)")
-            ax.set_ylabel(f"{label} (µm)")
-            ax.grid(alpha=0.3)
+            _history_axis(ax, label)
     axes[0][0].legend(fontsize=8)
     fig.suptitle(title)
     return _save(fig, path)

@@ -61,7 +61,7 @@ from verification.analysis.metrics import (ComparisonError, compare, errors_agai
                                   window_errors)
 from verification.truth.reference_build import UNCERTAINTY_TARGET, ReferenceMissing, build_command
 from verification.analysis.results import RunResults
-from verification.runs.methods import registry
+from verification.runs.methods import registry, shown
 from verification.runs.runner import (METHODS, ROOT, RunSpec, SolverFailed, cache_path, cached_runs, describe, read_cached,
                                  results_dir, run)
 from verification.runs.runner import scene_spacing as runner_scene_spacing
@@ -472,7 +472,7 @@ def exact_summary(table: dict, stored, ex: "exact.ExactFile", runs: dict[str, Ru
     windows = {n: ex.window_end(n) for n in receivers}
     rows = exact_rows(table["name"], ex, levels, left_out)
     out: dict = {
-        "file": str(ex.run.path.relative_to(ROOT)) if ex.run.path.is_relative_to(ROOT) else str(ex.run.path),
+        "file": shown(ex.run.path),
         "receivers": {n: {"valid_until_s": ex.valid_until[n], "window_end_s": windows[n]} for n in receivers},
         "left_out": dict(ex.left_out)}
     out["runs"] = {m: {"spacing": float(runs[m].attrs["spacing"]), "wall_time_s": float(runs[m].attrs["wall_time_s"]),
@@ -784,8 +784,7 @@ def collect_decomposition(name: str, scene_file: str, notes: list[str]) -> dict[
         try:
             with computing():
                 d = decomposition.decompose(scene_file, None, tuple(extra), quiet=True)
-            d["runs"] = {k: str(Path(v).relative_to(ROOT)) if Path(v).is_relative_to(ROOT) else v
-                         for k, v in d["runs"].items()}
+            d["runs"] = {k: shown(Path(v)) for k, v in d["runs"].items()}
             out[label] = d
         except (SolverFailed, FileNotFoundError, decomposition.DecomposeError) as e:
             notes.append(f"{name}: {label}: no error decomposition: {e}")
@@ -797,21 +796,10 @@ def decomposition_section(dec: dict) -> dict | None:
     `mps_decomposition`."""
     if not dec:
         return None
-    pct = lambda x: "–" if x is None else f"{x:.2%}"  # noqa: E731
-    parts = []
-    for label, d in dec.items():
-        rows = []
-        for rec, r in d["receivers"].items():
-            pw = r.get("plane_wave", {})
-            rows.append([rec, f"{r['truth']} to {r['window_end_s'] * 1e6:.1f} µs", pct(r["total"]), pct(r["time"]),
-                         pct(r["at_dt_to_0"]), pct(r.get("edge")),
-                         f"{r['edge_width_excess_l0']:+.3f} l0" if "edge_width_excess_l0" in r else "–",
-                         pct(r.get("rest")), pct(pw.get("rel_l2")), r["sampling"]])
-        parts.append({"label": mps_variant_label(tuple(d["extra"])) or label, "spacing_mm": f"{d['spacing'] * 1e3:g}",
-                      "courant": f"{d['courant']:g}", "patch_edge": d["patch_edge"], "notes": d["notes"],
-                      "table": _table(["receiver", "truth", "error", "(a) moves with dt", "at dt → 0", "(d) edge part",
-                                       "edge width excess", "rest (after the edge part)",
-                                       "(b+c) plane wave to its depth", "(e) sampling"], rows)})
+    from verification.truth import decomposition
+    parts = [{"label": mps_variant_label(tuple(d["extra"])) or label, "spacing_mm": f"{d['spacing'] * 1e3:g}",
+              "courant": f"{d['courant']:g}", "patch_edge": d["patch_edge"], "notes": d["notes"],
+              "table": _table(decomposition.HEADER, decomposition.rows(d))} for label, d in dec.items()]
     return {"parts": parts}
 
 
@@ -904,8 +892,7 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
     summary: dict = {"reference": {"method": ref.attrs.get("method", "fem"), "spacing": ref.attrs["spacing"], "degree": ref.attrs.get("degree"),
                                    "kind": s["reference"]["kind"], "extrapolation": stored.extrapolations["reference"],
                                    "stale": bool(stale), "stale_reasons": stale,
-                                   "file": str(stored.path.relative_to(ROOT)) if stored.path.is_relative_to(ROOT)
-                                   else str(stored.path),
+                                   "file": shown(stored.path),
                                    "numerics_versions": stored.numerics_versions, "built": stored.built}}
     entries = {}
     for key in METHODS:
@@ -970,7 +957,7 @@ def analyse_scene(table: dict, end: float, runs: dict[str, RunResults], stored, 
                         "finding": finding(m, e, runs[m] if m in runs else variant_runs[m], ref, end, tte)}
                     for m, e in headline_entries.items()},
         "reference_uncertainty": {rec: u["rel_l2"] for rec, u in s.get("uncertainty", {}).items()}}
-    summary["run_files"] = {k: str(r.path.relative_to(ROOT)) if r.path.is_relative_to(ROOT) else str(r.path)
+    summary["run_files"] = {k: shown(r.path)
                             for k, r in runs.items()}
     return summary
 

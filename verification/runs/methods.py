@@ -87,16 +87,17 @@ class Registry:
 
     def __getitem__(self, name: str) -> Method:
         if name not in self.methods:
-            raise RegistryError(f"{_shown(self.path)}: no method '{name}' (registered: {', '.join(self.methods)})")
+            raise RegistryError(f"{shown(self.path)}: no method '{name}' (registered: {', '.join(self.methods)})")
         return self.methods[name]
 
 
-def _shown(p: Path) -> str:
+def shown(p: Path) -> str:
+    """A path as the harness prints and records it: relative to the repository when inside it."""
     return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
 
 
 def _method(path: Path, name: str, t: dict) -> Method:
-    where = f"{_shown(path)}: methods.{name}"
+    where = f"{shown(path)}: methods.{name}"
     unknown = sorted(set(t) - KEYS)
     if unknown:
         raise RegistryError(f"{where}.{unknown[0]}: not a registry key (keys: {', '.join(sorted(KEYS))})")
@@ -156,39 +157,39 @@ def load(path: Path) -> Registry:
     try:
         table = tomllib.loads(Path(path).read_text())
     except OSError as e:
-        raise RegistryError(f"{_shown(Path(path))}: unreadable ({e.strerror})") from None
+        raise RegistryError(f"{shown(Path(path))}: unreadable ({e.strerror})") from None
     except tomllib.TOMLDecodeError as e:
-        raise RegistryError(f"{_shown(Path(path))}: not TOML ({e})") from None
+        raise RegistryError(f"{shown(Path(path))}: not TOML ({e})") from None
     path = Path(path)
     methods = table.get("methods")
     if not isinstance(methods, dict) or not methods:
-        raise RegistryError(f"{_shown(path)}: no [methods.NAME] tables")
+        raise RegistryError(f"{shown(path)}: no [methods.NAME] tables")
     out = {}
     for name, t in methods.items():
         if not name.isidentifier():
-            raise RegistryError(f"{_shown(path)}: methods.{name}: a method's name must be a word (letters, digits, _)")
+            raise RegistryError(f"{shown(path)}: methods.{name}: a method's name must be a word (letters, digits, _)")
         if not isinstance(t, dict):
-            raise RegistryError(f"{_shown(path)}: methods.{name}: must be a table")
+            raise RegistryError(f"{shown(path)}: methods.{name}: must be a table")
         out[name] = _method(path, name, t)
     policy = table.get("policy", {})
     unknown = sorted(set(policy) - {"reference", "crosscheck", "reference_options", "crosscheck_options",
                                     "crosscheck_courant"})
     if unknown:
-        raise RegistryError(f"{_shown(path)}: policy.{unknown[0]}: not a policy key")
+        raise RegistryError(f"{shown(path)}: policy.{unknown[0]}: not a policy key")
     for key in ("reference", "crosscheck"):
         if policy.get(key) not in out:
-            raise RegistryError(f"{_shown(path)}: policy.{key}: {policy.get(key)!r} is not a registered method "
+            raise RegistryError(f"{shown(path)}: policy.{key}: {policy.get(key)!r} is not a registered method "
                                 f"({', '.join(out)})")
     options = {}
     for key in ("reference_options", "crosscheck_options"):
         v = policy.get(key, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-            raise RegistryError(f"{_shown(path)}: policy.{key}: must be a list of strings, not {v!r}")
+            raise RegistryError(f"{shown(path)}: policy.{key}: must be a list of strings, not {v!r}")
         options[key] = tuple(v)
     courant = policy.get("crosscheck_courant")
     if courant is not None and (isinstance(courant, bool) or not isinstance(courant, (int, float))
                                 or not 0 < courant <= 1):
-        raise RegistryError(f"{_shown(path)}: policy.crosscheck_courant: must be in (0, 1], not {courant!r}")
+        raise RegistryError(f"{shown(path)}: policy.crosscheck_courant: must be in (0, 1], not {courant!r}")
     return Registry(path, out, policy["reference"], policy["crosscheck"], options["reference_options"],
                     options["crosscheck_options"], None if courant is None else float(courant))
 

@@ -26,6 +26,7 @@ import tomllib
 from pathlib import Path
 
 from verification.runs import integrity, methods
+from verification.runs.methods import shown
 from verification.runs.executors import LocalExecutor
 from verification.analysis.results import RunResults, read_results
 
@@ -312,10 +313,6 @@ def _cached_entry(out: Path, spec: RunSpec, threads: int | None) -> RunResults |
     return _trusted_entry(out, spec, threads) if out.exists() else None
 
 
-def _shown(path: Path) -> str:
-    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
-
-
 def _trusted_entry(out: Path, spec: RunSpec, threads: int | None, then: str = "recomputing it") -> RunResults | None:
     """A cache entry's results when its checksum matches (or, for an entry without one, when it
     reads in full: its checksum is then recorded). A damaged entry is set aside (renamed, kept for a
@@ -344,7 +341,7 @@ def _trusted_entry(out: Path, spec: RunSpec, threads: int | None, then: str = "r
     except OSError as e:
         where = f"could not be set aside ({integrity.one_line(e)})"
         out.unlink(missing_ok=True)
-    print(f"[harness] warning: cache entry {_shown(out)}: {why}; {where}; {then}", file=sys.stderr, flush=True)
+    print(f"[harness] warning: cache entry {shown(out)}: {why}; {where}; {then}", file=sys.stderr, flush=True)
     return None
 
 
@@ -378,7 +375,7 @@ def entry_lock(out: Path):
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            print(f"[harness] waiting for another process, which is computing {_shown(out)}",
+            print(f"[harness] waiting for another process, which is computing {shown(out)}",
                   file=sys.stderr, flush=True)
             fcntl.flock(fd, fcntl.LOCK_EX)
         yield fd

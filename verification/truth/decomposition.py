@@ -53,27 +53,6 @@ def lattice_offset(x: float, l0: float, boundary: str) -> float:
     return abs(q - round(q))
 
 
-def edge_distance(table: dict, l0: float, boundary: str) -> float | None:
-    """How much wider (in l0) the prescribed treatment's patch is than the spring treatment's: each
-    edge's spring particle at e = 1/2 - d/l0 is l0 (1 - e) further out when prescribed (the edge
-    moves from e's place to l0/2 beyond the particle); None when no particle is sprung."""
-    src = table["source"]
-    c, b = float(src["center"]), 0.5 * float(src["width"])
-    total, found = 0.0, False
-    for side in (-1.0, 1.0):
-        edge = c + side * b
-        # the particle within l0/2 of the edge
-        q = edge / l0 - (0.5 if boundary == "cell" else 0.0)
-        for k in (np.floor(q), np.ceil(q)):
-            x = (k + (0.5 if boundary == "cell" else 0.0)) * l0
-            e = 0.5 - (abs(x - c) - b) / l0
-            if 1e-9 < e <= 0.75:
-                total += 1.0 - e
-                found = True
-                break
-    return total if found else None
-
-
 def plane_wave(variant: str, boundary: str, l0: float, courant: float, depth: float, material: dict) -> dict:
     from verification.runs.runner import build_dir
     mode = "row" if variant == "seed" else ("lattice" if boundary == "face" else "row")
@@ -119,7 +98,7 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
     fine_dt = mps(courant / 4)
     src = table.get("source", {})
     uniform_patch = src.get("kind", "displacement") == "displacement" and src.get("profile", "uniform") == "uniform"
-    edge_run, edge_sign, edge_note = None, 0.0, None
+    edge_run, edge_sign, edge_note, dist = None, 0.0, None, 0.0
     treatment = str(base.attrs.get("patch_edge", "prescribed"))
     if not uniform_patch:
         edge_note = "no patch edge (a traction or hann source)"
@@ -130,10 +109,15 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
         edge_run = mps(own, _without(base_extra, "--patch-edge") + ("--patch-edge", other))
         # D = u(prescribed) - u(spring): +1 in the direction of a wider patch
         edge_sign = 1.0 if other == "prescribed" else -1.0
-        if str(edge_run.attrs.get("patch_edge", "")) == treatment:
-            edge_run, edge_note = None, "the other treatment gives the same source here (no particle near an edge)"
-    dist = edge_distance(table, l0, boundary) if uniform_patch and variant != "seed" else None
+        # The spring run says how much wider (in l0) its patch would be prescribed (the solver's
+        # patch_edge_width_l0, mps/README.md "Patch edge").
+        sprung = base if treatment == "spring" else edge_run
+        if int(sprung.attrs.get("patch_edge_springs", 0)) == 0:
+            edge_run, edge_note = None, "no particle sits near an edge here: both treatments are the same source"
+        else:
+            dist = float(sprung.attrs["patch_edge_width_l0"])
     receivers = {r["name"]: r for r in table.get("receivers", [])}
+    planes: dict[float, dict] = {}  # by depth: receivers at one depth share the plane wave
     out = {"scene": tr.scene, "variant": variant, "boundary": boundary, "spacing": l0, "courant": courant,
            "extra": list(extra), "patch_edge": treatment,
            "wall_time_s": float(base.attrs.get("wall_time_s", float("nan"))),
@@ -159,13 +143,32 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
             coef = float(err @ d) / dd if dd > 0 else 0.0
             row["edge"] = float(abs(coef) * np.sqrt(dd) / norm)
             row["rest"] = float(np.linalg.norm(err - coef * d) / norm)
-            if dist is not None:
-                # D is `dist` l0 of patch width: the run's own width excess is coef * dist
-                row["edge_width_excess_l0"] = float(coef * dist)
+            # D is `dist` l0 of patch width: the run's own width excess is coef * dist
+            row["edge_width_excess_l0"] = float(coef * dist)
         x1, x3 = float(receivers[rec]["x1"]), float(receivers[rec]["x3"])
         on = lattice_offset(x1, l0, boundary) < 1e-6 and lattice_offset(x3, l0, boundary) < 1e-6
         row["sampling"] = "on a particle: none" if on else "between particles (bilinear): not separated"
         if 0.0 < x3 < float(table["domain"]["height"]):
-            row["plane_wave"] = plane_wave(variant, boundary, l0, courant, x3, table["material"])
+            if x3 not in planes:
+                planes[x3] = plane_wave(variant, boundary, l0, courant, x3, table["material"])
+            row["plane_wave"] = planes[x3]
         out["receivers"][rec] = row
+    return out
+
+
+HEADER = ["receiver", "truth", "error", "(a) moves with dt", "at dt → 0", "(d) edge part", "edge width excess",
+          "rest (after the edge part)", "(b+c) plane wave to its depth", "(e) sampling"]
+
+
+def rows(d: dict) -> list[list[str]]:
+    """The decomposition as table rows under HEADER, one a receiver (the command's Markdown and the
+    report's table)."""
+    pct = lambda x: "–" if x is None else f"{100 * x:.2f} %"  # noqa: E731
+    out = []
+    for rec, r in d["receivers"].items():
+        pw = r.get("plane_wave", {})
+        out.append([rec, f"{r['truth']} to {r['window_end_s'] * 1e6:.1f} µs", pct(r["total"]), pct(r["time"]),
+                    pct(r["at_dt_to_0"]), pct(r.get("edge")),
+                    f"{r['edge_width_excess_l0']:+.3f} l0" if "edge_width_excess_l0" in r else "–",
+                    pct(r.get("rest")), pct(pw.get("rel_l2")), r["sampling"]])
     return out

@@ -46,6 +46,7 @@ from verification.analysis.reference import band_split, direct_window_end, refer
 from verification.truth.reference_file import (KINDS, Level, ReferenceFileError, StoredReference, read_reference,
                                          reference_path, write_reference)
 from verification.analysis.results import RunResults, read_results
+from verification.runs.methods import shown
 from verification.runs.runner import (ROOT, RunSpec, SolverFailed, cache_path, commit, numerics_version, read_cached,
                                  results_dir, run, run_all)
 
@@ -306,7 +307,7 @@ def build(name: str, scene_file: str, threads: int | None = None, show_progress:
                           reference=a.reference, crosscheck=a.crosscheck, extrapolations=a.extrapolations,
                           levels=levels, numerics_versions=versions, built=built, summary=a.summary)
     write_reference(path, ref)
-    print(f"[reference] wrote {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path} "
+    print(f"[reference] wrote {shown(path)} "
           f"({path.stat().st_size / 1e6:.1f} MB)", file=sys.stderr)
     for rec, u in a.summary.get("uncertainty", {}).items():
         print(f"[reference] {name} {rec}: uncertainty {u['rel_l2']:.3%} (cross-check band 0-"
@@ -327,7 +328,7 @@ def load(name: str, strict: bool = False, scene_file: str | None = None) -> tupl
     message names the command that builds one (`scene_file`: for a scene that is not built in)."""
     path = reference_path(name)
     if not path.exists():
-        raise ReferenceMissing(f"{name}: no stored reference ({path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}); "
+        raise ReferenceMissing(f"{name}: no stored reference ({shown(path)}); "
                                f"build it with: {build_command(name, scene_file)}")
     try:
         stored = read_reference(path)
@@ -381,7 +382,7 @@ def verify(name: str, threads: int | None = None) -> bool:
 
 def show(name: str) -> None:
     stored, reasons = load(name)
-    print(f"{name}: {stored.path.relative_to(ROOT) if stored.path.is_relative_to(ROOT) else stored.path}, built "
+    print(f"{name}: {shown(stored.path)}, built "
           f"{stored.built.get('date')} at {stored.built.get('commit')} on {stored.built.get('host')}; numerics "
           f"versions {stored.numerics_versions}" + (f"; STALE: {'; '.join(reasons)}" if reasons else "; current"))
     for kind, levels in stored.levels.items():

@@ -33,6 +33,7 @@ import numpy as np
 from verification.runs import integrity
 from verification.runs.methods import registry
 from verification.analysis.results import RunResults, Snapshot, Trace, _attr
+from verification.runs.methods import shown
 from verification.runs.runner import ROOT, RunSpec
 
 FORMAT = "wave-reference/1"
@@ -175,10 +176,10 @@ def read_reference(path: Path) -> StoredReference:
     it differs from the checksum recorded beside it (`<scene>.h5.sha256`, verification/runs/integrity.py).
     A file without a recorded checksum is trusted if it reads in full, and its checksum recorded."""
     if not path.exists():
-        raise ReferenceFileError(f"{_shown(path)}: no such reference file")
+        raise ReferenceFileError(f"{shown(path)}: no such reference file")
     c = integrity.check(path)
     if c.bad:
-        raise ReferenceFileError(f"{_shown(path)}: damaged, {c.detail}")
+        raise ReferenceFileError(f"{shown(path)}: damaged, {c.detail}")
     if c.status == "unrecorded":
         digest = integrity.sha256_of(path)
         ref = _read_reference(path)
@@ -186,21 +187,17 @@ def read_reference(path: Path) -> StoredReference:
             integrity.record(path, digest)
         except OSError:
             return ref  # a read-only store: trusted for this run
-        print(f"[reference] {_shown(path)}: no checksum was recorded beside it; it reads in full, so it is now "
+        print(f"[reference] {shown(path)}: no checksum was recorded beside it; it reads in full, so it is now "
               f"recorded in {integrity.sidecar(path).name}", file=sys.stderr)
         return ref
     return _read_reference(path)
-
-
-def _shown(path: Path) -> str:
-    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def _read_reference(path: Path) -> StoredReference:
     try:
         with h5py.File(path, "r") as f:
             if _attr(f.attrs.get("format")) != FORMAT:
-                raise ReferenceFileError(f"{_shown(path)}: not a reference file of format {FORMAT}")
+                raise ReferenceFileError(f"{shown(path)}: not a reference file of format {FORMAT}")
             toml = _attr(f.attrs["scene_toml"])
             runs = {k: _read_run(f[k], Path(f"{path}#{k}"), toml) for k in KINDS if k in f}
             extrap = {k: json.loads(_attr(f[k].attrs["extrapolation"])) for k in KINDS if k in f}
@@ -222,7 +219,7 @@ def _read_reference(path: Path) -> StoredReference:
     except (OSError, KeyError, ValueError, TypeError, IndexError) as e:
         if isinstance(e, ReferenceFileError):
             raise
-        raise ReferenceFileError(f"{_shown(path)}: unreadable reference file ({type(e).__name__}: "
+        raise ReferenceFileError(f"{shown(path)}: unreadable reference file ({type(e).__name__}: "
                                  f"{integrity.one_line(e)})") from None
     # The finest level's snapshots are the ones its extrapolation carries (stored once).
     for kind, lv in levels.items():

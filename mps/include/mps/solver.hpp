@@ -85,11 +85,13 @@ private:
     double step_t_ = 0.0, d_ua_ = 0.0;
     std::vector<std::int64_t> source_index_;
     std::vector<double> source_profile_;
-    // Patch-edge springs (mps/patch_edge.hpp): particle, k / (rho v l0^2), profile; the calibration.
+    // Patch-edge springs (mps/patch_edge.hpp, a uniform patch): particle, k / (rho v l0^2); the
+    // largest k / C33; how much wider (in l0) the patch would be with the sprung particles
+    // prescribed; the calibration.
     std::vector<std::int64_t> spring_index_;
-    std::vector<double> spring_rate_, spring_profile_;
+    std::vector<double> spring_rate_;
     std::string patch_edge_ = "prescribed";
-    double edge_k0_ = 0.0, edge_spring_max_ = 0.0;
+    double edge_spring_max_ = 0.0, edge_width_l0_ = 0.0;
     PatchEdgeCalibration edge_calibration_;
     std::vector<double> traction_weight_;  // face lattice: patch length / (v l0) per source particle
     std::vector<double> old_v1_, old_v3_;  // the velocities of the particles with v < 1 (energy)
