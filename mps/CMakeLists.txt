@@ -1,7 +1,7 @@
 # The MPS solver (formulation.md §2): a library with the kernels, model and solver class, the
 # mps_solver executable, and the bench_mps benchmark.
 add_library(mps_core STATIC src/kernels.cpp src/seed_kernels.cpp src/variational_kernels.cpp
-            src/lsmps_kernels.cpp src/face_volumes.cpp src/model.cpp src/solver.cpp src/fourier.cpp
+            src/lsmps_kernels.cpp src/composite_kernels.cpp src/face_volumes.cpp src/model.cpp src/solver.cpp src/fourier.cpp
             src/plane_wave.cpp src/patch_edge.cpp)
 target_include_directories(mps_core PUBLIC include)
 target_link_libraries(mps_core PUBLIC wave::common OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen wave::warnings

@@ -111,7 +111,8 @@ def run_bench(exe: Path, min_time: float | None) -> list[dict]:
 # solver runs. The MPS's is the fused seed step (the unfused passes are bm_step/.../fused:0); the
 # FEM's the own cell-batched kernel (deal.II's MatrixFree is BM_fem_step_dealii, the row
 # "fem:BM_fem_step_dealii/p:4").
-HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0/variant:0/fused:1", "fem": "BM_fem_step/p:4/sparse:0"}
+HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0/variant:0/fused:1/composite:0",
+            "fem": "BM_fem_step/p:4/sparse:0"}
 
 # Whole runs for the 1 -> 2 thread scaling of the real programs (FEM scales by MPI ranks: its
 # matrix-free operator runs one thread per rank). steel_plate at the scene resolutions, 5 us.
@@ -166,7 +167,8 @@ def whole_runs(threads_list=(1, 2)) -> dict:
 # (mps/src/kernels.cpp), unfused (fused:0) and fused (fused:1, Operator::step), and the FEM's own
 # cell-batched stiffness (fem_reference/src/cell_kernel.cpp); the MPS list path, deal.II's MatrixFree
 # and the sparse matrix are baseline code.
-MULTIVERSIONED = {f"bm_step/list:0/variant:{v}/fused:{f}" for v in range(4) for f in (0, 1)} | {
+MULTIVERSIONED = {f"bm_step/list:0/variant:{v}/fused:{f}/composite:{c}" for v in range(4) for f in (0, 1)
+                  for c in (0, 1)} | {
     f"BM_fem_step/p:{p}/sparse:0" for p in (2, 4)}
 
 # SPECFEM2D's throughput on this kind of machine: ~35 M GLL points per second per core (its

@@ -46,6 +46,16 @@
 //  lsmps      read u1 u3 type (4 B) v1 v3, write v1 v3 un1 un3                          =  68 B
 //  flops      as unfused (no pass is computed twice); the slide moves 2R (seed: 4R and 2R) rows of
 //             the buffer per tile, in cache (no flops).
+// composite:1 (ModelSettings::composite, the solver's default for corrected and drp: kernels.hpp
+// CompositeStencil): the fused step with the interior's a from one composite stencil over u (no Y),
+// the band of 2R next to the faces by the passes. Counted the same way on the interior:
+//  bytes  read u1 u3 v1 v3, write v1 v3 un1 un3                                        =  64 B
+//  flops  drp (33 points: the centre, 8 axis pairs, 4 odd off-axis orbits of 4 points)
+//         2 + 8 x (2 adds + 2 FMA) + 4 x (6 adds + 2 FMA) = 90; update 16              = 106
+//         corrected (41 points: 8 axis pairs, 6 off-axis orbits with even and odd parts)
+//         2 + 8 x 6 + 6 x (8 adds + 4 FMA) = 146; update 16                            = 162
+// The ratio to the bandwidth bound is taken against the fused passes' traffic (96 and 88 B, issue
+// #34: a kernel that moves less can pass 1); bytes_per_particle_step states the composite's own.
 // Not in these counts (nor in the unfused ones): the write-allocate reads of arrays written without
 // being read first (unfused: Y 4 + a 2 = +48 B, the seed's cm1 sn P1 P3 a1 a3 +48 B, lsmps's Y 10 + a 2
 // = +96 B; fused: un 2 = +16 B), and the band of particles within R + 1 of a face that the fused step
@@ -90,15 +100,18 @@ struct VariantCounts {
     double write_allocate;            // unfused: the arrays written without being read first
     double fused_bytes, fused_flops;  // fused (0: the variant has no fused step)
     double fused_write_allocate;
+    double composite_bytes, composite_flops;  // 0: no composite stencil
 };
-constexpr VariantCounts kVariantCounts[] = {{Variant::seed, bytes_stencil, flops_stencil, 48.0, 88.0, flops_stencil, 16.0},
-                                            {Variant::corrected, 216.0, 348.0, 48.0, 88.0, 348.0, 16.0},
-                                            {Variant::drp, 232.0, 264.0, 48.0, 96.0, 264.0, 16.0},
-                                            {Variant::lsmps, 292.0, 696.0, 96.0, 68.0, 696.0, 16.0}};
+constexpr VariantCounts kVariantCounts[] = {
+    {Variant::seed, bytes_stencil, flops_stencil, 48.0, 88.0, flops_stencil, 16.0, 0.0, 0.0},
+    {Variant::corrected, 216.0, 348.0, 48.0, 88.0, 348.0, 16.0, 64.0, 162.0},
+    {Variant::drp, 232.0, 264.0, 48.0, 96.0, 264.0, 16.0, 64.0, 106.0},
+    {Variant::lsmps, 292.0, 696.0, 96.0, 68.0, 696.0, 16.0, 0.0, 0.0}};
 
-ModelSettings steel(NeighbourPath path, Variant v = Variant::seed, bool fused = false) {
+ModelSettings steel(NeighbourPath path, Variant v = Variant::seed, bool fused = false, bool composite = false) {
     ModelSettings s;
     s.n1 = 1000, s.n3 = 500, s.l0 = 1e-4, s.re_over_l0 = 2.1, s.path = path, s.variant = v, s.fused = fused;
+    s.composite = composite;
     // The fused passes' tile height (default kDefaultTileRows): BENCH_MPS_TILE_ROWS to try others.
     if (const char* e = std::getenv("BENCH_MPS_TILE_ROWS")) s.tile_rows = std::atoll(e);
     s.material = wave::Material{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
@@ -116,6 +129,7 @@ void bm_step(benchmark::State& state) {
     const int threads = static_cast<int>(state.range(1));
     const VariantCounts vc = kVariantCounts[state.range(2)];
     const bool fused = state.range(3) != 0;
+    const bool composite = state.range(4) != 0;
     if (vc.v != Variant::seed && path == NeighbourPath::list) {
         state.SkipWithError("the variants run on the stencil path only");
         return;
@@ -124,8 +138,16 @@ void bm_step(benchmark::State& state) {
         state.SkipWithError("no fused step for this variant and path");
         return;
     }
+    if (composite && (vc.composite_bytes == 0.0 || !fused)) {
+        state.SkipWithError("no composite stencil for this variant (or unfused)");
+        return;
+    }
     omp_set_num_threads(threads);
-    Operator op(steel(path, vc.v, fused));
+    Operator op(steel(path, vc.v, fused, composite));
+    if (composite != (op.variational_composite() != nullptr)) {
+        state.SkipWithError("the operator did not build the composite stencil it was asked for");
+        return;
+    }
     const auto n = static_cast<std::size_t>(op.size());
     std::vector<double> u1(n), u3(n), v1(n, 0.0), v3(n, 0.0), a1(n), a3(n), un1(n), un3(n);
     std::mt19937_64 rng(7);
@@ -147,16 +169,22 @@ void bm_step(benchmark::State& state) {
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double bw = triad_bandwidth(threads);
     const double pairs = static_cast<double>(op.n_pairs()) / static_cast<double>(n);
+    // The bound's traffic: the fused passes' even for the composite stencil (above).
     const double bytes = (fused ? vc.fused_bytes : vc.bytes) + (path == NeighbourPath::list ? 3.0 * pairs * 36.0 : 0.0);
-    state.counters["bytes_with_write_allocate"] = bytes + (fused ? vc.fused_write_allocate : vc.write_allocate);
+    const double own_bytes = composite ? vc.composite_bytes : bytes;
+    state.counters["bytes_with_write_allocate"] = own_bytes + (fused ? vc.fused_write_allocate : vc.write_allocate);
     const double steps = static_cast<double>(state.iterations()) * static_cast<double>(n);
     state.counters["particle_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
-    state.counters["bytes_per_particle_step"] = bytes;
-    const double flops = path == NeighbourPath::list ? flops_list : fused ? vc.fused_flops : vc.flops;
+    state.counters["bytes_per_particle_step"] = own_bytes;
+    state.counters["bound_bytes_per_particle_step"] = bytes;
+    const double flops = path == NeighbourPath::list ? flops_list
+                         : composite                  ? vc.composite_flops
+                         : fused                      ? vc.fused_flops
+                                                      : vc.flops;
     state.counters["flops_per_particle_step"] = flops;
     // The suite's common counter names (verification/bench.py).
     state.counters["updates_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
-    state.counters["bytes_per_update"] = bytes;
+    state.counters["bytes_per_update"] = bytes;  // the bound's (the harness's ratio): fixed, as above
     state.counters["flops_per_update"] = flops;
     state.counters["triad_bytes_per_s"] = bw;
     state.counters["triad_GBps"] = bw / 1e9;
@@ -167,18 +195,25 @@ void bm_step(benchmark::State& state) {
     const double bound = std::min(bw / bytes, threads * peak_flops_per_core / flops);
     state.counters["ratio_to_bound"] = steps / secs / bound;
     state.SetLabel(std::string(path == NeighbourPath::stencil ? "stencil" : "list") + " " + to_string(vc.v) +
-                   (fused ? " fused" : ""));
+                   (fused ? " fused" : "") + (composite ? " composite" : ""));
 }
 
 }  // namespace
 
 // variant: 0 seed, 1 corrected, 2 drp, 3 lsmps (kVariantCounts); the variants on the stencil path;
-// fused: 0 the unfused passes + update (before), 1 Operator::step with the fused passes (after).
-BENCHMARK(bm_step)->ArgsProduct({{0, 1}, {1, 2}, {0}, {0}})->ArgNames({"list", "threads", "variant", "fused"})
+// fused: 0 the unfused passes + update, 1 Operator::step with the fused passes; composite: 1 the
+// fused step with the interior's composite stencil (corrected, drp: what the solver runs), 0 without.
+BENCHMARK(bm_step)->ArgsProduct({{0, 1}, {1, 2}, {0}, {0}, {0}})
+    ->ArgNames({"list", "threads", "variant", "fused", "composite"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
-BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {1, 2, 3}, {0}})->ArgNames({"list", "threads", "variant", "fused"})
+BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {1, 2, 3}, {0}, {0}})
+    ->ArgNames({"list", "threads", "variant", "fused", "composite"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
-BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {0, 1, 2, 3}, {1}})->ArgNames({"list", "threads", "variant", "fused"})
+BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {0, 1, 2, 3}, {1}, {0}})
+    ->ArgNames({"list", "threads", "variant", "fused", "composite"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(bm_step)->ArgsProduct({{0}, {1, 2}, {1, 2}, {1}, {1}})
+    ->ArgNames({"list", "threads", "variant", "fused", "composite"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 BENCHMARK_MAIN();

@@ -228,6 +228,31 @@ std::int64_t band_of(const Stencil& st, std::vector<std::int64_t>& band) {
 }
 }  // namespace
 
+namespace {
+VariationalGeometry make_variational_geometry(const ModelSettings& s, const std::vector<Offset>& vo, int R);
+
+// The composite stencil of a variational variant's interior (kernels.hpp CompositeStencil), measured
+// by its unfused passes on a model lattice of (8R + 3)^2 particles with the same offsets and
+// constants; none for green_lagrange (not linear), the unfused passes, or composite = false.
+std::optional<CompositeStencil> interior_composite(const ModelSettings& s, const std::vector<Offset>& vo, int R,
+                                                   const VariationalParams& vp) {
+    if (!s.fused || !s.composite || s.kinematics != Kinematics::small_strain) return std::nullopt;
+    ModelSettings m = s;
+    m.n1 = m.n3 = 8 * R + 3;
+    const Stencil st{m.n1, m.n3, vo};
+    const VariationalGeometry g = make_variational_geometry(m, vo, R);
+    const std::size_t n = static_cast<std::size_t>(m.n1 * m.n3);
+    std::vector<double> y11(n), y13(n), y31(n), y33(n);
+    const CompositeMeasure cm = composite_measure(R, [&](std::span<const double> u1, std::span<const double> u3,
+                                                         std::span<double> a1, std::span<double> a3) {
+        variational_gradient_stencil(st, vp, g, u1, u3, y11, y13, y31, y33);
+        variational_force_stencil(st, vp, g, u1, u3, y11, y13, y31, y33, a1, a3);
+    });
+    if (!cm.ok) return std::nullopt;
+    return cm.cs;
+}
+}  // namespace
+
 SeedOperator::SeedOperator(NeighbourPath path, Rotation rotation, Stencil st, NeighbourList nl, Geometry g,
                            Coefficients c, std::int64_t tile_rows)
     : path_(path), rotation_(rotation), st_(std::move(st)), nl_(std::move(nl)), g_(std::move(g)), c_(c) {
@@ -268,8 +293,9 @@ void SeedOperator::acceleration(std::span<const double> u1, std::span<const doub
 }
 
 VariationalOperator::VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp,
-                                         FaceVolumes fv, std::int64_t tile_rows)
-    : st_(std::move(st)), g_(std::move(g)), vp_(vp), fv_(std::move(fv)) {
+                                         FaceVolumes fv, std::int64_t tile_rows,
+                                         std::optional<CompositeStencil> composite)
+    : st_(std::move(st)), g_(std::move(g)), vp_(vp), fv_(std::move(fv)), composite_(std::move(composite)) {
     const std::size_t n = g_.cls.size();
     y11_.assign(n, 0.0), y13_.assign(n, 0.0), y31_.assign(n, 0.0), y33_.assign(n, 0.0);
     if (tile_rows > 0) {
@@ -285,7 +311,8 @@ void VariationalOperator::acceleration(std::span<const double> u1, std::span<con
         const bool face = !fv_.index.empty();
         const std::span<double> none;
         (void)variational_fused_stencil(st_, vp_, g_, tiles_, u1, u3, a1, a3, nullptr, face ? y11_ : none,
-                                        face ? y13_ : none, face ? y31_ : none, face ? y33_ : none);
+                                        face ? y13_ : none, face ? y31_ : none, face ? y33_ : none,
+                                        composite_ ? &*composite_ : nullptr);
     } else {
         variational_gradient_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_);
         variational_force_stencil(st_, vp_, g_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
@@ -304,7 +331,8 @@ UpdateSums VariationalOperator::step(double dt, std::span<const double> u1, std:
     const std::span<double> none;
     const FusedUpdate up{dt, v1, v3, un1, un3, band_width_};
     const UpdateSums inner = variational_fused_stencil(st_, vp_, g_, tiles_, u1, u3, a1, a3, &up, face ? y11_ : none,
-                                                       face ? y13_ : none, face ? y31_ : none, face ? y33_ : none);
+                                                       face ? y13_ : none, face ? y31_ : none, face ? y33_ : none,
+                                                       composite_ ? &*composite_ : nullptr);
     if (face) variational_face_volumes(st_, vp_, g_, fv_, u1, u3, y11_, y13_, y31_, y33_, a1, a3);
     if (hook) hook->before_update(a1, a3);
     const UpdateSums outer = symplectic_euler_indexed(dt, band_, a1, a3, v1, v3, u1, u3, un1, un3);
@@ -514,7 +542,8 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
                                               s.fused ? (s.tile_rows > 0 ? s.tile_rows : kDefaultTileRows) : 0);
     else
         op_ = std::make_unique<VariationalOperator>(std::move(st), std::move(vg), vp, fv_,
-                                                    s.fused ? (s.tile_rows > 0 ? s.tile_rows : kDefaultTileRows) : 0);
+                                                    s.fused ? (s.tile_rows > 0 ? s.tile_rows : kDefaultTileRows) : 0,
+                                                    interior_composite(s, vo, R, vp));
 }
 
 std::int64_t Operator::n_pairs() const {
@@ -541,6 +570,11 @@ const VariationalParams& Operator::variational() const {
 
 const VariationalGeometry& Operator::variational_geometry() const {
     return variant_as<VariationalOperator>(*op_, "the variational geometry").geometry();
+}
+
+const CompositeStencil* Operator::variational_composite() const {
+    const auto* v = dynamic_cast<const VariationalOperator*>(op_.get());
+    return v && v->composite() ? &*v->composite() : nullptr;
 }
 
 const LsmpsGeometry& Operator::lsmps_geometry() const {

@@ -99,6 +99,32 @@ template <class Body>
     body(k, n1 - R, n1, static_cast<const Plan*>(nullptr));
 }
 
+// The columns [c0, c1) of row k in row_parts' three parts (each intersected with [c0, c1)): the
+// band of a face the composite stencil leaves to the passes (kernels.hpp CompositeStencil).
+template <class Body>
+[[gnu::always_inline]] inline void row_cols(const Stencil& st, const Plan& pl, std::int64_t k, std::int64_t c0,
+                                            std::int64_t c1, Body&& body) {
+    const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R;
+    if (n1 <= 2 * R) {
+        if (c0 < c1) body(k, c0, c1, static_cast<const Plan*>(nullptr));
+        return;
+    }
+    auto part = [&](std::int64_t b, std::int64_t e, const Plan* p) {
+        b = std::max(b, c0), e = std::min(e, c1);
+        if (b < e) body(k, b, e, p);
+    };
+    part(0, R, nullptr);
+    if (c0 < n1 - R && c1 > R) {
+        if (k < R || k >= n3 - R) {
+            const Plan rp = row_plan(pl, k, n3);
+            part(R, n1 - R, &rp);
+        } else {
+            part(R, n1 - R, &pl);
+        }
+    }
+    part(n1 - R, n1, nullptr);
+}
+
 // Every row in its three parts (row_parts), the rows shared among the OpenMP threads: an unfused
 // pass over the whole lattice.
 template <class Body>

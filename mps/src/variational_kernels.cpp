@@ -220,7 +220,7 @@ UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams&
                                      TileScratch& ts, std::span<const double> u1, std::span<const double> u3,
                                      std::span<double> a1, std::span<double> a3, const FusedUpdate* up,
                                      std::span<double> y11, std::span<double> y13, std::span<double> y31,
-                                     std::span<double> y33) {
+                                     std::span<double> y33, const CompositeStencil* composite) {
     const Plan pl = make_plan(st);
     const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R, T = ts.rows;
     if (T < 1 || ts.thread.empty() || ts.thread.front().size() < variational_tile_doubles(st, T))
@@ -231,6 +231,12 @@ UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams&
     const std::int64_t halo_rows = T + 2 * R;
     const bool band_y = !y11.empty();
     const std::int64_t D = up ? up->band : (band_y ? R + 1 : 0);
+    // The composite stencil's rows and columns [C, n - C) (C = its reach, 2R), and Y's [CY, n - CY);
+    // without it (or on a lattice too small for it) C = CY = n: the passes everywhere.
+    const bool use_composite = composite && n1 > 2 * (composite->reach + R) && n3 > 2 * (composite->reach + R);
+    if (use_composite && composite->reach < std::max<std::int64_t>(D, 2 * R))
+        throw std::logic_error("mps: the composite stencil's band is narrower than the passes need");
+    const std::int64_t C = use_composite ? composite->reach : std::max(n1, n3), CY = use_composite ? C + R : C;
     const int threads = std::min(omp_get_max_threads(), static_cast<int>(ts.thread.size()));
     double v2 = 0.0, ua = 0.0;
 #pragma omp parallel num_threads(threads) reduction(+ : v2, ua)
@@ -251,13 +257,31 @@ UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams&
             const std::int64_t from = slide_window(yb, 4, halo_rows, n1, hb, he, kb, ke);
             gr.Y11 = yb - shift, gr.Y13 = yb + halo_rows * n1 - shift;
             gr.Y31 = yb + 2 * halo_rows * n1 - shift, gr.Y33 = yb + 3 * halo_rows * n1 - shift;
-            for (std::int64_t k = from; k < ke; ++k) row_parts(st, pl, k, gr);
+            // With the composite stencil, Y only where the passes' force reads it: within C + R of a face.
+            for (std::int64_t k = from; k < ke; ++k) {
+                if (k < CY || k >= n3 - CY) {
+                    row_parts(st, pl, k, gr);
+                } else {
+                    row_cols(st, pl, k, 0, CY, gr);
+                    row_cols(st, pl, k, n1 - CY, n1, gr);
+                }
+            }
             fr.Y11 = gr.Y11, fr.Y13 = gr.Y13, fr.Y31 = gr.Y31, fr.Y33 = gr.Y33;
             const std::int64_t ashift = k0 * n1;
             double* ab = buf + 4 * halo_rows * n1;
             fr.A1 = up ? ab - ashift : a1.data();
             fr.A3 = up ? ab + T * n1 - ashift : a3.data();
-            for (std::int64_t k = k0; k < k1; ++k) row_parts(st, pl, k, fr);
+            for (std::int64_t k = k0; k < k1; ++k) {
+                if (k < C || k >= n3 - C) {
+                    row_parts(st, pl, k, fr);
+                } else {
+                    row_cols(st, pl, k, 0, C, fr);
+                    const UpdateSums s = composite_row(*composite, n1, k * n1 + C, k * n1 + n1 - C, u1.data(),
+                                                       u3.data(), fr.A1, fr.A3, up);
+                    v2 += s.v2, ua += s.ua;
+                    row_cols(st, pl, k, n1 - C, n1, fr);
+                }
+            }
             // The band within D of a face: its Y (for the face-volume pass) and, with an update,
             // its a into a1, a3 and no update here (the caller's corrections come first).
             for (std::int64_t k = k0; k < k1; ++k) {
@@ -274,12 +298,18 @@ UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams&
                     continue;
                 }
                 copy(0, D), copy(n1 - D, n1);
-                if (up) {
-                    const std::int64_t p = row + D, m = n1 - 2 * D;
+                // The columns [D, n1 - D), but on the composite stencil's rows only those the passes
+                // computed: composite_row updated [C, n1 - C) itself.
+                auto update = [&](std::int64_t i0, std::int64_t i1) {
+                    const std::int64_t p = row + i0;
                     const UpdateSums s = symplectic_euler_range(up->dt, fr.A1 + p, fr.A3 + p, up->v1.data() + p,
                                                                 up->v3.data() + p, u1.data() + p, u3.data() + p,
-                                                                up->un1.data() + p, up->un3.data() + p, m);
+                                                                up->un1.data() + p, up->un3.data() + p, i1 - i0);
                     v2 += s.v2, ua += s.ua;
+                };
+                if (up) {
+                    if (k >= C && k < n3 - C) update(D, C), update(n1 - C, n1 - D);
+                    else update(D, n1 - D);
                 }
             }
         }

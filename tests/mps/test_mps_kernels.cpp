@@ -363,20 +363,35 @@ bool bit_equal(std::span<const double> a, std::span<const double> b) {
 
 }  // namespace
 
+//
+// With the composite stencil (ModelSettings::composite, the solver's default: kernels.hpp
+// CompositeStencil) the interior's a is one sum of other terms: a, u^{n+1} and v^{n+1} equal the
+// unfused passes' to kCompositeTolerance instead of bit for bit (kernel-identity tier), the band
+// next to the faces (which the passes still compute) bit for bit.
+constexpr double kCompositeTolerance = 1e-14;  // max |composite - passes| / max |passes|, per output
+
 TEST(MpsKernels, FusedPassesEqualUnfusedAndListPath) {
     const int saved = omp_get_max_threads();
     for (Variant v : {Variant::corrected, Variant::drp, Variant::lsmps}) {
         for (Boundary b : {Boundary::cell, Boundary::face}) {
+          for (bool composite : {false, true}) {
+            if (composite && v == Variant::lsmps) continue;  // lsmps has no composite stencil
             for (int threads : {1, 2}) {
                 for (std::int64_t rows : {1, 3, 7, 40}) {
                     omp_set_num_threads(threads);
                     ModelSettings s = lattice(37, 29, NeighbourPath::stencil);
-                    s.variant = v, s.boundary = b, s.tile_rows = rows;
+                    s.variant = v, s.boundary = b, s.tile_rows = rows, s.composite = composite;
                     ModelSettings su = s;
                     su.fused = false;
                     Operator fused(s), unfused(su);
+                    ASSERT_EQ(composite, fused.variational_composite() != nullptr);
+                    // Equal: bit for bit without the composite stencil, else to kCompositeTolerance.
+                    auto same = [&](std::span<const double> x, std::span<const double> y) {
+                        return composite ? relative_difference(x, y) <= kCompositeTolerance : bit_equal(x, y);
+                    };
                     const std::string what = std::string(to_string(v)) + " " + to_string(b) + " lattice, " +
-                                             std::to_string(threads) + " thread(s), tiles of " + std::to_string(rows);
+                                             (composite ? "composite, " : "") + std::to_string(threads) +
+                                             " thread(s), tiles of " + std::to_string(rows);
                     const auto n = static_cast<std::size_t>(fused.size());
                     std::vector<double> u1(n), u3(n), v1(n), v3(n);
                     random_field(u1, 1e-8, 3), random_field(u3, 1e-8, 4);
@@ -386,7 +401,7 @@ TEST(MpsKernels, FusedPassesEqualUnfusedAndListPath) {
                     std::vector<double> af1(n), af3(n), au1(n), au3(n), al1(n), al3(n);
                     fused.acceleration(u1, u3, af1, af3);
                     unfused.acceleration(u1, u3, au1, au3);
-                    EXPECT_TRUE(bit_equal(af1, au1) && bit_equal(af3, au3)) << what << ": a fused vs unfused";
+                    EXPECT_TRUE(same(af1, au1) && same(af3, au3)) << what << ": a fused vs unfused";
                     const NeighbourList nl = stencil_neighbour_list(fused.stencil());
                     const VariationalParams& vp = fused.variational();
                     if (v == Variant::lsmps) {
@@ -425,8 +440,8 @@ TEST(MpsKernels, FusedPassesEqualUnfusedAndListPath) {
                     for (std::int64_t i = 3; i < 9; ++i) hf.at.push_back(i), hu.at.push_back(i);
                     const UpdateSums sf = fused.step(1e-9, u1, u3, fv1, fv3, fn1, fn3, af1, af3, &hf);
                     const UpdateSums su_ = unfused.step(1e-9, u1, u3, uv1, uv3, un1, un3, au1, au3, &hu);
-                    EXPECT_TRUE(bit_equal(fn1, un1) && bit_equal(fn3, un3)) << what << ": u^{n+1}";
-                    EXPECT_TRUE(bit_equal(fv1, uv1) && bit_equal(fv3, uv3)) << what << ": v^{n+1}";
+                    EXPECT_TRUE(same(fn1, un1) && same(fn3, un3)) << what << ": u^{n+1}";
+                    EXPECT_TRUE(same(fv1, uv1) && same(fv3, uv3)) << what << ": v^{n+1}";
                     EXPECT_EQ(hf.seen, hu.seen) << what << ": the hook's a";
                     EXPECT_NEAR(sf.v2, su_.v2, 1e-13 * std::abs(su_.v2)) << what;
                     double ua_scale = 0.0;  // sum |u a|: the round-off scale of the cross-particle sum
@@ -438,6 +453,7 @@ TEST(MpsKernels, FusedPassesEqualUnfusedAndListPath) {
                     EXPECT_TRUE(bit_equal(x1, un1) && bit_equal(x3, un3)) << what << ": vs symplectic_euler";
                 }
             }
+          }
         }
     }
     omp_set_num_threads(saved);
@@ -493,4 +509,38 @@ TEST(MpsKernels, FusedSeedPassesEqualUnfusedAndListPath) {
         }
     }
     omp_set_num_threads(saved);
+}
+
+// The composite stencils the variants measure (kernels.hpp CompositeStencil; kernel-identity tier):
+// drp's axis stencil (offsets 1, 2 along each axis) composes to the axis pairs 1..4 of each axis and
+// the four off-axis orbits (1|2, 1|2), the latter odd only (its K11, K33 there are exact zeros: no
+// pair of axis offsets reaches a diagonal point in one component); corrected's 12 offsets (|di| + |dk| <= 2)
+// reach the diamond |di| + |dk| <= 4 (41 points); both are mirror symmetric to round-off. Green-Lagrange (not linear) and
+// composite = false have none.
+TEST(MpsKernels, CompositeStencilShapes) {
+    for (Variant v : {Variant::corrected, Variant::drp}) {
+        ModelSettings s = lattice(37, 29, NeighbourPath::stencil);
+        s.variant = v;
+        const Operator op(s);
+        const CompositeStencil* cs = op.variational_composite();
+        ASSERT_NE(cs, nullptr) << to_string(v);
+        EXPECT_EQ(cs->reach, 4) << to_string(v);
+        bool even_off_axis = false;
+        for (int o = 0; o < cs->nq; ++o) even_off_axis = even_off_axis || cs->qk11[o] != 0.0 || cs->qk33[o] != 0.0;
+        std::printf("[ info ] %s: composite stencil of %d points (%d axis pairs, %d off-axis orbits%s)\n", to_string(v),
+                    cs->points(), cs->na, cs->nq, even_off_axis ? " with an even part" : ", odd only");
+        if (v == Variant::drp) {
+            EXPECT_EQ(cs->na, 8);
+            EXPECT_EQ(cs->nq, 4);
+            EXPECT_FALSE(even_off_axis);
+        } else {
+            EXPECT_EQ(cs->na, 8);
+            EXPECT_EQ(cs->nq, 6);
+            EXPECT_TRUE(even_off_axis);
+        }
+        s.composite = false;
+        EXPECT_EQ(Operator(s).variational_composite(), nullptr);
+        s.composite = true, s.kinematics = Kinematics::green_lagrange;
+        EXPECT_EQ(Operator(s).variational_composite(), nullptr);
+    }
 }

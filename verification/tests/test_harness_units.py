@@ -29,7 +29,7 @@ def test_kernel_key_pairs_thread_counts_of_one_kernel():
                                                    "BM_fem_step/p:4/sparse:0"]
     # The contract's rows "efit", "mps", "fem" come from these names as the benchmarks spell them.
     real = {"efit": "BM_efit_step/2/min_time:2.000/real_time",
-            "mps": "bm_step/list:0/threads:2/variant:0/fused:1/min_time:2.000/real_time",
+            "mps": "bm_step/list:0/threads:2/variant:0/fused:1/composite:0/min_time:2.000/real_time",
             "fem": "BM_fem_step/p:4/threads:2/sparse:0/min_time:2.000/real_time"}
     assert {k: bench.kernel_key(v) for k, v in real.items()} == bench.HEADLINE
 

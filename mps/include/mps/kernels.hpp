@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -230,12 +231,13 @@ struct FusedUpdate {
 // else the update as FusedUpdate says, returning its sums over the updated particles. y11..y33
 // non-empty (the face lattice): Y / rho of the particles within max(band, R + 1) of a face into them
 // (what variational_face_volumes reads); the rest of them is not written.
+struct CompositeStencil;  // below: the linear interior as one stencil (small_strain); nullptr: the passes everywhere
 [[nodiscard]] std::size_t variational_tile_doubles(const Stencil& st, std::int64_t rows);
 UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
                                      TileScratch& ts, std::span<const double> u1, std::span<const double> u3,
                                      std::span<double> a1, std::span<double> a3, const FusedUpdate* up,
                                      std::span<double> y11, std::span<double> y13, std::span<double> y31,
-                                     std::span<double> y33);
+                                     std::span<double> y33, const CompositeStencil* composite = nullptr);
 
 // The same two passes on a neighbour list (stencil_neighbour_list of the variant's stencil: the
 // entries' `banded` flags and the class array as on the stencil).
@@ -340,5 +342,59 @@ UpdateSums symplectic_euler_indexed(double dt, std::span<const std::int64_t> ind
                                     std::span<const double> a3, std::span<double> v1, std::span<double> v3,
                                     std::span<const double> u1, std::span<const double> u3, std::span<double> un1,
                                     std::span<double> un3);
+
+// ---------------------------------------------------------------------------------------------
+// The linear interior as one stencil (issue #34). With small_strain kinematics a variational
+// variant's operator is linear in u, and on the particles at least 2R from every face (R the
+// stencil's reach: every particle within R of them has its whole stencil, the interior class and
+// the interior B) it is the same constant stencil everywhere:
+//   a_1(p) = sum_d [K11(d) u1(p + d) + K13(d) u3(p + d)],  a_3(p) = sum_d [K31(d) u1 + K33(d) u3],
+// |d_i|, |d_k| <= 2R. The fused pass computes a there in one sweep over u (no Y, no second pass);
+// the band of 2R next to the faces keeps the two passes. K is measured, not derived: the response
+// of the variant's own unfused passes to a unit displacement on a model lattice of (8R + 3)^2
+// particles (composite_measure), so it is the operator the passes compute, to round-off. The
+// lattice's and the (orthotropic, axis-aligned) material's mirror symmetries make K11, K33 even
+// and K13, K31 odd in each component of d; the sweep sums each mirror orbit's displacements first
+// and multiplies once (a quarter of the multiplies), the even part in differences from u(p)
+// (K(0) = -sum of the others: a uniform translation gives exactly no force, as in the passes).
+// Entries below 1e-12 of the largest are the exact zeros of that symmetry (the measurement leaves
+// round-off there); an entry that breaks the symmetry, or a K(0) that is not minus the others' sum,
+// by more makes composite_measure return no stencil (the passes then run everywhere). The
+// composite's a differs from the passes' by round-off only (1e-16 of the largest term here; the
+// test tier 1e-14), so its results are not bit-identical to numerics version 3's passes but within
+// the regression tier.
+struct CompositeStencil {
+    static constexpr int kMax = 64;
+    int reach = 0;            // 2R: the stencil's reach, and the band the passes keep
+    double k11c = 0.0, k33c = 0.0;  // d = 0
+    // Mirror pairs on the axes, (a, 0) with (-a, 0) and (0, b) with (0, -b): even part only.
+    int na = 0;
+    int adi[kMax], adk[kMax];
+    double ak11[kMax], ak33[kMax];
+    // Off-axis orbits (a, b), a, b > 0, of four points: the even part (K11, K33, zero for an axis
+    // stencil like drp's) and the odd part (K13, K31).
+    int nq = 0;
+    int qdi[kMax], qdk[kMax];
+    double qk11[kMax], qk33[kMax], qk13[kMax], qk31[kMax];
+    [[nodiscard]] int points() const { return 1 + 2 * na + 4 * nq; }
+};
+
+// K of the linear operator `apply` (a = A u on a model lattice of m x m particles, m = 8R + 3,
+// unit displacements at its centre), as above; `ok` false when the symmetry does not hold.
+struct CompositeMeasure {
+    CompositeStencil cs;
+    bool ok = false;
+    double asymmetry = 0.0;  // the largest departure from the mirror symmetry, over the largest |K|
+};
+using CompositeApply = std::function<void(std::span<const double> u1, std::span<const double> u3,
+                                          std::span<double> a1, std::span<double> a3)>;
+[[nodiscard]] CompositeMeasure composite_measure(int R, const CompositeApply& apply);
+
+// a of the particles [pb, pe) of one row (all at least reach from every face) by the composite
+// stencil, into A1, A3 at the particles' indices (whole arrays or tile buffers shifted as the
+// fused passes' are); n1 the lattice's row length. With `up` also their update (v in place, u^{n+1}
+// into up->un1, un3, as symplectic_euler_range), returning its sums.
+UpdateSums composite_row(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb, std::int64_t pe,
+                         const double* U1, const double* U3, double* A1, double* A3, const FusedUpdate* up);
 
 }  // namespace wave::mps

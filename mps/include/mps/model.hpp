@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -62,6 +63,10 @@ struct ModelSettings {
     // test oracle).
     bool fused = true;
     std::int64_t tile_rows = 0;
+    // The fused passes of a variational variant with small_strain kinematics compute a at the
+    // particles 2R or more from every face by the composite stencil (kernels.hpp CompositeStencil);
+    // false: the passes everywhere (a test oracle, the benchmark's before).
+    bool composite = true;
     Material material;
 };
 
@@ -165,8 +170,9 @@ private:
 class VariationalOperator final : public VariantOperator {
 public:
     // tile_rows > 0: the fused passes (kernels.hpp) in tiles of that many rows; 0: the unfused.
+    // composite: the interior's composite stencil (used by the fused passes; none: the passes everywhere).
     VariationalOperator(Stencil st, VariationalGeometry g, const VariationalParams& vp, FaceVolumes fv = {},
-                        std::int64_t tile_rows = 0);
+                        std::int64_t tile_rows = 0, std::optional<CompositeStencil> composite = std::nullopt);
     void acceleration(std::span<const double> u1, std::span<const double> u3, std::span<double> a1,
                       std::span<double> a3) override;
     UpdateSums step(double dt, std::span<const double> u1, std::span<const double> u3, std::span<double> v1,
@@ -175,12 +181,14 @@ public:
     [[nodiscard]] const Stencil& stencil() const override { return st_; }
     [[nodiscard]] const VariationalGeometry& geometry() const { return g_; }
     [[nodiscard]] const VariationalParams& params() const { return vp_; }
+    [[nodiscard]] const std::optional<CompositeStencil>& composite() const { return composite_; }
 
 private:
     Stencil st_;
     VariationalGeometry g_;
     VariationalParams vp_;
     FaceVolumes fv_;
+    std::optional<CompositeStencil> composite_;
     std::vector<double> y11_, y13_, y31_, y33_;  // Y / rho (V5); fused: on the band only
     TileScratch tiles_;                          // fused: per-thread tile buffers (rows 0: unfused)
     std::int64_t band_width_ = 0;                // fused: R + 1
@@ -257,6 +265,9 @@ public:
     [[nodiscard]] std::span<const double> p3() const { return seed().p3(); }
     [[nodiscard]] const VariationalParams& variational() const;              // corrected, drp, lsmps
     [[nodiscard]] const VariationalGeometry& variational_geometry() const;   // corrected, drp
+    // The interior's composite stencil the fused passes use (kernels.hpp CompositeStencil); nullptr:
+    // none (the seed, lsmps, green_lagrange, the unfused passes, ModelSettings::composite = false).
+    [[nodiscard]] const CompositeStencil* variational_composite() const;
     [[nodiscard]] const LsmpsGeometry& lsmps_geometry() const;               // lsmps
 
 private:
