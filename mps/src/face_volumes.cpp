@@ -3,13 +3,37 @@
 // off it and given to the neighbour (the share on j is minus the share on i), then its force is
 // divided by v_i. A particle's share of a pair term is the pair term with the neighbour's class
 // factor (variational) or its Y (lsmps) set to zero: the same pair functions as the passes.
-// Serial: the face particles are O(n1 + n3), and the scatter to neighbours would race.
+// The face particles are O(n1 + n3) and each scatters to its neighbours, so a plain parallel loop
+// would race: they are taken in two column strips in parallel (the left half and the right half,
+// each without the particles within R of the middle: their neighbours lie in their own half), then
+// the few in the seam serially (for_each_face_particle). The partition does not depend on the
+// thread count: every a_j gets its terms in the same order on any number of threads.
+#include <algorithm>
+#include <cstdlib>
+
 #include "mps/kernels.hpp"
 #include "pair_terms.hpp"
 
 namespace wave::mps {
 
 namespace {
+
+// body(e) for every face particle e of fv: the strips [0, m - R) and [m + R, n1) of columns
+// (m = n1 / 2, R the stencil's reach) in parallel, then the seam [m - R, m + R) in order.
+template <class Body>
+void for_each_face_particle(const Stencil& st, const FaceVolumes& fv, Body&& body) {
+    int R = 0;
+    for (const Offset& o : st.offsets) R = std::max({R, std::abs(o.di), std::abs(o.dk)});
+    const std::int64_t m = st.n1 / 2;
+    auto strip = [&](std::int64_t i) { return i < m - R ? 0 : i >= m + R ? 1 : 2; };
+    const auto count = static_cast<std::int64_t>(fv.index.size());
+#pragma omp parallel for schedule(static, 1)
+    for (int sp = 0; sp < 2; ++sp)
+        for (std::int64_t e = 0; e < count; ++e)
+            if (strip(fv.index[static_cast<std::size_t>(e)] % st.n1) == sp) body(static_cast<std::size_t>(e));
+    for (std::int64_t e = 0; e < count; ++e)
+        if (strip(fv.index[static_cast<std::size_t>(e)] % st.n1) == 2) body(static_cast<std::size_t>(e));
+}
 
 // body(o, j) for each offset o of particle p whose neighbour j exists.
 template <class Body>
@@ -37,7 +61,7 @@ void variational_face_volumes(const Stencil& st, const VariationalParams& vp, co
                               std::span<const double> y31, std::span<const double> y33, std::span<double> a1,
                               std::span<double> a3) {
     const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho, as variational_force_stencil's
-    for (std::size_t e = 0; e < fv.index.size(); ++e) {
+    for_each_face_particle(st, fv, [&](std::size_t e) {
         const std::int64_t p = fv.index[e];
         double f1 = 0.0, f3 = 0.0;
         for_each_neighbour(st, p, [&](const Offset& o, std::int64_t j) {
@@ -50,7 +74,7 @@ void variational_face_volumes(const Stencil& st, const VariationalParams& vp, co
         });
         a1[p] -= f1;
         a3[p] -= f3;
-    }
+    });
     divide_by_volume(fv, a1, a3);
 }
 
@@ -60,7 +84,7 @@ void lsmps_face_volumes(const Stencil& st, const VariationalParams& vp, const Ls
     const auto n = static_cast<std::int64_t>(u1.size());
     const double c2 = vp.two_c * vp.inv_rho, il = 1.0 / lg.l0;  // the particle's half of lsmps's 4c / rho
     const double none[10] = {};
-    for (std::size_t e = 0; e < fv.index.size(); ++e) {
+    for_each_face_particle(st, fv, [&](std::size_t e) {
         const std::int64_t p = fv.index[e];
         double yk[10];
         for (int b = 0; b < 10; ++b) yk[b] = y[b * n + p];
@@ -75,7 +99,7 @@ void lsmps_face_volumes(const Stencil& st, const VariationalParams& vp, const Ls
         });
         a1[p] -= f1;
         a3[p] -= f3;
-    }
+    });
     divide_by_volume(fv, a1, a3);
 }
 

@@ -70,11 +70,19 @@ UpdateSums symplectic_euler_indexed(double dt, std::span<const std::int64_t> ind
                                     std::span<const double> a3, std::span<double> v1, std::span<double> v3,
                                     std::span<const double> u1, std::span<const double> u3, std::span<double> un1,
                                     std::span<double> un3) {
+    // The arithmetic of symplectic_euler_range per particle (this file contracts no FMA), in parallel.
     double v2 = 0.0, ua = 0.0;
-    for (const std::int64_t p : index) {
-        const UpdateSums s = symplectic_euler_range(dt, &a1[p], &a3[p], &v1[p], &v3[p], &u1[p], &u3[p], &un1[p],
-                                                    &un3[p], 1);
-        v2 += s.v2, ua += s.ua;
+    const auto count = static_cast<std::int64_t>(index.size());
+#pragma omp parallel for schedule(static) reduction(+ : v2, ua)
+    for (std::int64_t e = 0; e < count; ++e) {
+        const auto p = static_cast<std::size_t>(index[static_cast<std::size_t>(e)]);
+        ua += u1[p] * a1[p] + u3[p] * a3[p];
+        const double w1 = v1[p] + dt * a1[p], w3 = v3[p] + dt * a3[p];  // (S13)
+        v2 += v1[p] * w1 + v3[p] * w3;
+        v1[p] = w1;
+        v3[p] = w3;
+        un1[p] = u1[p] + dt * w1;  // (S14)
+        un3[p] = u3[p] + dt * w3;
     }
     return {v2, ua};
 }
