@@ -228,7 +228,56 @@ def gather(min_time: float | None = None, native: bool = False) -> dict:
             out["solvers"][label] = rec
     out["bandwidth_GBps"] = max(bandwidths) / 1e9 if bandwidths else None
     out["whole_runs"] = whole_runs()
+    out["goals"] = goals(out)
     return out
+
+
+# The goals of the second performance round (issue #34), each read from this run only: a kernel
+# against the kernel it replaces in the same run, or against its bound at the fixed traffic the
+# issue states (FEM 72, MPS drp 96, seed 88, EFIT 80 B per update: a kernel that moves less can pass
+# 1). `why` is the diagnosis of the last measured state (docs/performance.md), not a measurement.
+def goals(data: dict) -> list[dict]:
+    sv = data.get("solvers", {})
+    runs = data.get("whole_runs", {})
+
+    def rate(label):
+        r = sv.get(label) or {}
+        return r.get("updates_per_s")
+
+    def bound_ratio(label, fixed_bytes):
+        r = sv.get(label) or {}
+        bw = data.get("bandwidth_GBps")
+        return r["updates_per_s"] / (bw * 1e9 / fixed_bytes) if r.get("updates_per_s") and bw else None
+
+    def ratio(a, b):
+        return a / b if a and b else None
+
+    drp_after = rate("mps:list:0/variant:2/fused:1/composite:1")
+    drp_before = rate("mps:list:0/variant:2/fused:1/composite:0")
+    fem = sv.get("fem") or {}
+    return [
+        {"goal": "FEM p4 own kernel >= 4x SPECFEM2D per core", "value": fem.get("vs_specfem2d_per_core"),
+         "target": 4.0, "also": bound_ratio("fem", 72.0), "also_name": "of its 72 B bound (>= 0.55)",
+         "why": "not started in round 2: the step streams the central-difference update, the scatter is "
+                "lane by lane, no even-odd split of the derivative matrix"},
+        {"goal": "MPS drp step >= 2x the fused passes (same run)", "value": ratio(drp_after, drp_before),
+         "target": 2.0, "also": bound_ratio("mps:list:0/variant:2/fused:1/composite:1", 96.0),
+         "also_name": "of the 96 B bound",
+         "why": "the composite stencil's sweep is bound by its ~66 unaligned loads a particle; the update "
+                "and the band's passes are a third of the step"},
+        {"goal": "MPS seed step >= 1.5x (same run)", "value": None, "target": 1.5,
+         "also": bound_ratio("mps", 88.0), "also_name": "of the 88 B bound",
+         "why": "not started: the seed has no composite stencil (its three passes compose to reach 6, "
+                "169 points, more loads than the passes)"},
+        {"goal": "MPS whole run 1 -> 2 threads >= 1.9", "value": (runs.get("mps") or {}).get("scaling_1_to_2"),
+         "target": 1.9, "also": None, "also_name": "",
+         "why": "the serial band update and face-volume pass now run in parallel; what is left is the "
+                "set-up and the per-step hook"},
+        {"goal": "EFIT fused step >= 1.3x the 80 B streaming bound", "value": bound_ratio("efit", 80.0),
+         "target": 1.3, "also": None, "also_name": "",
+         "why": "not started: needs temporal blocking (several steps per sweep in cache) with the receivers, "
+                "source and energy inside the tile sweep"},
+    ]
 
 
 def main(args) -> int:
@@ -252,6 +301,12 @@ def main(args) -> int:
         print(f"whole run {m} ({w['parallel']}): " + ", ".join(
             f"{n}: {w[n]['unknown_steps_per_s']:.4g} unknown-steps/s" for n in ("1", "2") if n in w) +
             (f"; 1->2 {w['scaling_1_to_2']:.2f}" if "scaling_1_to_2" in w else ""))
+    print("goals of issue #34 (this run):")
+    for g in data["goals"]:
+        v = g["value"]
+        state = "-" if v is None else ("met" if v >= g["target"] else "not met")
+        also = f"; {g['also']:.2f} {g['also_name']}" if g["also"] is not None else ""
+        print(f"  {g['goal']}: {'-' if v is None else format(v, '.2f')} ({state}){also}. {g['why']}")
     print(f"triad bandwidth {data['bandwidth_GBps']} GB/s; peak assumed {data['peak_gflops']:.0f} "
           f"GFLOP/s ({data['peak_assumption']}); the build's peak {data['build_peak_gflops']:.0f} GFLOP/s "
           f"({data['build_peak_assumption']}); wrote {path}", file=sys.stderr)

@@ -65,3 +65,22 @@ def test_speed_points_keep_the_fastest_run_per_spacing():
            {"method": "efit", "spacing": 0.0005, "wall_time_s": 99.0, "rel_l2": 0.3}]
     out = report.fastest_per_spacing(pts)
     assert sorted((p["method"], p["wall_time_s"]) for p in out) == [("efit", 99.0), ("fem", 3.5), ("fem", 17.9)]
+
+
+def test_bench_goals_read_this_runs_figures():
+    """The round-2 goals (issue #34) from one run's figures: the drp step against the fused passes of
+    the same run, the fixed-traffic bounds, the whole-run scaling (unit: exact arithmetic)."""
+    data = {"bandwidth_GBps": 48.0, "whole_runs": {"mps": {"scaling_1_to_2": 1.8}},
+            "solvers": {"mps": {"updates_per_s": 1.0e8},
+                        "mps:list:0/variant:2/fused:1/composite:0": {"updates_per_s": 2.0e8},
+                        "mps:list:0/variant:2/fused:1/composite:1": {"updates_per_s": 3.0e8},
+                        "fem": {"updates_per_s": 1.0e8, "vs_specfem2d_per_core": 1.5},
+                        "efit": {"updates_per_s": 4.8e8}}}
+    g = {x["goal"].split(" ")[0] + " " + x["goal"].split(" ")[1]: x for x in bench.goals(data)}
+    assert g["MPS drp"]["value"] == 1.5 and g["MPS drp"]["also"] == 3.0e8 / (48e9 / 96.0)
+    assert g["FEM p4"]["value"] == 1.5 and g["FEM p4"]["also"] == 1.0e8 / (48e9 / 72.0)
+    assert g["EFIT fused"]["value"] == 4.8e8 / (48e9 / 80.0)
+    assert g["MPS whole"]["value"] == 1.8 and g["MPS seed"]["also"] == 1.0e8 / (48e9 / 88.0)
+    # A run without the benchmarks (missing solvers) gives no figure, not an error.
+    assert all(x["value"] is None for x in bench.goals({"solvers": {}}))
+    assert g["MPS seed"]["value"] is None  # no kernel of its own in this round: no figure
