@@ -89,6 +89,30 @@ CompositeMeasure composite_measure(int R, const CompositeApply& apply) {
     }
     out.asymmetry = asym / scale;
     out.ok = out.asymmetry <= 1e-12;
+    // The separable odd part: four orbits (1|2, 1|2), none with an even part, K13 and K31 each of
+    // rank 1 with the same factors.
+    auto find = [&](int a, int b) {
+        for (int o = 0; o < cs.nq; ++o)
+            if (cs.qdi[o] == a && cs.qdk[o] == b) return o;
+        return -1;
+    };
+    const int o11 = find(1, 1), o12 = find(1, 2), o21 = find(2, 1), o22 = find(2, 2);
+    bool even = false;
+    for (int o = 0; o < cs.nq; ++o) even = even || cs.qk11[o] != 0.0 || cs.qk33[o] != 0.0;
+    if (cs.nq == 4 && o11 >= 0 && o12 >= 0 && o21 >= 0 && o22 >= 0 && !even && cs.qk13[o11] != 0.0 &&
+        cs.qk31[o11] != 0.0) {
+        const double f2 = cs.qk13[o21] / cs.qk13[o11], g2 = cs.qk13[o12] / cs.qk13[o11];
+        const double s13 = cs.qk13[o11], s31 = cs.qk31[o11];
+        double dev = 0.0;
+        for (int o : {o11, o12, o21, o22}) {
+            const double fa = cs.qdi[o] == 1 ? 1.0 : f2, gb = cs.qdk[o] == 1 ? 1.0 : g2;
+            dev = std::max({dev, std::abs(cs.qk13[o] - s13 * fa * gb), std::abs(cs.qk31[o] - s31 * fa * gb)});
+        }
+        if (dev <= 1e-12 * scale) {
+            cs.separable = true;
+            cs.sf[2] = f2, cs.sg[2] = g2, cs.s13 = s13, cs.s31 = s31;
+        }
+    }
     return out;
 }
 
@@ -238,9 +262,65 @@ template <const Pattern& P, bool First, int G = 0>
     }
 }
 
+// The separable sweep of one component (drp's pattern, kernels.hpp CompositeStencil::separable): the
+// even part by composite_group's rows 0, 3, 4 (Mask 0b11001), then rows 1, 2 with the odd part from
+// the row differences D of this component (u1's D gives a_3's odd part with s31, u3's a_1's with
+// s13). First: u1, whose pass writes A1 (even) and A3 (odd) instead of adding.
+template <bool First>
+[[gnu::always_inline]] inline void composite_sep_rows12(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb,
+                                                        std::int64_t pe, const double* __restrict U,
+                                                        const double* const* D, double* __restrict A1,
+                                                        double* __restrict A3) {
+    const double* __restrict zp1 = U + n1;
+    const double* __restrict zm1 = U - n1;
+    const double* __restrict zp2 = U + 2 * n1;
+    const double* __restrict zm2 = U - 2 * n1;
+    const double* __restrict dm2 = D[0];
+    const double* __restrict dm1 = D[1];
+    const double* __restrict dp1 = D[2];
+    const double* __restrict dp2 = D[3];
+    // kDrpPattern's axis pairs (0, 1), (0, 2) are its first two (composite_measure's order).
+    const double k1 = First ? cs.ak11[0] : cs.ak33[0], k2 = First ? cs.ak11[1] : cs.ak33[1];
+    const double s = First ? cs.s31 : cs.s13, g2 = cs.sg[2];
+    double* __restrict Ae = First ? A1 : A3;
+    double* __restrict Ao = First ? A3 : A1;
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u2 = 2.0 * U[p];
+        const double se = k1 * ((zp1[p] + zm1[p]) - u2) + k2 * ((zp2[p] + zm2[p]) - u2);
+        const double so = s * ((dp1[p] - dm1[p]) + g2 * (dp2[p] - dm2[p]));
+        Ae[p] += se;
+        if constexpr (First) Ao[p] = so;
+        else Ao[p] += so;
+    }
+}
+
 // The row in chunks of kChunk particles, every group of both components on one chunk before the
 // next: the chunk's 2 x 9 rows of u (18 KB) and its a stay in L1 between the groups.
 inline constexpr std::int64_t kChunk = 128;
+
+template <const Pattern& P>
+[[gnu::always_inline]] inline UpdateSums composite_separable(const CompositeStencil& cs, std::int64_t n1,
+                                                             std::int64_t pb, std::int64_t pe, const double* U1,
+                                                             const double* U3, double* A1, double* A3,
+                                                             const FusedUpdate* up, const CompositeRows& d) {
+    UpdateSums sums;
+    for (std::int64_t cb = pb; cb < pe; cb += kChunk) {
+        const std::int64_t ce = std::min(pe, cb + kChunk);
+        // Rows 0, 3, 4 write A1 (from u1) and A3 (from u3: Init writes its A3 as "odd" zero first).
+        composite_group<P, 0b11001u, true, true>(cs, n1, cb, ce, U1, A1, A3);
+        composite_sep_rows12<true>(cs, n1, cb, ce, U1, d.d1, A1, A3);
+        composite_group<P, 0b11001u, false, false>(cs, n1, cb, ce, U3, A1, A3);
+        composite_sep_rows12<false>(cs, n1, cb, ce, U3, d.d3, A1, A3);
+        if (up) {
+            const UpdateSums s = symplectic_euler_range(up->dt, A1 + cb, A3 + cb, up->v1.data() + cb, up->v3.data() + cb,
+                                                        U1 + cb, U3 + cb, up->un1.data() + cb, up->un3.data() + cb,
+                                                        ce - cb);
+            sums.v2 += s.v2, sums.ua += s.ua;
+        }
+    }
+    return sums;
+}
 
 // With an update, each chunk's update follows while its a, u and v are in L1 (symplectic_euler_range:
 // the same arithmetic per particle as every other update).
@@ -274,16 +354,32 @@ __attribute__((target_clones("default", "arch=x86-64-v3")))
 #endif
 UpdateSums composite_row(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb,
                                          std::int64_t pe, const double* U1, const double* U3, double* A1, double* A3,
-                                         const FusedUpdate* up) {
+                                         const FusedUpdate* up, const CompositeRows* d) {
     bool qe = false;
     for (int o = 0; o < cs.nq; ++o) qe = qe || cs.qk11[o] != 0.0 || cs.qk33[o] != 0.0;
-    if (kDrpPattern.matches(cs, qe)) return composite_pattern<kDrpPattern>(cs, n1, pb, pe, U1, U3, A1, A3, up);
+    if (kDrpPattern.matches(cs, qe)) {
+        if (cs.separable && d) return composite_separable<kDrpPattern>(cs, n1, pb, pe, U1, U3, A1, A3, up, *d);
+        return composite_pattern<kDrpPattern>(cs, n1, pb, pe, U1, U3, A1, A3, up);
+    }
     if (kCorrectedPattern.matches(cs, qe))
         return composite_pattern<kCorrectedPattern>(cs, n1, pb, pe, U1, U3, A1, A3, up);
     composite_row_t<-1, -1, true>(cs, n1, pb, pe, U1, U3, A1, A3);
     if (!up) return {};
     return symplectic_euler_range(up->dt, A1 + pb, A3 + pb, up->v1.data() + pb, up->v3.data() + pb, U1 + pb, U3 + pb,
                                   up->un1.data() + pb, up->un3.data() + pb, pe - pb);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("default", "arch=x86-64-v3")))
+#endif
+void composite_drow(const CompositeStencil& cs, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
+                    const double* __restrict U3, double* __restrict D1, double* __restrict D3) {
+    const double f2 = cs.sf[2];
+#pragma omp simd
+    for (std::int64_t p = pb; p < pe; ++p) {
+        D1[p] = (U1[p + 1] - U1[p - 1]) + f2 * (U1[p + 2] - U1[p - 2]);
+        D3[p] = (U3[p + 1] - U3[p - 1]) + f2 * (U3[p + 2] - U3[p - 2]);
+    }
 }
 
 }  // namespace wave::mps

@@ -213,7 +213,8 @@ void variational_force_stencil(const Stencil& st, const VariationalParams& vp, c
 
 std::size_t variational_tile_doubles(const Stencil& st, std::int64_t rows) {
     const std::int64_t R = make_plan(st).R;
-    return static_cast<std::size_t>((4 * (rows + 2 * R) + 2 * rows) * st.n1);
+    // Y over T + 2R rows, a over T, and the composite stencil's ring of 5 row differences of u1, u3.
+    return static_cast<std::size_t>((4 * (rows + 2 * R) + 2 * rows + 10) * st.n1);
 }
 
 UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams& vp, const VariationalGeometry& g,
@@ -246,6 +247,27 @@ UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams&
         ForceRows fr = fr0;
         std::int64_t t0, t1, hb = 0, he = 0;
         thread_block(tiles, omp_get_thread_num(), omp_get_num_threads(), t0, t1);
+        // A separable composite stencil's row differences: row j's D of u1 in slot j mod 5 of the
+        // ring, of u3 in the second ring; d_next the next row to compute (the thread's rows come in
+        // order: each row's D once, but for the first 4 of the thread's block).
+        double* ring = buf + (4 * halo_rows + 2 * T) * n1;
+        const bool separable = use_composite && composite->separable;
+        std::int64_t d_next = -1;
+        auto slot = [&](int comp, std::int64_t j) { return ring + (5 * comp + j % 5) * n1 - j * n1; };
+        auto composite_rows = [&](std::int64_t k) {
+            if (d_next < k - 2 || d_next > k + 3) d_next = k - 2;
+            for (; d_next <= k + 2; ++d_next)
+                composite_drow(*composite, d_next * n1 + C, d_next * n1 + n1 - C, u1.data(), u3.data(),
+                               slot(0, d_next), slot(1, d_next));
+            CompositeRows d;
+            const std::int64_t rows[4] = {k - 2, k - 1, k + 1, k + 2};
+            // Indexed by the particles of row k (the sweep's p): row j's D at p + (j - k) n1.
+            for (int q = 0; q < 4; ++q) {
+                const std::int64_t shift = (rows[q] - k) * n1;
+                d.d1[q] = slot(0, rows[q]) + shift, d.d3[q] = slot(1, rows[q]) + shift;
+            }
+            return d;
+        };
         for (std::int64_t t = t0; t < t1; ++t) {
             // Tile rows [k0, k1): Y of rows [kb, ke) (the tile and R rows either side; those shared
             // with the thread's previous tile slid to the front) in the thread's buffer, the force of
@@ -276,8 +298,10 @@ UpdateSums variational_fused_stencil(const Stencil& st, const VariationalParams&
                     row_parts(st, pl, k, fr);
                 } else {
                     row_cols(st, pl, k, 0, C, fr);
+                    CompositeRows d;
+                    if (separable) d = composite_rows(k);
                     const UpdateSums s = composite_row(*composite, n1, k * n1 + C, k * n1 + n1 - C, u1.data(),
-                                                       u3.data(), fr.A1, fr.A3, up);
+                                                       u3.data(), fr.A1, fr.A3, up, separable ? &d : nullptr);
                     v2 += s.v2, ua += s.ua;
                     row_cols(st, pl, k, n1 - C, n1, fr);
                 }

@@ -533,10 +533,17 @@ TEST(MpsKernels, CompositeStencilShapes) {
             EXPECT_EQ(cs->na, 8);
             EXPECT_EQ(cs->nq, 4);
             EXPECT_FALSE(even_off_axis);
+            // Its odd part is separable, K13(a, b) = s13 f(a) g(b): the gradient of one axis pass times
+            // that of the other, so f = g = the ratio of drp's axis terms W_o dx_o at 2 l0 and l0,
+            // (w2 / 4 l0^2) 2 l0 / (1 / l0) = w2 / 2.
+            EXPECT_TRUE(cs->separable);
+            EXPECT_NEAR(cs->sf[2], kDrpW2 / 2.0, 1e-12);
+            EXPECT_NEAR(cs->sg[2], kDrpW2 / 2.0, 1e-12);
         } else {
             EXPECT_EQ(cs->na, 8);
             EXPECT_EQ(cs->nq, 6);
             EXPECT_TRUE(even_off_axis);
+            EXPECT_FALSE(cs->separable);
         }
         s.composite = false;
         EXPECT_EQ(Operator(s).variational_composite(), nullptr);

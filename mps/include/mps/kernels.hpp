@@ -376,6 +376,13 @@ struct CompositeStencil {
     int nq = 0;
     int qdi[kMax], qdk[kMax];
     double qk11[kMax], qk33[kMax], qk13[kMax], qk31[kMax];
+    // Separable odd part (drp: the orbits (1|2, 1|2), no even part off the axes): K13(a, b) =
+    // s13 f(a) g(b), K31(a, b) = s31 f(a) g(b), f(1) = g(1) = 1, to 1e-12. The sweep then takes it as
+    // a difference across rows of the row difference D(q) = sum_a f(a) (u(q + a) - u(q - a)), each
+    // row's D computed once (composite_drow) and read by the four rows within 2 of it: 8 loads a
+    // particle and component instead of 16.
+    bool separable = false;
+    double sf[3] = {0.0, 1.0, 0.0}, sg[3] = {0.0, 1.0, 0.0}, s13 = 0.0, s31 = 0.0;
     [[nodiscard]] int points() const { return 1 + 2 * na + 4 * nq; }
 };
 
@@ -394,7 +401,18 @@ using CompositeApply = std::function<void(std::span<const double> u1, std::span<
 // stencil, into A1, A3 at the particles' indices (whole arrays or tile buffers shifted as the
 // fused passes' are); n1 the lattice's row length. With `up` also their update (v in place, u^{n+1}
 // into up->un1, un3, as symplectic_euler_range), returning its sums.
+//
+// A separable stencil's sweep reads the row differences of rows k - 2, k - 1, k + 1, k + 2 (k the
+// row of [pb, pe)) from `d` (D of u1 in d1, of u3 in d3, each indexed by the particles of row k:
+// d1[q][p] is row k + dq's D at p's column); composite_drow computes a row's D into D1, D3 at its
+// particles' indices, on its columns [pb, pe).
+struct CompositeRows {
+    const double *d1[4], *d3[4];  // rows k - 2, k - 1, k + 1, k + 2
+};
 UpdateSums composite_row(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb, std::int64_t pe,
-                         const double* U1, const double* U3, double* A1, double* A3, const FusedUpdate* up);
+                         const double* U1, const double* U3, double* A1, double* A3, const FusedUpdate* up,
+                         const CompositeRows* d = nullptr);
+void composite_drow(const CompositeStencil& cs, std::int64_t pb, std::int64_t pe, const double* U1, const double* U3,
+                    double* D1, double* D3);
 
 }  // namespace wave::mps
