@@ -295,6 +295,47 @@ template <bool First>
     }
 }
 
+// The last sweep of a separable stencil (u3's rows 1, 2 and odd part) with the update fused: a is
+// complete here, so it is not stored; v in place and u^{n+1} as symplectic_euler_range computes them
+// (here with the FMA contraction the clone allows: the last bits of u^{n+1} may differ from that
+// function's, as the composite's a already does from the passes'), its sums into `sums`.
+[[gnu::always_inline]] inline void composite_sep_last_update(const CompositeStencil& cs, std::int64_t n1,
+                                                             std::int64_t pb, std::int64_t pe,
+                                                             const double* __restrict U1,
+                                                             const double* __restrict U3, const double* const* D,
+                                                             const double* __restrict A1,
+                                                             const double* __restrict A3, const FusedUpdate& up,
+                                                             UpdateSums& sums) {
+    const double* __restrict zp1 = U3 + n1;
+    const double* __restrict zm1 = U3 - n1;
+    const double* __restrict zp2 = U3 + 2 * n1;
+    const double* __restrict zm2 = U3 - 2 * n1;
+    const double* __restrict dm2 = D[0];
+    const double* __restrict dm1 = D[1];
+    const double* __restrict dp1 = D[2];
+    const double* __restrict dp2 = D[3];
+    double* __restrict v1 = up.v1.data();
+    double* __restrict v3 = up.v3.data();
+    double* __restrict un1 = up.un1.data();
+    double* __restrict un3 = up.un3.data();
+    const double k1 = cs.ak33[0], k2 = cs.ak33[1], s = cs.s13, g2 = cs.sg[2], dt = up.dt;
+    double v2 = 0.0, ua = 0.0;
+#pragma omp simd reduction(+ : v2, ua)
+    for (std::int64_t p = pb; p < pe; ++p) {
+        const double u2 = 2.0 * U3[p];
+        const double a3 = A3[p] + (k1 * ((zp1[p] + zm1[p]) - u2) + k2 * ((zp2[p] + zm2[p]) - u2));
+        const double a1 = A1[p] + s * ((dp1[p] - dm1[p]) + g2 * (dp2[p] - dm2[p]));
+        ua += U1[p] * a1 + U3[p] * a3;
+        const double w1 = v1[p] + dt * a1, w3 = v3[p] + dt * a3;  // (S13)
+        v2 += v1[p] * w1 + v3[p] * w3;
+        v1[p] = w1;
+        v3[p] = w3;
+        un1[p] = U1[p] + dt * w1;  // (S14)
+        un3[p] = U3[p] + dt * w3;
+    }
+    sums.v2 += v2, sums.ua += ua;
+}
+
 // The row in chunks of kChunk particles, every group of both components on one chunk before the
 // next: the chunk's 2 x 9 rows of u (18 KB) and its a stay in L1 between the groups.
 inline constexpr std::int64_t kChunk = 128;
@@ -311,13 +352,8 @@ template <const Pattern& P>
         composite_group<P, 0b11001u, true, true>(cs, n1, cb, ce, U1, A1, A3);
         composite_sep_rows12<true>(cs, n1, cb, ce, U1, d.d1, A1, A3);
         composite_group<P, 0b11001u, false, false>(cs, n1, cb, ce, U3, A1, A3);
-        composite_sep_rows12<false>(cs, n1, cb, ce, U3, d.d3, A1, A3);
-        if (up) {
-            const UpdateSums s = symplectic_euler_range(up->dt, A1 + cb, A3 + cb, up->v1.data() + cb, up->v3.data() + cb,
-                                                        U1 + cb, U3 + cb, up->un1.data() + cb, up->un3.data() + cb,
-                                                        ce - cb);
-            sums.v2 += s.v2, sums.ua += s.ua;
-        }
+        if (up) composite_sep_last_update(cs, n1, cb, ce, U1, U3, d.d3, A1, A3, *up, sums);
+        else composite_sep_rows12<false>(cs, n1, cb, ce, U3, d.d3, A1, A3);
     }
     return sums;
 }
