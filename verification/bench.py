@@ -119,37 +119,49 @@ HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0/variant:0/fused:1/com
 WHOLE_RUN_END = 5e-6
 
 
-def whole_runs(threads_list=(1, 2)) -> dict:
-    """Each solver's time loop (stepping_time_s) at 1 and 2 threads (FEM: ranks), unknown-steps/s."""
+WHOLE_RUN_REPEATS = 3
+
+
+def whole_runs(threads_list=(1, 2), repeats: int = WHOLE_RUN_REPEATS) -> dict:
+    """Each solver's time loop (stepping_time_s) at 1 and 2 threads (FEM: ranks), unknown-steps/s:
+    the median of `repeats` runs of each, 1 and 2 threads in turn (one disturbed run on a shared
+    machine once read a 1 -> 2 scaling of 1.20 where the repeated runs gave 1.90)."""
     import tempfile
     from verification.analysis.results import read_results
     from verification.runs.runner import RunSpec
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for method in ("mps", "efit", "fem"):
-            rec = {}
-            for n in threads_list:
-                spec = RunSpec(method, "scenes/steel_plate.toml", end=WHOLE_RUN_END,
-                               ranks=n if method == "fem" else 1)
-                path = Path(tmp) / f"{method}_{n}.h5"
-                cmd = spec.command(path, threads=n)
-                print(f"[bench] whole run: {' '.join(cmd)}", file=sys.stderr, flush=True)
-                proc = subprocess.run(cmd, capture_output=True, text=True)
-                if proc.returncode != 0:
-                    raise RuntimeError(f"{method} whole run failed: {proc.stderr.strip()[-300:]}")
-                a = read_results(path).attrs
-                # Old binaries (before the shared time loop) lack stepping_time_s: their loop is
-                # wall - setup (the MPS's wall then left its set-up out: wall itself).
-                if "stepping_time_s" in a:
-                    loop = float(a["stepping_time_s"])
-                elif a["method"] == "mps":
-                    loop = float(a["wall_time_s"])
-                else:
-                    loop = float(a["wall_time_s"]) - float(a["setup_time_s"])
-                rec[str(n)] = {"wall_time_s": float(a["wall_time_s"]), "setup_time_s": float(a["setup_time_s"]),
-                               "stepping_time_s": loop,
-                               "n_unknowns": int(a["n_unknowns"]), "n_steps": int(a["n_steps"]),
-                               "unknown_steps_per_s": int(a["n_unknowns"]) * int(a["n_steps"]) / loop}
+        # The scene's own MPS (the seed) and the report's headline variant beside it.
+        for key, method, extra in (("mps", "mps", ()), ("mps_drp_face", "mps", ("--variant", "drp", "--boundary", "face")),
+                                   ("efit", "efit", ()), ("fem", "fem", ())):
+            rec, samples = {}, {n: [] for n in threads_list}
+            for rep in range(repeats):
+                for n in threads_list:
+                    spec = RunSpec(method, "scenes/steel_plate.toml", end=WHOLE_RUN_END,
+                                   ranks=n if method == "fem" else 1, extra=extra)
+                    path = Path(tmp) / f"{key}_{n}.h5"
+                    cmd = spec.command(path, threads=n)
+                    print(f"[bench] whole run {rep + 1}/{repeats}: {' '.join(cmd)}", file=sys.stderr, flush=True)
+                    proc = subprocess.run(cmd, capture_output=True, text=True)
+                    if proc.returncode != 0:
+                        raise RuntimeError(f"{method} whole run failed: {proc.stderr.strip()[-300:]}")
+                    a = read_results(path).attrs
+                    # Old binaries (before the shared time loop) lack stepping_time_s: their loop is
+                    # wall - setup (the MPS's wall then left its set-up out: wall itself).
+                    if "stepping_time_s" in a:
+                        loop = float(a["stepping_time_s"])
+                    elif a["method"] == "mps":
+                        loop = float(a["wall_time_s"])
+                    else:
+                        loop = float(a["wall_time_s"]) - float(a["setup_time_s"])
+                    samples[n].append({"wall_time_s": float(a["wall_time_s"]),
+                                       "setup_time_s": float(a["setup_time_s"]), "stepping_time_s": loop,
+                                       "n_unknowns": int(a["n_unknowns"]), "n_steps": int(a["n_steps"]),
+                                       "unknown_steps_per_s": int(a["n_unknowns"]) * int(a["n_steps"]) / loop})
+            for n in threads_list:  # the run of median stepping time, and every run's
+                ordered = sorted(samples[n], key=lambda r: r["stepping_time_s"])
+                rec[str(n)] = dict(ordered[len(ordered) // 2], repeats=len(ordered),
+                                   stepping_times_s=[r["stepping_time_s"] for r in samples[n]])
             for n in threads_list:
                 r = rec[str(n)]
                 r["setup_share"] = r["setup_time_s"] / r["wall_time_s"]
@@ -158,7 +170,7 @@ def whole_runs(threads_list=(1, 2)) -> dict:
                 rec["scaling_1_to_2"] = rec["2"]["unknown_steps_per_s"] / rec["1"]["unknown_steps_per_s"]
                 rec["wall_scaling_1_to_2"] = rec["1"]["wall_time_s"] / rec["2"]["wall_time_s"]
             rec["parallel"] = "MPI ranks" if method == "fem" else "OpenMP threads"
-            out[method] = rec
+            out[key] = rec
     return out
 
 
@@ -270,7 +282,8 @@ def goals(data: dict) -> list[dict]:
          "why": "not started: the seed has no composite stencil (its three passes compose to reach 6, "
                 "169 points, more loads than the passes)"},
         {"goal": "MPS whole run 1 -> 2 threads >= 1.9", "value": (runs.get("mps") or {}).get("scaling_1_to_2"),
-         "target": 1.9, "also": None, "also_name": "",
+         "target": 1.9, "also": (runs.get("mps_drp_face") or {}).get("scaling_1_to_2"),
+         "also_name": "drp/face's",
          "why": "the serial band update and face-volume pass now run in parallel; what is left is the "
                 "set-up and the per-step hook"},
         {"goal": "EFIT fused step >= 1.3x the 80 B streaming bound", "value": bound_ratio("efit", 80.0),

@@ -382,9 +382,10 @@ template <const Pattern& P>
 
 // drp's and corrected's composite stencils by their patterns; any other by the general loops.
 // Compiled for the baseline and AVX2 + FMA only, not AVX-512 (unlike the passes): its loads are
-// unaligned by +-1..4 particles, and on this suite's machines (AMD Zen 4) a 512-bit load that crosses
-// a cache line costs two, so the 256-bit clone ran the sweep 1.28x faster (3.68 against 4.71 ns a
-// particle, both components, one thread, 1000 x 500, measured 2026-12-25).
+// unaligned by +-1..4 particles, and on this suite's machines (AMD EPYC, CPU family 26) a 512-bit load
+// that crosses a cache line costs about two (measured: 3.3 against 7.0 such loads per ns from L1), so
+// the 256-bit clone ran the sweep 1.28x faster (3.68 against 4.71 ns a particle, both components,
+// one thread, 1000 x 500, 2026-12-25).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 __attribute__((target_clones("default", "arch=x86-64-v3")))
 #endif
