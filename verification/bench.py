@@ -275,8 +275,8 @@ def goals(data: dict) -> list[dict]:
         {"goal": "MPS drp step >= 2x the fused passes (same run)", "value": ratio(drp_after, drp_before),
          "target": 2.0, "also": bound_ratio("mps:list:0/variant:2/fused:1/composite:1", 96.0),
          "also_name": "of the 96 B bound",
-         "why": "the composite stencil's sweep is bound by its ~66 unaligned loads a particle; the update "
-                "and the band's passes are a third of the step"},
+         "why": "one composite stencil over u in the interior (small_strain); its sweep is bound by its ~50 "
+                "unaligned loads a particle, the band's passes and the face-volume pass are ~20 % of the step"},
         {"goal": "MPS seed step >= 1.5x (same run)", "value": None, "target": 1.5,
          "also": bound_ratio("mps", 88.0), "also_name": "of the 88 B bound",
          "why": "not started: the seed has no composite stencil (its three passes compose to reach 6, "
@@ -284,8 +284,8 @@ def goals(data: dict) -> list[dict]:
         {"goal": "MPS whole run 1 -> 2 threads >= 1.9", "value": (runs.get("mps") or {}).get("scaling_1_to_2"),
          "target": 1.9, "also": (runs.get("mps_drp_face") or {}).get("scaling_1_to_2"),
          "also_name": "drp/face's",
-         "why": "the serial band update and face-volume pass now run in parallel; what is left is the "
-                "set-up and the per-step hook"},
+         "why": "the band update and the face-volume pass run in parallel since round 2; drp/face's is lower: "
+                "its face-volume pass (3000 particles, scalar) and band passes weigh more beside the faster sweep"},
         {"goal": "EFIT fused step >= 1.3x the 80 B streaming bound", "value": bound_ratio("efit", 80.0),
          "target": 1.3, "also": None, "also_name": "",
          "why": "not started: needs temporal blocking (several steps per sweep in cache) with the receivers, "
@@ -319,7 +319,7 @@ def main(args) -> int:
         v = g["value"]
         state = "-" if v is None else ("met" if v >= g["target"] else "not met")
         also = f"; {g['also']:.2f} {g['also_name']}" if g["also"] is not None else ""
-        print(f"  {g['goal']}: {'-' if v is None else format(v, '.2f')} ({state}){also}. {g['why']}")
+        print(f"  {g['goal']}: {'-' if v is None else format(v, '.3f')} ({state}){also}. {g['why']}")
     print(f"triad bandwidth {data['bandwidth_GBps']} GB/s; peak assumed {data['peak_gflops']:.0f} "
           f"GFLOP/s ({data['peak_assumption']}); the build's peak {data['build_peak_gflops']:.0f} GFLOP/s "
           f"({data['build_peak_assumption']}); wrote {path}", file=sys.stderr)

@@ -4,9 +4,11 @@
 // divided by v_i. A particle's share of a pair term is the pair term with the neighbour's class
 // factor (variational) or its Y (lsmps) set to zero: the same pair functions as the passes.
 // The face particles are O(n1 + n3) and each scatters to its neighbours, so a plain parallel loop
-// would race: they are taken in two column strips in parallel (the left half and the right half,
-// each without the particles within R of the middle: their neighbours lie in their own half), then
-// the few in the seam serially (for_each_face_particle). The partition does not depend on the
+// would race: they are taken in two row strips in parallel (the upper half and the lower half,
+// each without the particles within R of the middle row: their neighbours lie in their own half),
+// then the few in the seam serially (for_each_face_particle). Rows, not columns: with columns the
+// left strip's writes at the start of row k + 1 and the right strip's at the end of row k share cache
+// lines (a 2-thread pass ran 1.6x slower than one thread). The partition does not depend on the
 // thread count: every a_j gets its terms in the same order on any number of threads.
 #include <algorithm>
 #include <cstdlib>
@@ -18,21 +20,24 @@ namespace wave::mps {
 
 namespace {
 
-// body(e) for every face particle e of fv: the strips [0, m - R) and [m + R, n1) of columns
-// (m = n1 / 2, R the stencil's reach) in parallel, then the seam [m - R, m + R) in order.
+// body(e) for every face particle e of fv: the strips [0, m - R) and [m + R, n3) of rows
+// (m = n3 / 2, R the stencil's reach) in parallel, then the seam [m - R, m + R) in order. fv.index
+// is ascending, so each strip is one contiguous range of it.
 template <class Body>
 void for_each_face_particle(const Stencil& st, const FaceVolumes& fv, Body&& body) {
     int R = 0;
     for (const Offset& o : st.offsets) R = std::max({R, std::abs(o.di), std::abs(o.dk)});
-    const std::int64_t m = st.n1 / 2;
-    auto strip = [&](std::int64_t i) { return i < m - R ? 0 : i >= m + R ? 1 : 2; };
-    const auto count = static_cast<std::int64_t>(fv.index.size());
+    const std::int64_t m = st.n3 / 2;
+    auto first_at_row = [&](std::int64_t k) {  // the first entry at or after row k
+        return static_cast<std::size_t>(std::lower_bound(fv.index.begin(), fv.index.end(), k * st.n1) -
+                                        fv.index.begin());
+    };
+    const std::size_t b[4] = {0, first_at_row(std::max<std::int64_t>(0, m - R)), first_at_row(m + R),
+                              fv.index.size()};
 #pragma omp parallel for schedule(static, 1)
     for (int sp = 0; sp < 2; ++sp)
-        for (std::int64_t e = 0; e < count; ++e)
-            if (strip(fv.index[static_cast<std::size_t>(e)] % st.n1) == sp) body(static_cast<std::size_t>(e));
-    for (std::int64_t e = 0; e < count; ++e)
-        if (strip(fv.index[static_cast<std::size_t>(e)] % st.n1) == 2) body(static_cast<std::size_t>(e));
+        for (std::size_t e = b[2 * sp]; e < b[2 * sp + 1]; ++e) body(e);
+    for (std::size_t e = b[1]; e < b[2]; ++e) body(e);
 }
 
 // body(o, j) for each offset o of particle p whose neighbour j exists.
