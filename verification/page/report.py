@@ -745,7 +745,22 @@ def collect_variant_runs(name: str, scene_file: str, notes: list[str], progress)
                 out[label] = r
         except (SolverFailed, FileNotFoundError) as e:
             notes.append(f"{name}: {label} did not run: {e}")
+    # More points of the headline variants' time-to-error series (finer_specs), read from the
+    # cache like a convergence study's.
+    for label, spec in finer_specs(name, scene_file).items():
+        try:
+            progress(spec, f"{name}/{label}")
+        except (SolverFailed, FileNotFoundError) as e:
+            notes.append(f"{name}: {label} did not run: {e}")
     return out
+
+
+def finer_specs(name: str, scene_file: str) -> dict[str, RunSpec]:
+    """The headline variants at the scene's finer spacings (config.HEADLINE_FINER_SPACINGS), label ->
+    spec: runs of the report without a homogeneity companion (the scene-spacing run has one)."""
+    return {f"{label} at {h * 1e3:g} mm": RunSpec(method, scene_file, spacing=h, extra=extra)
+            for h in config.HEADLINE_FINER_SPACINGS.get(name, ())
+            for label, (method, extra) in config.HEADLINE_VARIANTS.items()}
 
 
 def report_specs(name: str, scene_file: str) -> dict[str, RunSpec]:
@@ -1298,18 +1313,22 @@ def print_plan(scenes: dict[str, str]) -> float:
     lines = []
     for name, scene_file in scenes.items():
         known = reference_build.cached_wall_times(name)
-        for label, spec in report_specs(name, scene_file).items():
-            for what, sp in (("", spec), (" at 1/100 of the amplitude", homogeneity.scaled_spec(spec))):
-                if cache_path(sp).exists():
-                    n_cached += 1
-                    lines.append(f"  {name}/{label}{what}: cached")
-                    continue
-                n_run += 1
-                est = _plan_estimate(name, label, spec, scene_file, known, committed)
-                total += est[0] if est else 0.0
-                unknown += est is None
-                lines.append(f"  {name}/{label}{what}: to run, " + (
-                    f"about {reference_build._duration(est[0])} ({est[1]})" if est else "no estimate"))
+        # (label, what, the run, the run its estimate is of): each run of report_specs and its
+        # homogeneity companion, then the finer headline runs (finer_specs).
+        runs = [(label, what, sp, spec) for label, spec in report_specs(name, scene_file).items()
+                for what, sp in (("", spec), (" at 1/100 of the amplitude", homogeneity.scaled_spec(spec)))]
+        runs += [(label, "", spec, spec) for label, spec in finer_specs(name, scene_file).items()]
+        for label, what, sp, spec in runs:
+            if cache_path(sp).exists():
+                n_cached += 1
+                lines.append(f"  {name}/{label}{what}: cached")
+                continue
+            n_run += 1
+            est = _plan_estimate(name, label, spec, scene_file, known, committed)
+            total += est[0] if est else 0.0
+            unknown += est is None
+            lines.append(f"  {name}/{label}{what}: to run, " + (
+                f"about {reference_build._duration(est[0])} ({est[1]})" if est else "no estimate"))
         if name in config.EXACT_SCENES:
             try:
                 cached = exact.cached_exact_path(ROOT / scene_file, results_dir()).exists()
@@ -1341,7 +1360,7 @@ def main(args) -> int:
     counter = {"n": 0}
     # the scene runs (and on an exact scene its MPS variants); the reference levels come from the stored files
     # (each twice: the homogeneity check reruns it at 1/100 of the amplitude)
-    total = sum(2 * len(report_specs(n, f)) for n, f in scenes.items())
+    total = sum(2 * len(report_specs(n, f)) + len(finer_specs(n, f)) for n, f in scenes.items())
     print_plan(scenes)
 
     _computing["s"] = 0.0

@@ -62,6 +62,12 @@ EXACT_SCENE_VARIANTS = REGRESSION_VARIANTS
 # on every report scene at the scene's spacing: its own row in the headline beside the seed's, with
 # its own wall time and time to 3 % and 1 % (its series only; the seed's row has the seed's).
 HEADLINE_VARIANTS = {"mps_drp_face": REGRESSION_VARIANTS["mps_drp_face"]}
+# Finer spacings at which the report runs the headline variants too (scene name -> spacings, m), so
+# that a fresh clone's report has the point where the MPS reaches 1 % at A in its time-to-error
+# columns: steel_plate's drp/face at 0.05 mm (0.94 % against the reference, 0.69 % against the exact
+# solution; about 40 s on 2 cores since the composite stencil). CFRP reaches 1 % only at 0.025 mm
+# (0.77 %; several minutes): its time to 1 % needs the convergence study (README).
+HEADLINE_FINER_SPACINGS = {"steel_plate": (5e-5,)}
 # A small smooth-source scene where the references must agree at the cross-method tier.
 CROSS_METHOD_SCENE = "scenes/block_ricker_ci.toml"
 
