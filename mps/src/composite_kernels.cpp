@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "euler_step.hpp"
 #include "mps/kernels.hpp"
 #include "stencil_plan.hpp"
 
@@ -266,39 +267,49 @@ template <const Pattern& P, bool First, int G = 0>
 // even part by composite_group's rows 0, 3, 4 (Mask 0b11001), then rows 1, 2 with the odd part from
 // the row differences D of this component (u1's D gives a_3's odd part with s31, u3's a_1's with
 // s13). First: u1, whose pass writes A1 (even) and A3 (odd) instead of adding.
+// Rows k +- 1, k +- 2 of one component and the row differences D of rows k - 2, k - 1, k + 1,
+// k + 2 (CompositeRows' order), at the particles of row k: the separable sweep's last terms.
+struct SepRows {
+    const double *zp1, *zm1, *zp2, *zm2, *dm2, *dm1, *dp1, *dp2;
+    SepRows(const double* U, std::int64_t n1, const double* const* D)
+        : zp1(U + n1), zm1(U - n1), zp2(U + 2 * n1), zm2(U - 2 * n1), dm2(D[0]), dm1(D[1]), dp1(D[2]), dp2(D[3]) {}
+    // The even part of rows 1, 2 (axis pairs (0, 1), (0, 2): kDrpPattern's first two, in
+    // composite_measure's order) in differences from u(p), u2 = 2 u(p); the odd part s x (D's
+    // differences across rows, g2 the second row's factor).
+    [[gnu::always_inline]] double even(std::int64_t p, double u2, double k1, double k2) const {
+        return k1 * ((zp1[p] + zm1[p]) - u2) + k2 * ((zp2[p] + zm2[p]) - u2);
+    }
+    [[gnu::always_inline]] double odd(std::int64_t p, double s, double g2) const {
+        return s * ((dp1[p] - dm1[p]) + g2 * (dp2[p] - dm2[p]));
+    }
+};
+
+// The separable sweep of one component (drp's pattern, kernels.hpp CompositeStencil::separable)
+// after composite_group's rows 0, 3, 4 (Mask 0b11001): rows 1, 2 with the odd part from this
+// component's row differences (u1's D gives a_3's odd part with s31, u3's a_1's with s13). First:
+// u1, whose pass writes A3 (odd) instead of adding.
 template <bool First>
 [[gnu::always_inline]] inline void composite_sep_rows12(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb,
                                                         std::int64_t pe, const double* __restrict U,
                                                         const double* const* D, double* __restrict A1,
                                                         double* __restrict A3) {
-    const double* __restrict zp1 = U + n1;
-    const double* __restrict zm1 = U - n1;
-    const double* __restrict zp2 = U + 2 * n1;
-    const double* __restrict zm2 = U - 2 * n1;
-    const double* __restrict dm2 = D[0];
-    const double* __restrict dm1 = D[1];
-    const double* __restrict dp1 = D[2];
-    const double* __restrict dp2 = D[3];
-    // kDrpPattern's axis pairs (0, 1), (0, 2) are its first two (composite_measure's order).
+    const SepRows r(U, n1, D);
     const double k1 = First ? cs.ak11[0] : cs.ak33[0], k2 = First ? cs.ak11[1] : cs.ak33[1];
     const double s = First ? cs.s31 : cs.s13, g2 = cs.sg[2];
     double* __restrict Ae = First ? A1 : A3;
     double* __restrict Ao = First ? A3 : A1;
 #pragma omp simd
     for (std::int64_t p = pb; p < pe; ++p) {
-        const double u2 = 2.0 * U[p];
-        const double se = k1 * ((zp1[p] + zm1[p]) - u2) + k2 * ((zp2[p] + zm2[p]) - u2);
-        const double so = s * ((dp1[p] - dm1[p]) + g2 * (dp2[p] - dm2[p]));
-        Ae[p] += se;
-        if constexpr (First) Ao[p] = so;
-        else Ao[p] += so;
+        Ae[p] += r.even(p, 2.0 * U[p], k1, k2);
+        if constexpr (First) Ao[p] = r.odd(p, s, g2);
+        else Ao[p] += r.odd(p, s, g2);
     }
 }
 
 // The last sweep of a separable stencil (u3's rows 1, 2 and odd part) with the update fused: a is
-// complete here, so it is not stored; v in place and u^{n+1} as symplectic_euler_range computes them
-// (here with the FMA contraction the clone allows: the last bits of u^{n+1} may differ from that
-// function's, as the composite's a already does from the passes'), its sums into `sums`.
+// complete here, so it is not stored; v in place and u^{n+1} by euler_particle (here with the FMA
+// contraction the clone allows: the last bits of u^{n+1} may differ from symplectic_euler_range's,
+// as the composite's a already does from the passes'), its sums into `sums`.
 [[gnu::always_inline]] inline void composite_sep_last_update(const CompositeStencil& cs, std::int64_t n1,
                                                              std::int64_t pb, std::int64_t pe,
                                                              const double* __restrict U1,
@@ -306,14 +317,7 @@ template <bool First>
                                                              const double* __restrict A1,
                                                              const double* __restrict A3, const FusedUpdate& up,
                                                              UpdateSums& sums) {
-    const double* __restrict zp1 = U3 + n1;
-    const double* __restrict zm1 = U3 - n1;
-    const double* __restrict zp2 = U3 + 2 * n1;
-    const double* __restrict zm2 = U3 - 2 * n1;
-    const double* __restrict dm2 = D[0];
-    const double* __restrict dm1 = D[1];
-    const double* __restrict dp1 = D[2];
-    const double* __restrict dp2 = D[3];
+    const SepRows r(U3, n1, D);
     double* __restrict v1 = up.v1.data();
     double* __restrict v3 = up.v3.data();
     double* __restrict un1 = up.un1.data();
@@ -322,16 +326,9 @@ template <bool First>
     double v2 = 0.0, ua = 0.0;
 #pragma omp simd reduction(+ : v2, ua)
     for (std::int64_t p = pb; p < pe; ++p) {
-        const double u2 = 2.0 * U3[p];
-        const double a3 = A3[p] + (k1 * ((zp1[p] + zm1[p]) - u2) + k2 * ((zp2[p] + zm2[p]) - u2));
-        const double a1 = A1[p] + s * ((dp1[p] - dm1[p]) + g2 * (dp2[p] - dm2[p]));
-        ua += U1[p] * a1 + U3[p] * a3;
-        const double w1 = v1[p] + dt * a1, w3 = v3[p] + dt * a3;  // (S13)
-        v2 += v1[p] * w1 + v3[p] * w3;
-        v1[p] = w1;
-        v3[p] = w3;
-        un1[p] = U1[p] + dt * w1;  // (S14)
-        un3[p] = U3[p] + dt * w3;
+        const double a3 = A3[p] + r.even(p, 2.0 * U3[p], k1, k2);
+        const double a1 = A1[p] + r.odd(p, s, g2);
+        detail::euler_particle(dt, a1, a3, v1[p], v3[p], U1[p], U3[p], un1[p], un3[p], v2, ua);
     }
     sums.v2 += v2, sums.ua += ua;
 }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 
+#include "euler_step.hpp"
 #include "stencil_plan.hpp"
 
 namespace wave::mps {
@@ -37,15 +38,8 @@ WAVE_MPS_CLONES UpdateSums symplectic_euler_range(double dt, const double* __res
                                   std::int64_t count) {
     double v2 = 0.0, ua = 0.0;
 #pragma omp simd reduction(+ : v2, ua)
-    for (std::int64_t p = 0; p < count; ++p) {
-        ua += u1[p] * a1[p] + u3[p] * a3[p];
-        const double w1 = v1[p] + dt * a1[p], w3 = v3[p] + dt * a3[p];  // (S13)
-        v2 += v1[p] * w1 + v3[p] * w3;
-        v1[p] = w1;
-        v3[p] = w3;
-        un1[p] = u1[p] + dt * w1;  // (S14)
-        un3[p] = u3[p] + dt * w3;
-    }
+    for (std::int64_t p = 0; p < count; ++p)
+        detail::euler_particle(dt, a1[p], a3[p], v1[p], v3[p], u1[p], u3[p], un1[p], un3[p], v2, ua);
     return {v2, ua};
 }
 
@@ -76,13 +70,7 @@ UpdateSums symplectic_euler_indexed(double dt, std::span<const std::int64_t> ind
 #pragma omp parallel for schedule(static) reduction(+ : v2, ua)
     for (std::int64_t e = 0; e < count; ++e) {
         const auto p = static_cast<std::size_t>(index[static_cast<std::size_t>(e)]);
-        ua += u1[p] * a1[p] + u3[p] * a3[p];
-        const double w1 = v1[p] + dt * a1[p], w3 = v3[p] + dt * a3[p];  // (S13)
-        v2 += v1[p] * w1 + v3[p] * w3;
-        v1[p] = w1;
-        v3[p] = w3;
-        un1[p] = u1[p] + dt * w1;  // (S14)
-        un3[p] = u3[p] + dt * w3;
+        detail::euler_particle(dt, a1[p], a3[p], v1[p], v3[p], u1[p], u3[p], un1[p], un3[p], v2, ua);
     }
     return {v2, ua};
 }
