@@ -39,9 +39,13 @@ double nonzeros_per_row(int p) {
 //  - update (central_difference.hpp): reads u, Ku, mass, 1/mass, u^{n-1}, writes u^{n+1}: 48 B;
 //    10 flops (2u - u_prev + dt^2 m^-1 f: 4; the energy sums the blow-up monitor needs: 6);
 //  - matrix-free K u: reads u, writes Ku (plus the write-allocate read): 24 B. Flops with the
-//    collocation form (Gauss-Lobatto points = nodes): per quadrature point, gradient 2 components x
-//    2 directions x 2(p+1) and the same for the integration, plus ~25 for the symmetric gradient,
-//    C : eps and JxW; (p+1)^2 points per cell shared by 2 p^2 DoFs;
+//    collocation form (Gauss-Lobatto points = nodes) and the 1-D derivatives in their even-odd form
+//    (cell_kernel.cpp EvenOdd): a line of n = p + 1 points costs 2m adds (e, o; m = n / 2), for each
+//    of the m mirror pairs 4m + 2 (P, Q and the two outputs) + 2 for an odd n's centre column, and
+//    2m for an odd n's centre point; 8 lines per point (gradient and integration, 2 components x 2
+//    directions), 2 adds per point joining the two integration directions, ~25 for the symmetric
+//    gradient, C : eps and JxW; (p+1)^2 points per cell shared by 2 p^2 DoFs (before the even-odd
+//    form: 16 (p + 1) per point for the lines);
 //  - sparse K u: 12 B (value + column index) and 2 flops per nonzero, plus reading u, writing Ku.
 // The minimum for the algorithm (a fused update reading u, u^{n-1}, 1/mass, writing u^{n+1}) would
 // be 32 B; the bound is the flops for matrix-free at either degree.
@@ -53,8 +57,10 @@ void cost_per_update(int p, bool sparse, double& bytes, double& flops) {
         bytes += 12.0 * nnz;
         flops += 2.0 * nnz;
     } else {
-        const double q = (p + 1.0) * (p + 1.0);
-        flops += q * (16.0 * (p + 1.0) + 25.0) / (2.0 * p * p);
+        const int n = p + 1, m = n / 2, odd = n % 2;
+        const double line = 2.0 * m + m * (4.0 * m + 2.0 + 2.0 * odd) + 2.0 * m * odd;
+        const double q = static_cast<double>(n) * n;
+        flops += q * (8.0 * line / n + 2.0 + 25.0) / (2.0 * p * p);
     }
 }
 

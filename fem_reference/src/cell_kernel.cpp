@@ -24,9 +24,70 @@ namespace {
 
 constexpr int W = kLanes;
 
+// The 1-D derivative matrix in its even-odd form. The Gauss-Lobatto nodes are symmetric about
+// 1/2, so D[n-1-a][n-1-k] = -D[a][k] (and so for D^T). With m = n / 2 pairs (k, k' = n-1-k), e_k
+// = v_k + v_k', o_k = v_k - v_k' and, for odd n, the centre c:
+//   y_a = P_a + Q_a,  y_a' = Q_a - P_a  (a < m),  y_c = sum_k D[c][k] o_k,
+//   P_a = sum_{k<m} Dp[a][k] e_k + D[a][c] v_c,  Q_a = sum_{k<m} Dm[a][k] o_k,
+//   Dp = (D[a][k] + D[a][k']) / 2,  Dm = (D[a][k] - D[a][k']) / 2:
+// n^2 / 2 + n multiplies where the plain sum has n^2 (p = 4: 12 fused multiply-adds and 8 adds
+// instead of 25). The halves are exact; the sums round differently from the plain ones (1e-16).
+template <int n>
+struct EvenOdd {
+    static constexpr int m = n / 2, c = n / 2;
+    static constexpr bool odd = n % 2 == 1;
+    double dp[m > 0 ? m : 1][m > 0 ? m : 1], dm[m > 0 ? m : 1][m > 0 ? m : 1], dcol[m > 0 ? m : 1],
+        drow[m > 0 ? m : 1];
+    // From D (transposed: from D^T, i.e. t[a][k] = d[k][a]).
+    template <bool Transposed>
+    void build(const double (&d)[n][n]) {
+        auto at = [&](int a, int k) { return Transposed ? d[k][a] : d[a][k]; };
+        for (int a = 0; a < m; ++a) {
+            for (int k = 0; k < m; ++k) {
+                dp[a][k] = 0.5 * (at(a, k) + at(a, n - 1 - k));
+                dm[a][k] = 0.5 * (at(a, k) - at(a, n - 1 - k));
+            }
+            if constexpr (odd) dcol[a] = at(a, c), drow[a] = at(c, a);
+        }
+    }
+    // y[a][l] = sum_k D[a][k] v(k)[l] for the n values v(k) = v[k * stride] (W lanes each).
+    template <class In, class Out>
+    [[gnu::always_inline]] void apply(In&& v, Out&& y) const {
+        double e[m > 0 ? m : 1][W], o[m > 0 ? m : 1][W];
+#pragma GCC unroll 8
+        for (int k = 0; k < m; ++k)
+#pragma omp simd
+            for (int l = 0; l < W; ++l) {
+                const double x = v(k, l), xr = v(n - 1 - k, l);
+                e[k][l] = x + xr, o[k][l] = x - xr;
+            }
+#pragma GCC unroll 8
+        for (int a = 0; a < m; ++a) {
+#pragma omp simd
+            for (int l = 0; l < W; ++l) {
+                double P = 0.0, Q = 0.0;
+                if constexpr (odd) P = dcol[a] * v(c, l);
+#pragma GCC unroll 8
+                for (int k = 0; k < m; ++k) P += dp[a][k] * e[k][l], Q += dm[a][k] * o[k][l];
+                y(a, l) = P + Q;
+                y(n - 1 - a, l) = Q - P;
+            }
+        }
+        if constexpr (odd) {
+#pragma omp simd
+            for (int l = 0; l < W; ++l) {
+                double Y = 0.0;
+#pragma GCC unroll 8
+                for (int k = 0; k < m; ++k) Y += drow[k] * o[k][l];
+                y(c, l) = Y;
+            }
+        }
+    }
+};
+
 // K u on one batch of kLanes cells of degree p: gather, d/dxi and d/deta by the 1-D derivative
-// matrix (sum factorisation; the points are the nodes), sigma = C eps times w_q |J|, the
-// transposed derivatives, scatter-add lane by lane (cells of a batch may share nodes).
+// matrix (sum factorisation, its even-odd form; the points are the nodes), sigma = C eps times
+// w_q |J|, the transposed derivatives, scatter-add lane by lane (cells of a batch may share nodes).
 template <int p>
 [[gnu::always_inline]] inline void stiffness_batch(const CellBatches& cb, const Orthotropic& c,
                                                    std::size_t batch, const double* __restrict src,
@@ -37,6 +98,9 @@ template <int p>
         wq[a] = cb.weight[a];
         for (int k = 0; k < n; ++k) d[a][k] = cb.derivative[a * n + k];
     }
+    EvenOdd<n> fwd, bwd;
+    fwd.template build<false>(d);
+    bwd.template build<true>(d);
     const std::uint32_t* __restrict idx = cb.index.data() + batch * (2 * N * W);
     const double* __restrict rx = cb.inv_hx.data() + batch * W;
     const double* __restrict rz = cb.inv_hz.data() + batch * W;
@@ -52,35 +116,14 @@ template <int p>
             for (int l = 0; l < W; ++l) u[comp][i][l] = src[ix[l]];
         }
 
-    // Reference derivatives at every point (b, a) = node b n + a, a row b at a time: the 2n sums
-    // of a row are independent chains (the FMA latency hidden), each a vector over the lanes.
+    // Reference derivatives at every point (b, a) = node b n + a: along x1 a row b at a time, along
+    // x3 a column a at a time (each the even-odd apply over the n nodes of the line).
     for (int comp = 0; comp < 2; ++comp)
         for (int b = 0; b < n; ++b) {
-            double sx[n][W], sz[n][W];
-#pragma GCC unroll 8
-            for (int a = 0; a < n; ++a)
-#pragma omp simd
-                for (int l = 0; l < W; ++l) sx[a][l] = sz[a][l] = 0.0;
-#pragma GCC unroll 8
-            for (int k = 0; k < n; ++k) {
-                const double dbk = d[b][k];
-#pragma GCC unroll 8
-                for (int a = 0; a < n; ++a) {
-                    const double dak = d[a][k];
-#pragma omp simd
-                    for (int l = 0; l < W; ++l) {
-                        sx[a][l] += dak * u[comp][b * n + k][l];
-                        sz[a][l] += dbk * u[comp][k * n + a][l];
-                    }
-                }
-            }
-#pragma GCC unroll 8
-            for (int a = 0; a < n; ++a)
-#pragma omp simd
-                for (int l = 0; l < W; ++l) {
-                    gx[comp][b * n + a][l] = sx[a][l];
-                    gz[comp][b * n + a][l] = sz[a][l];
-                }
+            fwd.apply([&](int k, int l) { return u[comp][b * n + k][l]; },
+                      [&](int a, int l) -> double& { return gx[comp][b * n + a][l]; });
+            fwd.apply([&](int k, int l) { return u[comp][k * n + b][l]; },
+                      [&](int a, int l) -> double& { return gz[comp][a * n + b][l]; });
         }
 
     // Strain, stress (formulation.md §1), times w_q |J|, times the test functions' metric terms.
@@ -104,33 +147,22 @@ template <int p>
             }
         }
 
-    // The transposed derivatives: r(i, j) = sum_k D[k][i] fx(k, j) + sum_k D[k][j] fz(i, k), a
-    // row j at a time (2n independent sums).
-    for (int comp = 0; comp < 2; ++comp)
-        for (int j = 0; j < n; ++j) {
-            double tx[n][W], tz[n][W];
+    // The transposed derivatives: r(i, j) = sum_k D[k][i] fx(k, j) + sum_k D[k][j] fz(i, k): the
+    // x1 part a row j at a time into u, the x3 part a column i at a time added to it.
+    for (int comp = 0; comp < 2; ++comp) {
+        for (int j = 0; j < n; ++j)
+            bwd.apply([&](int k, int l) { return gx[comp][j * n + k][l]; },
+                      [&](int i, int l) -> double& { return u[comp][j * n + i][l]; });
+        for (int i = 0; i < n; ++i) {
+            double t[n][W];
+            bwd.apply([&](int k, int l) { return gz[comp][k * n + i][l]; },
+                      [&](int j, int l) -> double& { return t[j][l]; });
 #pragma GCC unroll 8
-            for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j)
 #pragma omp simd
-                for (int l = 0; l < W; ++l) tx[i][l] = tz[i][l] = 0.0;
-#pragma GCC unroll 8
-            for (int k = 0; k < n; ++k) {
-                const double dkj = d[k][j];
-#pragma GCC unroll 8
-                for (int i = 0; i < n; ++i) {
-                    const double dki = d[k][i];
-#pragma omp simd
-                    for (int l = 0; l < W; ++l) {
-                        tx[i][l] += dki * gx[comp][j * n + k][l];
-                        tz[i][l] += dkj * gz[comp][k * n + i][l];
-                    }
-                }
-            }
-#pragma GCC unroll 8
-            for (int i = 0; i < n; ++i)
-#pragma omp simd
-                for (int l = 0; l < W; ++l) u[comp][j * n + i][l] = tx[i][l] + tz[i][l];
+                for (int l = 0; l < W; ++l) u[comp][j * n + i][l] += t[j][l];
         }
+    }
 
     const int lanes = cb.lanes[batch];
     for (int l = 0; l < lanes; ++l)
