@@ -209,8 +209,9 @@ inline constexpr Pattern kCorrectedPattern{8, {0, 0, 0, 0, 1, 2, 3, 4}, {1, 2, 3
 
 // The rows |dk| in Mask of one component's terms over the row [pb, pe): U = u1 (First: its even
 // coefficients are K11, into A1, its odd K31, into A3) or u3 (K33 into A3, K13 into A1). Init: the
-// first group of the first component, which writes A1, A3 instead of adding.
-template <const Pattern& P, unsigned Mask, bool First, bool Init>
+// first group of the first component, which writes A1 and (InitOdd) A3 instead of adding; without
+// InitOdd a later pass writes A3 first (the separable sweep's).
+template <const Pattern& P, unsigned Mask, bool First, bool Init, bool InitOdd = Init>
 [[gnu::always_inline]] inline void composite_group(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb,
                                                    std::int64_t pe, const double* __restrict U,
                                                    double* __restrict A1, double* __restrict A3) {
@@ -246,7 +247,8 @@ template <const Pattern& P, unsigned Mask, bool First, bool Init>
             so += qo[o] * (e - f);  // odd: + at (a, b), (-a, -b); - at (-a, b), (a, -b)
         }
         if constexpr (Init) {
-            Ae[p] = se, Ao[p] = so;
+            Ae[p] = se;
+            if constexpr (InitOdd) Ao[p] = so;
         } else {
             Ae[p] += se;
             if constexpr (odd) Ao[p] += so;
@@ -345,8 +347,8 @@ template <const Pattern& P>
     UpdateSums sums;
     for (std::int64_t cb = pb; cb < pe; cb += kChunk) {
         const std::int64_t ce = std::min(pe, cb + kChunk);
-        // Rows 0, 3, 4 write A1 (from u1) and A3 (from u3: Init writes its A3 as "odd" zero first).
-        composite_group<P, 0b11001u, true, true>(cs, n1, cb, ce, U1, A1, A3);
+        // u1's rows 0, 3, 4 write A1, its rows 1, 2 and odd part then A3; u3's add to both.
+        composite_group<P, 0b11001u, true, true, false>(cs, n1, cb, ce, U1, A1, A3);
         composite_sep_rows12<true>(cs, n1, cb, ce, U1, d.d1, A1, A3);
         composite_group<P, 0b11001u, false, false>(cs, n1, cb, ce, U3, A1, A3);
         if (up) composite_sep_last_update(cs, n1, cb, ce, U1, U3, d.d3, A1, A3, *up, sums);
