@@ -96,15 +96,29 @@ def kernel_key(name: str) -> str:
     return re.sub(r"/\d+$", "", key)
 
 
+# Benchmarks run as repetitions in random interleaving, each figure the median: those whose goal is
+# a ratio of two of their own kernels (issue #34: drp's composite step against its fused passes), so
+# that the machine's drift between the two does not move the ratio (one ordered run gave 1.88 where
+# interleaved medians gave 1.95-2.11).
+INTERLEAVED = {"bench_mps": 3}
+
+
 def run_bench(exe: Path, min_time: float | None) -> list[dict]:
     cmd = [str(exe), "--benchmark_format=json"]
     if min_time:
         cmd.append(f"--benchmark_min_time={min_time}")
+    reps = INTERLEAVED.get(exe.name)
+    if reps:
+        cmd += [f"--benchmark_repetitions={reps}", "--benchmark_enable_random_interleaving=true",
+                "--benchmark_report_aggregates_only=true"]
     print(f"[bench] {' '.join(cmd)}", file=sys.stderr, flush=True)
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{exe.name} failed: {proc.stderr.strip()[-500:]}")
-    return json.loads(proc.stdout)["benchmarks"]
+    benchmarks = json.loads(proc.stdout)["benchmarks"]
+    if reps:  # the medians only (their counters are the repetitions' medians)
+        benchmarks = [b for b in benchmarks if b.get("aggregate_name") == "median"]
+    return benchmarks
 
 
 # The kernel each solver's row of the table stands for (the others are listed beside it): what the
