@@ -3,12 +3,10 @@
 // every face.
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 #include <vector>
 
 #include "euler_step.hpp"
 #include "mps/kernels.hpp"
-#include "stencil_plan.hpp"
 
 namespace wave::mps {
 
@@ -98,9 +96,8 @@ CompositeMeasure composite_measure(int R, const CompositeApply& apply) {
         return -1;
     };
     const int o11 = find(1, 1), o12 = find(1, 2), o21 = find(2, 1), o22 = find(2, 2);
-    bool even = false;
-    for (int o = 0; o < cs.nq; ++o) even = even || cs.qk11[o] != 0.0 || cs.qk33[o] != 0.0;
-    if (cs.nq == 4 && o11 >= 0 && o12 >= 0 && o21 >= 0 && o22 >= 0 && !even && cs.qk13[o11] != 0.0 &&
+    for (int o = 0; o < cs.nq; ++o) cs.even_off_axis = cs.even_off_axis || cs.qk11[o] != 0.0 || cs.qk33[o] != 0.0;
+    if (cs.nq == 4 && o11 >= 0 && o12 >= 0 && o21 >= 0 && o22 >= 0 && !cs.even_off_axis && cs.qk13[o11] != 0.0 &&
         cs.qk31[o11] != 0.0) {
         const double f2 = cs.qk13[o21] / cs.qk13[o11], g2 = cs.qk13[o12] / cs.qk13[o11];
         const double s13 = cs.qk13[o11], s31 = cs.qk31[o11];
@@ -119,16 +116,13 @@ CompositeMeasure composite_measure(int R, const CompositeApply& apply) {
 
 namespace {
 
-using detail::Plan;
-
-// The sweep for NA axis pairs and NQ off-axis orbits known at compile time (the loops unroll, the
-// coefficients stay in registers), or from cs (NA < 0). QE: the off-axis orbits have an even part.
-template <int NA, int NQ, bool QE>
-[[gnu::always_inline]] inline void composite_row_t(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb,
+// The sweep of any composite stencil (its axis pairs and off-axis orbits from cs): the stencils the
+// patterns below do not know.
+[[gnu::always_inline]] inline void composite_row_any(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb,
                                                    std::int64_t pe, const double* __restrict U1,
                                                    const double* __restrict U3, double* __restrict A1,
                                                    double* __restrict A3) {
-    const int na = NA >= 0 ? NA : cs.na, nq = NA >= 0 ? NQ : cs.nq;
+    const int na = cs.na, nq = cs.nq;
     std::int64_t ao[CompositeStencil::kMax], qo[CompositeStencil::kMax][4];
     double ak11[CompositeStencil::kMax], ak33[CompositeStencil::kMax];
     double qk11[CompositeStencil::kMax], qk33[CompositeStencil::kMax], qk13[CompositeStencil::kMax],
@@ -157,10 +151,8 @@ template <int NA, int NQ, bool QE>
             const std::int64_t* q = qo[o];
             const double e1 = U1[p + q[0]] + U1[p + q[1]], f1 = U1[p + q[2]] + U1[p + q[3]];
             const double e3 = U3[p + q[0]] + U3[p + q[1]], f3 = U3[p + q[2]] + U3[p + q[3]];
-            if constexpr (QE) {
-                s1 += qk11[o] * ((e1 - w1) + (f1 - w1));
-                s3 += qk33[o] * ((e3 - w3) + (f3 - w3));
-            }
+            s1 += qk11[o] * ((e1 - w1) + (f1 - w1));
+            s3 += qk33[o] * ((e3 - w3) + (f3 - w3));
             s1 += qk13[o] * (e3 - f3);  // odd: + at (a, b), (-a, -b); - at (-a, b), (a, -b)
             s3 += qk31[o] * (e1 - f1);
         }
@@ -265,10 +257,6 @@ template <const Pattern& P, bool First, int G = 0>
     }
 }
 
-// The separable sweep of one component (drp's pattern, kernels.hpp CompositeStencil::separable): the
-// even part by composite_group's rows 0, 3, 4 (Mask 0b11001), then rows 1, 2 with the odd part from
-// the row differences D of this component (u1's D gives a_3's odd part with s31, u3's a_1's with
-// s13). First: u1, whose pass writes A1 (even) and A3 (odd) instead of adding.
 // Rows k +- 1, k +- 2 of one component and the row differences D of rows k - 2, k - 1, k + 1,
 // k + 2 (CompositeRows' order), at the particles of row k: the separable sweep's last terms.
 struct SepRows {
@@ -379,36 +367,35 @@ template <const Pattern& P>
     return sums;
 }
 
-// drp's and corrected's composite stencils by their patterns; any other by the general loops.
-// Compiled for the baseline and AVX2 + FMA only, not AVX-512 (unlike the passes): its loads are
-// unaligned by +-1..4 particles, and on this suite's machines (AMD EPYC, CPU family 26) a 512-bit load
-// that crosses a cache line costs about two (measured: 3.3 against 7.0 such loads per ns from L1), so
-// the 256-bit clone ran the sweep 1.28x faster (3.68 against 4.71 ns a particle, both components,
-// one thread, 1000 x 500, 2026-12-25).
+// The sweeps are compiled for the baseline and AVX2 + FMA only, not AVX-512 (unlike the passes):
+// their loads are unaligned by +-1..4 particles, and on this suite's machines (AMD EPYC, CPU family
+// 26) a 512-bit load that crosses a cache line costs about two (measured: 3.3 against 7.0 such loads
+// per ns from L1), so the 256-bit clone ran the sweep 1.28x faster (3.68 against 4.71 ns a particle,
+// both components, one thread, 1000 x 500, 2026-12-25).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("default", "arch=x86-64-v3")))
+#define WAVE_COMPOSITE_CLONES __attribute__((target_clones("default", "arch=x86-64-v3")))
+#else
+#define WAVE_COMPOSITE_CLONES
 #endif
-UpdateSums composite_row(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb,
+
+// drp's and corrected's composite stencils by their patterns; any other by the general loops.
+WAVE_COMPOSITE_CLONES UpdateSums composite_row(const CompositeStencil& cs, std::int64_t n1, std::int64_t pb,
                                          std::int64_t pe, const double* U1, const double* U3, double* A1, double* A3,
                                          const FusedUpdate* up, const CompositeRows* d) {
-    bool qe = false;
-    for (int o = 0; o < cs.nq; ++o) qe = qe || cs.qk11[o] != 0.0 || cs.qk33[o] != 0.0;
+    const bool qe = cs.even_off_axis;
     if (kDrpPattern.matches(cs, qe)) {
         if (cs.separable && d) return composite_separable<kDrpPattern>(cs, n1, pb, pe, U1, U3, A1, A3, up, *d);
         return composite_pattern<kDrpPattern>(cs, n1, pb, pe, U1, U3, A1, A3, up);
     }
     if (kCorrectedPattern.matches(cs, qe))
         return composite_pattern<kCorrectedPattern>(cs, n1, pb, pe, U1, U3, A1, A3, up);
-    composite_row_t<-1, -1, true>(cs, n1, pb, pe, U1, U3, A1, A3);
+    composite_row_any(cs, n1, pb, pe, U1, U3, A1, A3);
     if (!up) return {};
     return symplectic_euler_range(up->dt, A1 + pb, A3 + pb, up->v1.data() + pb, up->v3.data() + pb, U1 + pb, U3 + pb,
                                   up->un1.data() + pb, up->un3.data() + pb, pe - pb);
 }
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("default", "arch=x86-64-v3")))
-#endif
-void composite_drow(const CompositeStencil& cs, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
+WAVE_COMPOSITE_CLONES void composite_drow(const CompositeStencil& cs, std::int64_t pb, std::int64_t pe, const double* __restrict U1,
                     const double* __restrict U3, double* __restrict D1, double* __restrict D3) {
     const double f2 = cs.sf[2];
 #pragma omp simd

@@ -81,26 +81,9 @@ inline Plan row_plan(const Plan& pl, std::int64_t k, std::int64_t n3) {
 
 // Row k in three parts: `body(k, i_begin, i_end, plan)` with plan = nullptr on the R columns next
 // to each side face (every offset checked there), else the row's plan, every offset of which exists
-// on columns R <= i < n1 - R (the full plan itself on the rows R <= k < n3 - R).
-template <class Body>
-[[gnu::always_inline]] inline void row_parts(const Stencil& st, const Plan& pl, std::int64_t k, Body&& body) {
-    const std::int64_t n1 = st.n1, n3 = st.n3, R = pl.R;
-    if (n1 <= 2 * R) {
-        body(k, std::int64_t{0}, n1, static_cast<const Plan*>(nullptr));
-        return;
-    }
-    body(k, std::int64_t{0}, R, static_cast<const Plan*>(nullptr));
-    if (k < R || k >= n3 - R) {
-        const Plan rp = row_plan(pl, k, n3);
-        body(k, R, n1 - R, &rp);
-    } else {
-        body(k, R, n1 - R, &pl);
-    }
-    body(k, n1 - R, n1, static_cast<const Plan*>(nullptr));
-}
-
-// The columns [c0, c1) of row k in row_parts' three parts (each intersected with [c0, c1)): the
-// band of a face the composite stencil leaves to the passes (kernels.hpp CompositeStencil).
+// on columns R <= i < n1 - R (the full plan itself on the rows R <= k < n3 - R). row_cols: only the
+// columns [c0, c1) of it (each part intersected with them; the band of a face the composite stencil
+// leaves to the passes, kernels.hpp CompositeStencil); row_parts: the whole row.
 template <class Body>
 [[gnu::always_inline]] inline void row_cols(const Stencil& st, const Plan& pl, std::int64_t k, std::int64_t c0,
                                             std::int64_t c1, Body&& body) {
@@ -123,6 +106,11 @@ template <class Body>
         }
     }
     part(n1 - R, n1, nullptr);
+}
+
+template <class Body>
+[[gnu::always_inline]] inline void row_parts(const Stencil& st, const Plan& pl, std::int64_t k, Body&& body) {
+    row_cols(st, pl, k, 0, st.n1, body);
 }
 
 // Every row in its three parts (row_parts), the rows shared among the OpenMP threads: an unfused

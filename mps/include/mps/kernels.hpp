@@ -376,6 +376,7 @@ struct CompositeStencil {
     int nq = 0;
     int qdi[kMax], qdk[kMax];
     double qk11[kMax], qk33[kMax], qk13[kMax], qk31[kMax];
+    bool even_off_axis = false;  // some off-axis orbit has an even part (corrected; not drp)
     // Separable odd part (drp: the orbits (1|2, 1|2), no even part off the axes): K13(a, b) =
     // s13 f(a) g(b), K31(a, b) = s31 f(a) g(b), f(1) = g(1) = 1, to 1e-12. The sweep then takes it as
     // a difference across rows of the row difference D(q) = sum_a f(a) (u(q + a) - u(q - a)), each
