@@ -122,10 +122,11 @@ def run_bench(exe: Path, min_time: float | None) -> list[dict]:
 
 
 # The kernel each solver's row of the table stands for (the others are listed beside it): what the
-# solver runs. The MPS's is the fused seed step (the unfused passes are bm_step/.../fused:0); the
+# solver runs. EFIT's is its temporal blocking, 16 steps a block (the single fused step is the row
+# "efit:BM_efit_step"). The MPS's is the fused seed step (the unfused passes are bm_step/.../fused:0); the
 # FEM's the own cell-batched kernel (deal.II's MatrixFree is BM_fem_step_dealii, the row
 # "fem:BM_fem_step_dealii/p:4").
-HEADLINE = {"efit": "BM_efit_step", "mps": "bm_step/list:0/variant:0/fused:1/composite:0",
+HEADLINE = {"efit": "BM_efit_block/steps:16", "mps": "bm_step/list:0/variant:0/fused:1/composite:0",
             "fem": "BM_fem_step/p:4/sparse:0"}
 
 # Whole runs for the 1 -> 2 thread scaling of the real programs (FEM scales by MPI ranks: its
@@ -300,10 +301,12 @@ def goals(data: dict) -> list[dict]:
          "also_name": "drp/face's",
          "why": "the band update and the face-volume pass run in parallel since round 2; drp/face's is lower: "
                 "its face-volume pass (3000 particles, scalar) and band passes weigh more beside the faster sweep"},
-        {"goal": "EFIT fused step >= 1.3x the 80 B streaming bound", "value": bound_ratio("efit", 80.0),
-         "target": 1.3, "also": None, "also_name": "",
-         "why": "not started: needs temporal blocking (several steps per sweep in cache) with the receivers, "
-                "source and energy inside the tile sweep"},
+        {"goal": "EFIT step >= 1.3x the 80 B streaming bound (temporal blocking)", "value": bound_ratio("efit", 80.0),
+         "target": 1.3, "also": ratio(rate("efit"), rate("efit:BM_efit_step")),
+         "also_name": "x the single fused step (same run)",
+         "why": "blocks of 16 steps, two wave fronts moving away from the middle row (one per thread), the "
+                "receivers and displacement fields inside the sweep; each core then runs at its in-cache rate "
+                "(~6.5e8 cell-updates/s, ~5.5 cycles: 26 loads and stores a cell-update)"},
     ]
 
 

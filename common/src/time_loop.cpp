@@ -173,6 +173,16 @@ std::int64_t read_checkpoint(SteppedSolver& solver, const std::map<std::string, 
 
 }  // namespace
 
+void SteppedSolver::advance_block(double dt, std::int64_t m, std::span<StepEnergy> energy,
+                                  std::span<std::uint8_t> have, std::span<double> u1, std::span<double> u3) {
+    const std::size_t n_rec = u1.size() / static_cast<std::size_t>(std::max<std::int64_t>(m, 1));
+    for (std::int64_t i = 0; i < m; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        have[k] = advance(dt, energy[k]) ? 1 : 0;
+        sample_receivers(u1.subspan(k * n_rec, n_rec), u3.subspan(k * n_rec, n_rec));
+    }
+}
+
 Results run_time_loop(SteppedSolver& solver, const Scene& scene, const RunContext& ctx,
                       const std::string& method, const TimeLoopOptions& options) {
     const auto t0 = Clock::now();
@@ -233,6 +243,11 @@ Results run_time_loop(SteppedSolver& solver, const Scene& scene, const RunContex
     auto last_checkpoint = t_loop;
 
     Progress progress(method, n_steps, scene.time.end, ctx.quiet);
+    const std::int64_t block = std::max<std::int64_t>(1, solver.block_steps());
+    const auto nb = static_cast<std::size_t>(block);
+    std::vector<StepEnergy> energies(nb);
+    std::vector<std::uint8_t> have(nb);
+    std::vector<double> block_u1(nb * n_rec), block_u3(nb * n_rec), collective(3 * nb + 3);
     for (std::int64_t n = first;; ++n) {
         const double t = static_cast<double>(n) * dt;
         if (n % rint == 0 || n == n_steps) {
@@ -249,35 +264,70 @@ Results run_time_loop(SteppedSolver& solver, const Scene& scene, const RunContex
             check_interrupt_everywhere(solver);
             break;
         }
-        StepEnergy e;
-        const bool have = solver.advance(dt, e);
-        // One collective call per step: the energy (for the history and the monitor), the signals
-        // and whether a checkpoint is due, so that every process stops or writes at the same step.
+        // Up to block_steps() steps at once (the solver's temporal blocking), never past a
+        // snapshot, the end or --stop-at-step: the levels in between only sample receivers.
+        std::int64_t m = std::min(block, n_steps - n);
+        for (std::int64_t s : plan.snapshot_steps)
+            if (s > n) m = std::min(m, s - n);
+        if (ck.stop_at_step > n) m = std::min(m, ck.stop_at_step - n);
+        const auto mm = static_cast<std::size_t>(m);
+        if (m == 1) {
+            energies[0] = StepEnergy{};
+            have[0] = solver.advance(dt, energies[0]) ? 1 : 0;
+        } else {
+            std::fill(energies.begin(), energies.begin() + m, StepEnergy{});
+            solver.advance_block(dt, m, std::span(energies).first(mm), std::span(have).first(mm),
+                                 std::span(block_u1).first(mm * n_rec), std::span(block_u3).first(mm * n_rec));
+        }
+        // One collective call per step or block: the energies (for the history and the monitor),
+        // the signals and whether a checkpoint is due, so that every process stops or writes at
+        // the same step.
         const int sig = received_signal();
         const bool due = checkpointing && ck.every_s > 0.0 &&
                          seconds_between(last_checkpoint, Clock::now()) >= ck.every_s;
-        double sums[6] = {e.kinetic, e.strain, e.norm, sig != 0 && sig != SIGTERM ? 1.0 : 0.0,
-                          sig == SIGTERM ? 1.0 : 0.0, due ? 1.0 : 0.0};
-        solver.sum_over_processes(sums);
-        if (sums[3] > 0.0 || (sums[4] > 0.0 && !checkpointing)) throw Interrupted();
-        if (have) {
-            if (scene.output.energy && n % eint == 0) {
-                results.energy.t.push_back(t);
-                results.energy.kinetic.push_back(sums[0]);
-                results.energy.strain.push_back(sums[1]);
-            }
-            monitor.check(n, t, sums[2]);
+        double* sums = collective.data();
+        for (std::size_t i = 0; i < mm; ++i) {
+            sums[3 * i] = energies[i].kinetic;
+            sums[3 * i + 1] = energies[i].strain;
+            sums[3 * i + 2] = energies[i].norm;
         }
-        // The state is that of level n + 1 now, before its samples: a restart begins there.
-        if (sums[4] > 0.0 || n + 1 == ck.stop_at_step) {
+        double* flags = sums + 3 * mm;
+        flags[0] = sig != 0 && sig != SIGTERM ? 1.0 : 0.0;
+        flags[1] = sig == SIGTERM ? 1.0 : 0.0;
+        flags[2] = due ? 1.0 : 0.0;
+        solver.sum_over_processes(std::span(collective).first(3 * mm + 3));
+        if (flags[0] > 0.0 || (flags[1] > 0.0 && !checkpointing)) throw Interrupted();
+        for (std::size_t i = 0; i < mm; ++i) {
+            const std::int64_t step = n + static_cast<std::int64_t>(i);
+            const double ts = static_cast<double>(step) * dt;
+            if (i > 0 && step % rint == 0) {
+                // Level `step` inside the block (its first level n was sampled above).
+                for (std::size_t k = 0; k < n_rec; ++k) {
+                    results.receivers[k].t.push_back(ts);
+                    results.receivers[k].u1.push_back(block_u1[(i - 1) * n_rec + k]);
+                    results.receivers[k].u3.push_back(block_u3[(i - 1) * n_rec + k]);
+                }
+            }
+            if (have[i]) {
+                if (scene.output.energy && step % eint == 0) {
+                    results.energy.t.push_back(ts);
+                    results.energy.kinetic.push_back(sums[3 * i]);
+                    results.energy.strain.push_back(sums[3 * i + 1]);
+                }
+                monitor.check(step, ts, sums[3 * i + 2]);
+            }
+        }
+        n += m - 1;  // the state is that of level n + 1 now (the loop's ++n follows)
+        // Before its samples: a restart begins there.
+        if (flags[1] > 0.0 || n + 1 == ck.stop_at_step) {
             write_checkpoint(solver, identity, n + 1, results, monitor, ck.path);
             throw Preempted(n + 1, n_steps, ck.path);
         }
-        if (sums[5] > 0.0 && n + 1 < n_steps) {
+        if (flags[2] > 0.0 && n + 1 < n_steps) {
             write_checkpoint(solver, identity, n + 1, results, monitor, ck.path);
             last_checkpoint = Clock::now();
         }
-        progress.update(n + 1, t + dt);
+        progress.update(n + 1, static_cast<double>(n + 1) * dt);
     }
     progress.finish();
     const auto t_end = Clock::now();

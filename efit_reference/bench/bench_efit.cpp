@@ -10,6 +10,10 @@
 // stresses, 5 for the shear stress, 5 + 5 for the velocities = 25 (the energy sums are off, as in
 // the time loop on most steps). The bound is the tighter of bandwidth / 80 B and peak flops / 25;
 // at 25 flops per 80 B the bandwidth bound is the tighter one on any current CPU.
+//
+// BM_efit_block is what the solver runs: blocks of 16 steps (efit::leapfrog_block, temporal
+// blocking: two wave fronts moving away from the middle row, one per thread), which stream the
+// fields from memory about once per block; its ratio to the same 80 B bound can exceed 1.
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -79,6 +83,29 @@ void BM_efit_step(benchmark::State& state) {
     set_counters(state, f.g, triad, threads);
 }
 
+// Blocks of `steps` steps, temporal blocking (what the solver runs, efit_solver --time-block).
+void BM_efit_block(benchmark::State& state) {
+    const auto steps = static_cast<std::size_t>(state.range(0));
+    const int threads = static_cast<int>(state.range(1));
+    const double triad = triad_bytes_per_s(threads);
+    omp_set_num_threads(threads);
+    Grid f;
+    const std::vector<efit::BlockStep> block(steps);
+    std::vector<efit::StepSums> sums(steps);
+    std::vector<double> row_sums(steps * static_cast<std::size_t>(efit::row_sums_size(f.g)));
+    for (auto _ : state) {
+        efit::leapfrog_block(f.g, cfrp, dt / h, dt / (rho * h), block, f.t11, f.t33, f.t13, f.v1, f.v3,
+                             efit::RowHook{}, row_sums, sums, f.g.n3 / 2);
+        benchmark::ClobberMemory();
+    }
+    set_counters(state, f.g, triad, threads);
+    // One iteration is `steps` steps.
+    const double updates = static_cast<double>(f.g.n1 * f.g.n3) * static_cast<double>(state.iterations()) *
+                           static_cast<double>(steps);
+    state.counters["updates_per_s"] = benchmark::Counter(updates, benchmark::Counter::kIsRate);
+    state.counters["ratio"] = benchmark::Counter(updates / (triad / bytes_per_update), benchmark::Counter::kIsRate);
+}
+
 // The same step as two separate kernels (velocity, then stress), for comparison.
 void BM_efit_two_kernels(benchmark::State& state) {
     const int threads = static_cast<int>(state.range(0));
@@ -97,6 +124,13 @@ void BM_efit_two_kernels(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_efit_step)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_efit_block)
+    ->ArgNames({"steps", ""})
+    ->Args({16, 1})
+    ->Args({16, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
 BENCHMARK(BM_efit_two_kernels)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 BENCHMARK_MAIN();

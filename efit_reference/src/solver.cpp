@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -175,6 +176,12 @@ double estimate_memory_bytes(const wave::Scene& s, bool mirror_x1) {
     return bytes;
 }
 
+std::int64_t block_steps_for(const Layout& g, bool track_fields, double cache_bytes) {
+    const double row_bytes = 8.0 * static_cast<double>(g.n1 + 1) * (track_fields ? 7.0 : 5.0);
+    const auto m = static_cast<std::int64_t>(cache_bytes / (4.0 * row_bytes));
+    return std::clamp<std::int64_t>(m, 1, 16);
+}
+
 EfitSolver::EfitSolver(const wave::Scene& scene, const wave::RunContext& ctx, EfitOptions options)
     : scene_(scene), ctx_(ctx), opt_(options) {}
 
@@ -258,6 +265,35 @@ wave::StableDt EfitSolver::setup() {
     }
     rec_u1_.assign(scene_.receivers.size(), 0.0);
     rec_u3_.assign(scene_.receivers.size(), 0.0);
+    // Temporal blocking's split row: near the middle, where no receiver stencil reads both
+    // velocity row split - 1 and row split (those two rows are updated by different threads).
+    auto row_of_v1 = [&](std::int64_t q) { return q / (g_.n1 + 1); };
+    auto row_of_v3 = [&](std::int64_t q) { return q / g_.n1; };
+    auto straddles = [&](std::int64_t h) {
+        for (std::size_t r = 0; r < rec1_.size(); ++r)
+            for (int c = 0; c < 2; ++c) {
+                bool above = false, below = false;
+                for (std::int64_t q : (c == 0 ? rec1_[r] : rec3_[r]).index) {
+                    const std::int64_t row = c == 0 ? row_of_v1(q) : row_of_v3(q);
+                    above = above || row < h;
+                    below = below || row >= h;
+                }
+                if (above && below) return true;
+            }
+        return false;
+    };
+    split_ = g_.n3 / 2;
+    while (split_ <= g_.n3 - 2 && straddles(split_)) ++split_;
+    block_ = opt_.time_block > 0 ? opt_.time_block : block_steps_for(g_, track_fields_);
+    row_sums_.assign(static_cast<std::size_t>(row_sums_size(g_)), 0.0);
+    const auto nb = static_cast<std::size_t>(block_), nr = scene_.receivers.size();
+    block_source_.assign(nb * profile_.size(), 0.0);
+    block_steps_.assign(nb, BlockStep{});
+    block_sums_.assign(nb, StepSums{});
+    block_row_sums_.assign(nb * static_cast<std::size_t>(row_sums_size(g_)), 0.0);
+    pending_.assign(nb * nr * 2, Pending{});
+    block_u1_.assign(nb * nr, 0.0);
+    block_u3_.assign(nb * nr, 0.0);
 
     energy_interval_ = std::max(1, scene_.output.energy_interval);
     if (track_fields_) {
@@ -282,23 +318,37 @@ void EfitSolver::start(const wave::TimePlan& plan) {
     snapshots_taken_ = 0;
 }
 
-void EfitSolver::update_source(double t_n, double dt) {
+void EfitSolver::source_values(double t_n, double dt, std::span<double> values) const {
     const wave::TimeFunction& f = scene_.source.time_function;
     if (scene_.source.kind == wave::SourceKind::traction) {
         // sigma33 = -p(t_n) on the patch, at the stress time level of this velocity update.
         const double p = f.value(t_n);
-        for (std::size_t j = 0; j < profile_.size(); ++j) source_values_[j] = -p * profile_[j];
+        for (std::size_t j = 0; j < profile_.size(); ++j) values[j] = -p * profile_[j];
     } else {
         // Hard source: v3 = s'(t_{n+1/2}) on the patch (velocities live at half steps).
         const double sd = f.derivative(t_n + 0.5 * dt);
-        for (std::size_t j = 0; j < profile_.size(); ++j) source_values_[j] = sd * profile_[j];
+        for (std::size_t j = 0; j < profile_.size(); ++j) values[j] = sd * profile_[j];
     }
+}
+
+bool EfitSolver::step_energy(std::int64_t n, const StepSums& sums, wave::StepEnergy& energy) {
+    const bool energy_now = n % energy_interval_ == 0;
+    if (energy_now) {
+        // Energy at t_n: the leap-frog invariant (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n;
+        // the monitor's norm (1/2)|v^{n+1/2}|_M^2 + the strain energy is positive.
+        const double area = mass_ * h_ * h_;  // the whole body's: twice the half's with mirror_x1
+        energy.kinetic = 0.5 * rho_ * area * sums.velocity.old_dot_new;
+        energy.strain = 0.5 * area * strain_sum_;
+        energy.norm = 0.5 * rho_ * area * sums.velocity.new_sq + 0.5 * area * strain_sum_;
+    }
+    if ((n + 1) % energy_interval_ == 0) strain_sum_ = sums.strain;
+    return energy_now;
 }
 
 bool EfitSolver::advance(double dt, wave::StepEnergy& energy) {
     const std::int64_t n = step_;
     const double t_n = static_cast<double>(n) * dt;
-    update_source(t_n, dt);
+    source_values(t_n, dt, source_values_);
     TopBoundary top;
     top.begin = patch_begin_;
     if (scene_.source.kind == wave::SourceKind::traction)
@@ -309,16 +359,8 @@ bool EfitSolver::advance(double dt, wave::StepEnergy& energy) {
     const bool strain_next = (n + 1) % energy_interval_ == 0;
     // Velocities to v^{n+1/2}, then stresses to T^{n+1}, in one fused sweep.
     const StepSums sums = leapfrog_step(g_, c_, dt / h_, dt / (rho_ * h_), top, t11_, t33_, t13_,
-                                        v1_, v3_, energy_now, strain_next);
-    if (energy_now) {
-        // Energy at t_n: the leap-frog invariant (1/2) v^{n-1/2} M v^{n+1/2} + (1/2) T^n C^-1 T^n;
-        // the monitor's norm (1/2)|v^{n+1/2}|_M^2 + the strain energy is positive.
-        const double area = mass_ * h_ * h_;  // the whole body's: twice the half's with mirror_x1
-        energy.kinetic = 0.5 * rho_ * area * sums.velocity.old_dot_new;
-        energy.strain = 0.5 * area * strain_sum_;
-        energy.norm = 0.5 * rho_ * area * sums.velocity.new_sq + 0.5 * area * strain_sum_;
-    }
-    if (strain_next) strain_sum_ = sums.strain;
+                                        v1_, v3_, energy_now, strain_next, row_sums_);
+    const bool have = step_energy(n, sums, energy);
 
     // Displacement u^{n+1} = u^n + dt v^{n+1/2}: at the integer steps, like the stresses.
     for (std::size_t r = 0; r < rec1_.size(); ++r) {
@@ -330,7 +372,77 @@ bool EfitSolver::advance(double dt, wave::StepEnergy& energy) {
         accumulate(dt, v3_, u3_);
     }
     step_ = n + 1;
-    return energy_now;
+    return have;
+}
+
+std::int64_t EfitSolver::block_steps() const { return block_; }
+
+void EfitSolver::on_row(void* self, std::int64_t s, std::int64_t k) {
+    auto& me = *static_cast<EfitSolver*>(self);
+    const double dt = me.block_dt_;
+    const std::int64_t n1 = me.g_.n1;
+    if (me.track_fields_) {
+        if (k < me.g_.n3) accumulate_rows(dt, me.v1_, me.u1_, k * (n1 + 1), n1 + 1);
+        accumulate_rows(dt, me.v3_, me.u3_, k * n1, n1);
+    }
+    const std::size_t nr = me.rec1_.size(), base = static_cast<std::size_t>(s) * nr;
+    for (std::size_t r = 0; r < nr; ++r) {
+        for (int c = 0; c < 2; ++c) {
+            const wave::BilinearStencil& st = c == 0 ? me.rec1_[r] : me.rec3_[r];
+            const std::vector<double>& field = c == 0 ? me.v1_ : me.v3_;
+            const std::int64_t stride = c == 0 ? n1 + 1 : n1;
+            Pending& pd = me.pending_[(base + r) * 2 + static_cast<std::size_t>(c)];
+            // Only the thread that updates a stencil's rows touches its entry: a call for a row the
+            // stencil does not read must not even look at it (the other region's thread may).
+            bool mine = false;
+            for (int q = 0; q < 4; ++q)
+                if (st.index[static_cast<std::size_t>(q)] / stride == k) {
+                    pd.value[q] = field[static_cast<std::size_t>(st.index[static_cast<std::size_t>(q)])];
+                    ++pd.count;
+                    mine = true;
+                }
+            if (!mine || pd.count != 4) continue;
+            // apply()'s arithmetic on the gathered values, then advance()'s update.
+            const auto& w = st.weight;
+            const double v = w[0] * pd.value[0] + w[1] * pd.value[1] + w[2] * pd.value[2] + w[3] * pd.value[3];
+            pd = Pending{};
+            if (c == 0) {
+                me.rec_u1_[r] += dt * (me.rec_sign1_[r] * v);
+                me.block_u1_[base + r] = me.rec_u1_[r];
+            } else {
+                me.rec_u3_[r] += dt * v;
+                me.block_u3_[base + r] = me.rec_u3_[r];
+            }
+        }
+    }
+}
+
+void EfitSolver::advance_block(double dt, std::int64_t m, std::span<wave::StepEnergy> energy,
+                               std::span<std::uint8_t> have, std::span<double> u1, std::span<double> u3) {
+    const std::size_t np = profile_.size(), nm = static_cast<std::size_t>(m);
+    for (std::size_t i = 0; i < nm; ++i) {
+        const std::int64_t n = step_ + static_cast<std::int64_t>(i);
+        const std::span<double> values = std::span(block_source_).subspan(i * np, np);
+        source_values(static_cast<double>(n) * dt, dt, values);
+        BlockStep& st = block_steps_[i];
+        st.top = TopBoundary{};
+        st.top.begin = patch_begin_;
+        if (scene_.source.kind == wave::SourceKind::traction)
+            st.top.sigma33 = values;
+        else
+            st.top.hard_v3 = values;
+        st.want_sums = n % energy_interval_ == 0;
+        st.want_energy = (n + 1) % energy_interval_ == 0;
+    }
+    block_dt_ = dt;
+    leapfrog_block(g_, c_, dt / h_, dt / (rho_ * h_), std::span(block_steps_).first(nm), t11_, t33_, t13_, v1_,
+                   v3_, RowHook{&EfitSolver::on_row, this}, block_row_sums_, block_sums_, split_);
+    for (std::size_t i = 0; i < nm; ++i)
+        have[i] = step_energy(step_ + static_cast<std::int64_t>(i), block_sums_[i], energy[i]) ? 1 : 0;
+    const std::size_t nr = rec1_.size();
+    std::copy_n(block_u1_.begin(), nm * nr, u1.begin());
+    std::copy_n(block_u3_.begin(), nm * nr, u3.begin());
+    step_ += m;
 }
 
 void EfitSolver::sample_receivers(std::span<double> u1, std::span<double> u3) {
@@ -407,6 +519,7 @@ void EfitSolver::add_attributes(wave::Results& r, const wave::LoopTiming&) const
           std::string("bilinear on each staggered grid, linear extrapolation to faces"));
     r.set("symmetry", std::string(g_.mirror_x0 ? "mirror_x1: the half x1 >= W/2 computed, mirror plane at W/2"
                                                : "none: the whole plate computed"));
+    r.set("time_block", block_);
 }
 
 wave::Results run_efit(const wave::Scene& scene, const wave::RunContext& ctx, EfitOptions options) {

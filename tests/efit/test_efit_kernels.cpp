@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <numbers>
 #include <random>
+#include <span>
+#include <string>
 #include <vector>
 
 #include <omp.h>
@@ -172,8 +174,9 @@ TEST(EfitKernels, FusedStepEqualsTwoKernels) {
                 const efit::VelocitySums va =
                     efit::update_velocity(g, dt / (rho * h), a.t11, a.t33, a.t13, top, a.v1, a.v3, true);
                 const double ea = efit::update_stress(g, s, dt / h, a.v1, a.v3, a.t11, a.t33, a.t13, true);
+                std::vector<double> row_sums(static_cast<std::size_t>(efit::row_sums_size(g)));
                 const efit::StepSums sb = efit::leapfrog_step(g, s, dt / h, dt / (rho * h), top, b.t11, b.t33,
-                                                              b.t13, b.v1, b.v3, true, true);
+                                                              b.t13, b.v1, b.v3, true, true, row_sums);
                 EXPECT_EQ(a.t11, b.t11);
                 EXPECT_EQ(a.t33, b.t33);
                 EXPECT_EQ(a.t13, b.t13);
@@ -184,6 +187,91 @@ TEST(EfitKernels, FusedStepEqualsTwoKernels) {
                 EXPECT_NEAR(sb.velocity.new_sq / va.new_sq, 1.0, tiers::kernel);
             }
         }
+    }
+    omp_set_num_threads(omp_get_num_procs());
+}
+
+// Tier: kernel identity (bitwise). leapfrog_block's steps are leapfrog_step's, bit for bit: the
+// fields after the block and each step's sums, for blocks of 1, 2, 5 and 16 steps (each step with
+// its own source values, the sums asked for on some), on 1, 2 and 3 threads, at the middle split,
+// at a split next to each face and at an invalid one (one thread then sweeps everything), with a
+// hard source and with a traction. The hook is called once per velocity row and step, for each
+// row in step order.
+TEST(EfitKernels, BlockEqualsSteps) {
+    const Stiffness s{125.5e9, 8.0e9, 15.1e9, 6.5e9};
+    const double h = 1e-4, rho = 1600.0, dt = 5e-9;
+    struct HookLog {
+        std::vector<std::int64_t> calls;  // [row]: calls so far
+        std::vector<std::int64_t> last;   // [row]: last step seen
+        std::vector<char> out_of_order;   // [row]
+        static void record(void* self, std::int64_t step, std::int64_t k) {
+            auto& me = *static_cast<HookLog*>(self);
+            const auto r = static_cast<std::size_t>(k);
+            if (step != me.last[r] + 1) me.out_of_order[r] = 1;  // each row: steps 0, 1, 2, ...
+            me.last[r] = step;
+            ++me.calls[r];
+        }
+    };
+    for (const Layout g : {Layout{4096, 12}, Layout{300, 110}, Layout{13, 5}}) {
+        std::mt19937_64 rng(5);
+        std::uniform_real_distribution<double> u(-1.0, 1.0);
+        Fields start(g);
+        for (auto* f : {&start.t11, &start.t33, &start.v1, &start.v3})
+            for (double& x : *f) x = u(rng) * (f == &start.v1 || f == &start.v3 ? 1e-3 : 1e6);
+        for (std::int64_t k = 1; k < g.n3; ++k)
+            for (std::int64_t i = 1; i < g.n1; ++i)
+                start.t13[static_cast<std::size_t>(k * (g.n1 + 1) + i)] = 1e6 * u(rng);
+        for (int kind = 0; kind < 2; ++kind)
+            for (std::int64_t m : {1, 2, 5, 16})
+                for (std::int64_t split : {g.n3 / 2, std::int64_t{1}, g.n3 - 2, std::int64_t{0}})
+                    for (int threads : {1, 2, 3}) {
+                        omp_set_num_threads(threads);
+                        std::vector<std::vector<double>> values;
+                        std::vector<efit::BlockStep> steps(static_cast<std::size_t>(m));
+                        for (std::int64_t i = 0; i < m; ++i) {
+                            values.push_back({0.3e-3 * (1.0 + 0.1 * i), -0.2e-3, 0.1e-3 / (1.0 + i)});
+                        }
+                        for (std::int64_t i = 0; i < m; ++i) {
+                            efit::BlockStep& st = steps[static_cast<std::size_t>(i)];
+                            st.top.begin = 4;
+                            if (kind == 0) st.top.hard_v3 = values[static_cast<std::size_t>(i)];
+                            else st.top.sigma33 = values[static_cast<std::size_t>(i)];
+                            st.want_sums = i % 3 == 0;
+                            st.want_energy = i % 2 == 1;
+                        }
+                        Fields a = start, b = start;
+                        const auto rs = static_cast<std::size_t>(efit::row_sums_size(g));
+                        std::vector<double> row_sums(rs * static_cast<std::size_t>(m));
+                        std::vector<efit::StepSums> expected, got(static_cast<std::size_t>(m));
+                        for (const efit::BlockStep& st : steps)
+                            expected.push_back(efit::leapfrog_step(g, s, dt / h, dt / (rho * h), st.top, a.t11, a.t33,
+                                                                   a.t13, a.v1, a.v3, st.want_sums, st.want_energy,
+                                                                   std::span(row_sums).first(rs)));
+                        HookLog log{std::vector<std::int64_t>(static_cast<std::size_t>(g.n3 + 1), 0),
+                                    std::vector<std::int64_t>(static_cast<std::size_t>(g.n3 + 1), -1),
+                                    std::vector<char>(static_cast<std::size_t>(g.n3 + 1), 0)};
+                        efit::leapfrog_block(g, s, dt / h, dt / (rho * h), steps, b.t11, b.t33, b.t13, b.v1, b.v3,
+                                             efit::RowHook{&HookLog::record, &log}, row_sums, got, split);
+                        const std::string what = std::to_string(g.n1) + " x " + std::to_string(g.n3) + ", m " +
+                                                 std::to_string(m) + ", split " + std::to_string(split) + ", " +
+                                                 std::to_string(threads) + " threads, kind " + std::to_string(kind);
+                        EXPECT_EQ(a.t11, b.t11) << what;
+                        EXPECT_EQ(a.t33, b.t33) << what;
+                        EXPECT_EQ(a.t13, b.t13) << what;
+                        EXPECT_EQ(a.v1, b.v1) << what;
+                        EXPECT_EQ(a.v3, b.v3) << what;
+                        for (std::size_t i = 0; i < steps.size(); ++i) {
+                            EXPECT_EQ(expected[i].velocity.old_dot_new, got[i].velocity.old_dot_new) << what;
+                            EXPECT_EQ(expected[i].velocity.new_sq, got[i].velocity.new_sq) << what;
+                            EXPECT_EQ(expected[i].strain, got[i].strain) << what;
+                            if (steps[i].want_energy) {
+                                EXPECT_GT(got[i].strain, 0.0) << what;
+                            }
+                        }
+                        EXPECT_EQ(std::count(log.out_of_order.begin(), log.out_of_order.end(), 1), 0) << what;
+                        EXPECT_EQ(std::count(log.calls.begin(), log.calls.end(), m),
+                                  static_cast<std::ptrdiff_t>(log.calls.size())) << what;
+                    }
     }
     omp_set_num_threads(omp_get_num_procs());
 }

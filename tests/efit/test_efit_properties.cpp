@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
+
+#include <omp.h>
 
 #include "../tiers.hpp"
 #include "efit_test_util.hpp"
@@ -101,6 +104,55 @@ TEST(EfitProperties, MirrorHalfEqualsWholePlate) {
     } catch (const wave::BadInput& e) {
         EXPECT_NE(std::string(e.what()).find("source.center"), std::string::npos) << e.what();
     }
+}
+
+// Tier: kernel identity (bitwise). Temporal blocking changes nothing: whole runs with blocks of 3
+// and 16 steps (the receivers and displacement fields integrated inside leapfrog_block, the
+// blocks cut at the snapshots) give the receivers, snapshots and energies of the run step by
+// step, bit for bit, on 1 and 2 threads, whole plate and mirror half, both sources, with a
+// receiver on the row where the block would split the grid (the split moves off it).
+TEST(EfitProperties, TimeBlocksChangeNothing) {
+    for (const char* kind : {"displacement", "traction"})
+        for (bool mirror : {false, true})
+            for (int threads : {1, 2}) {
+                wave::Scene s = wave::parse_scene_file(scene_file("test/efit_symmetry.toml"));
+                s.output.energy = true;
+                s.efit.spacing = 0.25e-3;  // 400 x 200 cells: above the kernels' threshold for threads
+                s.receivers.push_back({"split", 0.06, 0.025});
+                if (std::string(kind) == "traction") {
+                    s.source.kind = wave::SourceKind::traction;
+                    s.source.time_function.amplitude = 1e6;
+                }
+                wave::RunContext ctx;
+                ctx.quiet = true;
+                ctx.threads = threads;
+                omp_set_num_threads(threads);
+                efit::EfitOptions one{mirror};
+                one.time_block = 1;
+                const wave::Results base = efit::run_efit(s, ctx, one);
+                for (std::int64_t m : {3, 16}) {
+                    efit::EfitOptions opt{mirror};
+                    opt.time_block = m;
+                    const wave::Results r = efit::run_efit(s, ctx, opt);
+                    const std::string what = std::string(kind) + (mirror ? ", mirror" : "") + ", " +
+                                             std::to_string(threads) + " threads, blocks of " + std::to_string(m);
+                    EXPECT_EQ(attribute(r, "time_block"), static_cast<double>(m)) << what;
+                    ASSERT_EQ(r.receivers.size(), base.receivers.size()) << what;
+                    for (std::size_t k = 0; k < r.receivers.size(); ++k) {
+                        EXPECT_EQ(r.receivers[k].t, base.receivers[k].t) << what;
+                        EXPECT_EQ(r.receivers[k].u1, base.receivers[k].u1) << what << " " << r.receivers[k].name;
+                        EXPECT_EQ(r.receivers[k].u3, base.receivers[k].u3) << what << " " << r.receivers[k].name;
+                    }
+                    ASSERT_EQ(r.snapshots.size(), base.snapshots.size()) << what;
+                    for (std::size_t k = 0; k < r.snapshots.size(); ++k) {
+                        EXPECT_EQ(r.snapshots[k].u1, base.snapshots[k].u1) << what;
+                        EXPECT_EQ(r.snapshots[k].u3, base.snapshots[k].u3) << what;
+                    }
+                    EXPECT_EQ(r.energy.kinetic, base.energy.kinetic) << what;
+                    EXPECT_EQ(r.energy.strain, base.energy.strain) << what;
+                }
+            }
+    omp_set_num_threads(omp_get_num_procs());
 }
 
 // Tier: the energy criterion (energy_range_criterion, energy_trend_criterion), plus round-off

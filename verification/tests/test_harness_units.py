@@ -28,7 +28,7 @@ def test_kernel_key_pairs_thread_counts_of_one_kernel():
     assert [bench.kernel_key(n) for n in names] == ["BM_efit_step", "BM_efit_step", "bm_step/list:0",
                                                    "BM_fem_step/p:4/sparse:0"]
     # The contract's rows "efit", "mps", "fem" come from these names as the benchmarks spell them.
-    real = {"efit": "BM_efit_step/2/min_time:2.000/real_time",
+    real = {"efit": "BM_efit_block/steps:16/2/min_time:2.000/real_time",
             "mps": "bm_step/list:0/threads:2/variant:0/fused:1/composite:0/min_time:2.000/real_time",
             "fem": "BM_fem_step/p:4/threads:2/sparse:0/min_time:2.000/real_time"}
     assert {k: bench.kernel_key(v) for k, v in real.items()} == bench.HEADLINE
@@ -75,11 +75,11 @@ def test_bench_goals_read_this_runs_figures():
                         "mps:list:0/variant:2/fused:1/composite:0": {"updates_per_s": 2.0e8},
                         "mps:list:0/variant:2/fused:1/composite:1": {"updates_per_s": 3.0e8},
                         "fem": {"updates_per_s": 1.0e8, "vs_specfem2d_per_core": 1.5},
-                        "efit": {"updates_per_s": 4.8e8}}}
+                        "efit": {"updates_per_s": 4.8e8}, "efit:BM_efit_step": {"updates_per_s": 4.0e8}}}
     g = {x["goal"].split(" ")[0] + " " + x["goal"].split(" ")[1]: x for x in bench.goals(data)}
     assert g["MPS drp"]["value"] == 1.5 and g["MPS drp"]["also"] == 3.0e8 / (48e9 / 96.0)
     assert g["FEM p4"]["value"] == 1.5 and g["FEM p4"]["also"] == 1.0e8 / (48e9 / 72.0)
-    assert g["EFIT fused"]["value"] == 4.8e8 / (48e9 / 80.0)
+    assert g["EFIT step"]["value"] == 4.8e8 / (48e9 / 80.0) and g["EFIT step"]["also"] == 4.8e8 / 4.0e8
     assert g["MPS whole"]["value"] == 1.8 and g["MPS seed"]["also"] == 1.0e8 / (48e9 / 88.0)
     # A run without the benchmarks (missing solvers) gives no figure, not an error.
     assert all(x["value"] is None for x in bench.goals({"solvers": {}}))

@@ -50,6 +50,15 @@ public:
     // One step from t_n to t_{n+1} = t_n + dt. Returns true if it computed the energy of level n
     // (into `energy`); a solver may compute it only every output.energy_interval steps.
     virtual bool advance(double dt, StepEnergy& energy) = 0;
+    // Temporal blocking: the most steps advance_block() takes in one call (1: the solver has no
+    // block of its own and the loop calls advance() step by step).
+    [[nodiscard]] virtual std::int64_t block_steps() const { return 1; }
+    // m steps from t_n to t_{n+m} (1 <= m <= block_steps()), exactly what m calls of advance()
+    // would do, bit for bit: step i's energy into energy[i] and whether it computed it into
+    // have[i], the receivers' displacement at level n + 1 + i (as sample_receivers() would give
+    // it there) into u1[i * n_rec + r] and u3[i * n_rec + r], r the receiver.
+    virtual void advance_block(double dt, std::int64_t m, std::span<StepEnergy> energy,
+                               std::span<std::uint8_t> have, std::span<double> u1, std::span<double> u3);
     // The displacement at each of the scene's receivers at the current level (this process's
     // part of it: the loop sums over processes at the end).
     virtual void sample_receivers(std::span<double> u1, std::span<double> u3) = 0;

@@ -88,16 +88,56 @@ struct StepSums {
     double strain = 0.0;    // sum T : C^-1 : T of the updated stresses (when requested)
 };
 
+// The scratch a step needs when it computes sums: one value per row and sum (velocity dot and
+// square by velocity row, normal and shear strain by stress row).
+[[nodiscard]] inline std::int64_t row_sums_size(const Layout& g) { return 4 * (g.n3 + 1); }
+
 // One whole leap-frog step, update_velocity then update_stress, fused into one sweep over the
 // rows (stress row k - 1 right after velocity row k) so that each field is streamed from memory
 // once per step instead of twice for the stresses and velocities read by the other half.
-// Bitwise the same results as the two calls in sequence.
+// The fields are bitwise those of the two calls in sequence; the sums (want_sums: the velocity
+// sums, want_energy: the strain sum) are added up row by row in row order, whatever the thread
+// count, in `row_sums` (at least row_sums_size(g) values when either is wanted).
 StepSums leapfrog_step(const Layout& g, const Stiffness& c, double dt_over_h, double dt_over_rho_h,
                        const TopBoundary& top, std::span<double> t11, std::span<double> t33,
                        std::span<double> t13, std::span<double> v1, std::span<double> v3,
-                       bool want_sums, bool want_energy);
+                       bool want_sums, bool want_energy, std::span<double> row_sums = {});
+
+// One step of a block (leapfrog_block): its top boundary and the sums it computes.
+struct BlockStep {
+    TopBoundary top;
+    bool want_sums = false;
+    bool want_energy = false;
+};
+
+// Called by leapfrog_block right after it updated velocity row k (v1 row k if k < n3, v3 row k)
+// in the block's step `step`, on the thread that did it: the row is then at that step's new level
+// and stays so until the call returns. The calls for one row come in step order. It may read the
+// fields and write its own data (a receiver's running integral, a row of a displacement field),
+// nothing the kernels read.
+struct RowHook {
+    void (*fn)(void* ctx, std::int64_t step, std::int64_t k) = nullptr;
+    void* ctx = nullptr;
+};
+
+inline constexpr std::int64_t max_block_steps = 64;
+
+// Temporal blocking: steps.size() (<= max_block_steps) leap-frog steps in one call, the fields
+// streamed from memory about once for all of them. With two or more threads the rows are split
+// at `split` (1 <= split <= n3 - 2; otherwise one thread does everything) into an upper and a
+// lower region, each swept by one thread over all the steps as a wave front moving away from the
+// split. Each step is leapfrog_step's bit for bit: fields and sums (into sums[i], with
+// row_sums_size(g) scratch values per step in row_sums). A velocity row's hook calls of rows
+// < split and >= split come from different threads.
+void leapfrog_block(const Layout& g, const Stiffness& c, double dt_over_h, double dt_over_rho_h,
+                    std::span<const BlockStep> steps, std::span<double> t11, std::span<double> t33,
+                    std::span<double> t13, std::span<double> v1, std::span<double> v3, RowHook hook,
+                    std::span<double> row_sums, std::span<StepSums> sums, std::int64_t split);
 
 // u += dt v over a whole field (displacement as the time integral of velocity).
 void accumulate(double dt, std::span<const double> v, std::span<double> u);
+// The same over the values [begin, begin + count) of the fields, on the calling thread.
+void accumulate_rows(double dt, std::span<const double> v, std::span<double> u, std::int64_t begin,
+                     std::int64_t count);
 
 }  // namespace efit

@@ -56,7 +56,16 @@ struct EfitOptions {
     // plane there (Layout::mirror_x0). Receivers and snapshot points at x1 < W/2 read the mirror
     // image (u1 negated); energies are doubled. Half the cells and the same histories.
     bool mirror_x1 = false;
+    // --time-block: steps per temporal block (leapfrog_block); 0 = auto (block_steps_for), 1 =
+    // none. Any value gives the same results bit for bit.
+    std::int64_t time_block = 0;
 };
+
+// The automatic block length: as many steps as keep a block's wave fronts (about 4 rows a step,
+// of the five fields and, while snapshots are pending, the two displacement fields) within
+// `cache_bytes`, between 1 and 16 (docs/performance.md "EFIT temporal blocking").
+[[nodiscard]] std::int64_t block_steps_for(const Layout& g, bool track_fields,
+                                           double cache_bytes = 8.0 * 1024 * 1024);
 
 class EfitSolver final : public wave::SteppedSolver {
 public:
@@ -71,6 +80,12 @@ public:
     // One leap-frog step from t_n to t_{n+1} = t_n + dt (n = step()); the energy of level n
     // every output.energy_interval steps.
     bool advance(double dt, wave::StepEnergy& energy) override;
+    // Temporal blocking (kernels.hpp leapfrog_block): up to block_steps() steps in one sweep of
+    // wave fronts, the receivers and the displacement fields integrated inside it, bit for bit
+    // advance()'s results.
+    [[nodiscard]] std::int64_t block_steps() const override;
+    void advance_block(double dt, std::int64_t m, std::span<wave::StepEnergy> energy,
+                       std::span<std::uint8_t> have, std::span<double> u1, std::span<double> u3) override;
     void sample_receivers(std::span<double> u1, std::span<double> u3) override;
     void sample_snapshot(std::span<double> u1, std::span<double> u3) override;
     [[nodiscard]] std::int64_t n_unknowns() const override;
@@ -88,7 +103,13 @@ public:
     [[nodiscard]] std::int64_t step() const { return step_; }
 
 private:
-    void update_source(double t_n, double dt);
+    // The patch's values (sigma33 or v3) for the step from t_n, into `values`.
+    void source_values(double t_n, double dt, std::span<double> values) const;
+    // The energy of level n from the sums of the step n -> n + 1 (true if computed), as advance().
+    bool step_energy(std::int64_t n, const StepSums& sums, wave::StepEnergy& energy);
+    // leapfrog_block's row hook: after velocity row k of the block's step s, the displacement
+    // rows k and the receivers' values on row k.
+    static void on_row(void* self, std::int64_t s, std::int64_t k);
     // The stencil that samples a node grid at (x1, x3), through the mirror plane if x1 < x0_;
     // sign = -1 for the odd component (u1) seen through the mirror.
     [[nodiscard]] wave::BilinearStencil sampler(const wave::RegularGrid& grid, double x1, double x3,
@@ -115,11 +136,30 @@ private:
     std::int64_t patch_begin_ = 0;
     std::vector<double> profile_;
     std::vector<double> source_values_;  // sigma33 (traction) or v3 (displacement) this step
+    std::vector<double> row_sums_;       // leapfrog_step's per-row sums
 
     // Receivers: stencils on the v1 and v3 grids and the running displacement integrals.
     std::vector<wave::BilinearStencil> rec1_, rec3_;
     std::vector<double> rec_sign1_;  // -1 where a receiver reads u1 through the mirror
     std::vector<double> rec_u1_, rec_u3_;
+    // Temporal blocking's receivers: per block step, receiver and component (v1, v3), the stencil's
+    // four values gathered row by row from leapfrog_block's hook, and how many have arrived; the
+    // step's increment is added when the last one does, with the same arithmetic as apply().
+    struct Pending {
+        double value[4] = {0.0, 0.0, 0.0, 0.0};
+        int count = 0;
+    };
+    std::vector<Pending> pending_;  // [step][receiver][component]
+    std::int64_t split_ = 0;        // leapfrog_block's split: no receiver stencil straddles it
+    // Temporal blocking: the block length, and per block step its source values, its kernel step
+    // and sums, the receivers at its new level; the step size of the block in flight.
+    std::int64_t block_ = 1;
+    std::vector<double> block_source_;
+    std::vector<BlockStep> block_steps_;
+    std::vector<StepSums> block_sums_;
+    std::vector<double> block_row_sums_;
+    std::vector<double> block_u1_, block_u3_;
+    double block_dt_ = 0.0;
     // Snapshot sampling stencils on the common grid.
     std::vector<wave::BilinearStencil> snap1_, snap3_;
     std::vector<double> snap_sign1_;
