@@ -148,3 +148,20 @@ def test_the_policy_names_the_cross_check(tmp_path):
     assert len(lines) == 3 and all(ln[1] == "fd2" for ln in lines), proc.stderr
     assert not any("--mirror-x1" in ln or "courant=1" in ln for ln in lines)
     assert any(ln.strip().startswith("reference  fem") and "--mirror-x1" in ln for ln in proc.stderr.splitlines())
+
+
+# Harness unit: `reference build --rerun METHOD` plans that method's levels to be computed again
+# though the stored reference holds them (a dry run: nothing computed, nothing deleted), and
+# leaves the other method's levels where they are.
+def test_rerun_plans_the_methods_levels_again(tmp_path):
+    def plan(*extra):
+        proc = subprocess.run([sys.executable, "-m", "verification", "reference", "build", "--scene",
+                               "steel_plate_traction_ci", "--dry-run", *extra], cwd=ROOT, capture_output=True,
+                              text=True, env=os.environ | {"WAVE_RESULTS_DIR": str(tmp_path / "results")},
+                              timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        return [ln for ln in proc.stderr.splitlines() if ln.strip().startswith(("reference ", "crosscheck "))]
+    before, after = plan(), plan("--rerun", "efit")
+    assert len(before) == len(after) == 6
+    assert all("in the stored reference" in ln for ln in before), before
+    assert all(("to run" in ln) == ln.strip().startswith("crosscheck") for ln in after), after

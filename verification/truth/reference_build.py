@@ -235,12 +235,20 @@ def _duration(s: float) -> str:
 
 def collect_levels(name: str, scene_file: str, stored: StoredReference | None, threads: int | None = None,
                    show_progress: bool = True, dry_run: bool = False,
-                   executor=None) -> dict[str, list[Level]] | None:
-    """Every level run of the scene: cached, stored or computed (listed with estimates first)."""
+                   executor=None, rerun: tuple[str, ...] = ()) -> dict[str, list[Level]] | None:
+    """Every level run of the scene: cached, stored or computed (listed with estimates first). The
+    levels of the methods in `rerun` are computed again whatever is cached or stored (a faster
+    solver of the same numerics version: the same results, new wall times in the provenance)."""
     scene_text = (ROOT / scene_file if not Path(scene_file).is_absolute() else Path(scene_file)).read_text()
     plan = []
     for kind, method in KINDS.items():
         for spec in config.level_specs(scene_file, method):
+            if method in rerun:
+                if not dry_run:
+                    for old in (cache_path(spec, "numerics"), cache_path(spec, "numerics").with_suffix(".json")):
+                        old.unlink(missing_ok=True)
+                plan.append((kind, spec, None, None))
+                continue
             lv = _cached_level(spec)
             where = "cached (results/levels)" if lv else None
             if lv is None and (lv := _stored_level(stored, kind, spec, scene_text)) is not None:
@@ -280,7 +288,7 @@ def collect_levels(name: str, scene_file: str, stored: StoredReference | None, t
 
 
 def build(name: str, scene_file: str, threads: int | None = None, show_progress: bool = True,
-          dry_run: bool = False, executor=None) -> Path | None:
+          dry_run: bool = False, executor=None, rerun: tuple[str, ...] = ()) -> Path | None:
     path = reference_path(name)
     stored = None
     if path.exists():
@@ -289,7 +297,7 @@ def build(name: str, scene_file: str, threads: int | None = None, show_progress:
         except ReferenceFileError as e:
             print(f"[reference] {e}: rebuilding it from its level runs", file=sys.stderr)
     t0 = time.monotonic()
-    levels = collect_levels(name, scene_file, stored, threads, show_progress, dry_run, executor)
+    levels = collect_levels(name, scene_file, stored, threads, show_progress, dry_run, executor, rerun)
     if levels is None:
         return None
     table = config.scene_table(scene_file)
@@ -404,7 +412,8 @@ def main(args) -> int:
         try:
             if args.action == "build":
                 build(name, scene_file, args.threads, not args.quiet, dry_run=args.dry_run,
-                      executor=None if args.dry_run else executors.make(args.executor))
+                      executor=None if args.dry_run else executors.make(args.executor),
+                      rerun=tuple(args.rerun or ()))
             elif args.action == "verify":
                 status |= 0 if verify(name, args.threads) else 1
             else:
@@ -422,5 +431,8 @@ def add_arguments(p) -> None:
     p.add_argument("--ci", action="store_true", help="the coarse CI scenes instead of the report scenes")
     p.add_argument("--dry-run", action="store_true", help="build: list the runs and their estimates only")
     p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--rerun", action="append", choices=sorted(set(KINDS.values())),
+                   help="build: compute this method's levels again, whatever is cached or stored (repeatable; "
+                        "for new wall times after a speed-up that kept the numerics version)")
     p.add_argument("--quiet", action="store_true", help="no solver progress lines")
     executors.add_argument(p)
