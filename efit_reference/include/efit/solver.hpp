@@ -63,9 +63,11 @@ struct EfitOptions {
 
 // The automatic block length: as many steps as keep a block's wave fronts (about 4 rows a step,
 // of the five fields and, while snapshots are pending, the two displacement fields) within
-// `cache_bytes`, between 1 and 16 (docs/performance.md "EFIT temporal blocking").
+// `cache_bytes`, between 1 and 16 (docs/performance.md "Round 3"). 16 MB: on cfrp_plate's
+// 0.00625 mm mirror half (8000-cell rows, 7 fields) blocks of 8 ran a 0.2 us run in 29.3 s against
+// 34.3 s for the 4 an 8 MB budget gave, and 16 steps in 29.9 s.
 [[nodiscard]] std::int64_t block_steps_for(const Layout& g, bool track_fields,
-                                           double cache_bytes = 8.0 * 1024 * 1024);
+                                           double cache_bytes = 16.0 * 1024 * 1024);
 
 class EfitSolver final : public wave::SteppedSolver {
 public:
