@@ -314,7 +314,18 @@ def test_the_solver_holds_the_entry_lock_after_its_harness_is_killed(tmp_path):
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         os.kill(solver, signal.SIGCONT)
         wait_for_orphans(results)
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # free once the solver has ended
+        # Free once the solver has ended. An exiting process leaves /proc's command line (its memory
+        # is released) a moment before its files are closed: allow that moment, not more (a CI run
+        # of 2026-12-25 failed here once, in that window).
+        deadline = time.monotonic() + 5.0
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
     finally:
         os.close(fd)
 
