@@ -175,11 +175,11 @@ std::int64_t read_checkpoint(SteppedSolver& solver, const std::map<std::string, 
 
 void SteppedSolver::advance_block(double dt, std::int64_t m, std::span<StepEnergy> energy,
                                   std::span<std::uint8_t> have, std::span<double> u1, std::span<double> u3) {
-    const std::size_t n_rec = u1.size() / static_cast<std::size_t>(std::max<std::int64_t>(m, 1));
+    const std::size_t n_rec = m > 1 ? u1.size() / static_cast<std::size_t>(m - 1) : 0;
     for (std::int64_t i = 0; i < m; ++i) {
         const auto k = static_cast<std::size_t>(i);
         have[k] = advance(dt, energy[k]) ? 1 : 0;
-        sample_receivers(u1.subspan(k * n_rec, n_rec), u3.subspan(k * n_rec, n_rec));
+        if (i < m - 1) sample_receivers(u1.subspan(k * n_rec, n_rec), u3.subspan(k * n_rec, n_rec));
     }
 }
 
@@ -247,7 +247,7 @@ Results run_time_loop(SteppedSolver& solver, const Scene& scene, const RunContex
     const auto nb = static_cast<std::size_t>(block);
     std::vector<StepEnergy> energies(nb);
     std::vector<std::uint8_t> have(nb);
-    std::vector<double> block_u1(nb * n_rec), block_u3(nb * n_rec), collective(3 * nb + 3);
+    std::vector<double> block_u1((nb - 1) * n_rec), block_u3((nb - 1) * n_rec), collective(3 * nb + 3);
     for (std::int64_t n = first;; ++n) {
         const double t = static_cast<double>(n) * dt;
         if (n % rint == 0 || n == n_steps) {
@@ -271,14 +271,9 @@ Results run_time_loop(SteppedSolver& solver, const Scene& scene, const RunContex
             if (s > n) m = std::min(m, s - n);
         if (ck.stop_at_step > n) m = std::min(m, ck.stop_at_step - n);
         const auto mm = static_cast<std::size_t>(m);
-        if (m == 1) {
-            energies[0] = StepEnergy{};
-            have[0] = solver.advance(dt, energies[0]) ? 1 : 0;
-        } else {
-            std::fill(energies.begin(), energies.begin() + m, StepEnergy{});
-            solver.advance_block(dt, m, std::span(energies).first(mm), std::span(have).first(mm),
-                                 std::span(block_u1).first(mm * n_rec), std::span(block_u3).first(mm * n_rec));
-        }
+        std::fill(energies.begin(), energies.begin() + m, StepEnergy{});
+        solver.advance_block(dt, m, std::span(energies).first(mm), std::span(have).first(mm),
+                             std::span(block_u1).first((mm - 1) * n_rec), std::span(block_u3).first((mm - 1) * n_rec));
         // One collective call per step or block: the energies (for the history and the monitor),
         // the signals and whether a checkpoint is due, so that every process stops or writes at
         // the same step.

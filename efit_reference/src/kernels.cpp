@@ -58,15 +58,15 @@ inline __attribute__((always_inline)) double normal_row_t(const Layout& g, const
     const double a11 = q.a11, a13 = q.a13, a33 = q.a33, i11 = q.i11, i13 = q.i13, i33 = q.i33;
     double e = 0.0;
 #pragma omp simd reduction(+ : e)
-        for (std::int64_t i = 0; i < n1; ++i) {
-            const double d1 = v1r[i + 1] - v1r[i];
-            const double d3 = v3b[i] - v3a[i];
-            const double x = p11[i] + (a11 * d1 + a13 * d3);
-            const double y = p33[i] + (a13 * d1 + a33 * d3);
-            p11[i] = x;
-            p33[i] = y;
-            if constexpr (Energy) e += i11 * x * x + 2.0 * i13 * x * y + i33 * y * y;
-        }
+    for (std::int64_t i = 0; i < n1; ++i) {
+        const double d1 = v1r[i + 1] - v1r[i];
+        const double d3 = v3b[i] - v3a[i];
+        const double x = p11[i] + (a11 * d1 + a13 * d3);
+        const double y = p33[i] + (a13 * d1 + a33 * d3);
+        p11[i] = x;
+        p33[i] = y;
+        if constexpr (Energy) e += i11 * x * x + 2.0 * i13 * x * y + i33 * y * y;
+    }
     return e;
 }
 
@@ -88,11 +88,11 @@ inline __attribute__((always_inline)) double shear_row_t(const Layout& g, const 
     const double a55 = q.a55, i55 = q.i55;
     double e = 0.0;
 #pragma omp simd reduction(+ : e)
-        for (std::int64_t i = 1; i < n1; ++i) {
-            const double z = p13[i] + a55 * ((v1r[i] - v1u[i]) + (v3a[i] - v3a[i - 1]));
-            p13[i] = z;
-            if constexpr (Energy) e += i55 * z * z;
-        }
+    for (std::int64_t i = 1; i < n1; ++i) {
+        const double z = p13[i] + a55 * ((v1r[i] - v1u[i]) + (v3a[i] - v3a[i - 1]));
+        p13[i] = z;
+        if constexpr (Energy) e += i55 * z * z;
+    }
     return e;
 }
 
@@ -112,74 +112,74 @@ template <bool Sums>
 inline __attribute__((always_inline)) RowSums velocity_row_t(const Layout& g, double b, std::int64_t k,
                                                              const TopBoundary& top, const Fields& f) {
     const std::int64_t n1 = g.n1, n3 = g.n3, s1 = n1 + 1;
-        double dd = 0.0, ss = 0.0;
-        if (k < n3) {
-            // v1: interior faces, then the two side faces (half cells; T11 = 0 outside and T13 = 0
-            // on the face, so the increment is 2 dt/(rho h) (+-T11 of the cell inside)).
-            const double* a11 = f.t11 + k * n1;
-            const double* t13u = f.t13 + k * s1;
-            const double* t13d = t13u + s1;
-            double* v = f.v1 + k * s1;
+    double dd = 0.0, ss = 0.0;
+    if (k < n3) {
+        // v1: interior faces, then the two side faces (half cells; T11 = 0 outside and T13 = 0
+        // on the face, so the increment is 2 dt/(rho h) (+-T11 of the cell inside)).
+        const double* a11 = f.t11 + k * n1;
+        const double* t13u = f.t13 + k * s1;
+        const double* t13d = t13u + s1;
+        double* v = f.v1 + k * s1;
 #pragma omp simd reduction(+ : dd, ss)
-            for (std::int64_t i = 1; i < n1; ++i) {
-                const double old = v[i];
-                const double nv = old + b * ((a11[i] - a11[i - 1]) + (t13d[i] - t13u[i]));
-                v[i] = nv;
-                if constexpr (Sums) {
-                    dd += old * nv;
-                    ss += nv * nv;
-                }
-            }
-            const double o0 = v[0], on = v[n1];
-            v[0] = g.mirror_x0 ? 0.0 : o0 + 2.0 * b * a11[0];
-            v[n1] = on - 2.0 * b * a11[n1 - 1];
+        for (std::int64_t i = 1; i < n1; ++i) {
+            const double old = v[i];
+            const double nv = old + b * ((a11[i] - a11[i - 1]) + (t13d[i] - t13u[i]));
+            v[i] = nv;
             if constexpr (Sums) {
-                dd += 0.5 * (o0 * v[0] + on * v[n1]);
-                ss += 0.5 * (v[0] * v[0] + v[n1] * v[n1]);
+                dd += old * nv;
+                ss += nv * nv;
             }
         }
-        double* v = f.v3 + k * n1;
-        double d = 0.0, s = 0.0;
-        if (k == 0 || k == n3) {
-            // A face row (top k = 0, bottom k = n3): half cells, so the increment is doubled;
-            // T13 = 0 on the face, and the normal stress outside is zero except on the top patch,
-            // where it is the applied sigma33, or where the velocity is prescribed (hard source).
-            // Weight 1/2 in the sums.
-            const double* inside = k == 0 ? f.t33 : f.t33 + (n3 - 1) * n1;
-            const double sign = k == 0 ? 1.0 : -1.0;
-            const std::int64_t begin = k == 0 ? top.begin : 0;
-            const auto n_sig = k == 0 ? static_cast<std::int64_t>(top.sigma33.size()) : 0;
-            const auto n_hard = k == 0 ? static_cast<std::int64_t>(top.hard_v3.size()) : 0;
-            for (std::int64_t i = 0; i < n1; ++i) {
-                const double old = v[i];
-                const std::int64_t j = i - begin;
-                const double outside = (j >= 0 && j < n_sig) ? top.sigma33[static_cast<std::size_t>(j)] : 0.0;
-                double nv = old + 2.0 * b * sign * (inside[i] - outside);
-                if (j >= 0 && j < n_hard) nv = top.hard_v3[static_cast<std::size_t>(j)];
-                v[i] = nv;
-                if constexpr (Sums) {
-                    d += old * nv;
-                    s += nv * nv;
-                }
+        const double o0 = v[0], on = v[n1];
+        v[0] = g.mirror_x0 ? 0.0 : o0 + 2.0 * b * a11[0];
+        v[n1] = on - 2.0 * b * a11[n1 - 1];
+        if constexpr (Sums) {
+            dd += 0.5 * (o0 * v[0] + on * v[n1]);
+            ss += 0.5 * (v[0] * v[0] + v[n1] * v[n1]);
+        }
+    }
+    double* v = f.v3 + k * n1;
+    double d = 0.0, s = 0.0;
+    if (k == 0 || k == n3) {
+        // A face row (top k = 0, bottom k = n3): half cells, so the increment is doubled;
+        // T13 = 0 on the face, and the normal stress outside is zero except on the top patch,
+        // where it is the applied sigma33, or where the velocity is prescribed (hard source).
+        // Weight 1/2 in the sums.
+        const double* inside = k == 0 ? f.t33 : f.t33 + (n3 - 1) * n1;
+        const double sign = k == 0 ? 1.0 : -1.0;
+        const std::int64_t begin = k == 0 ? top.begin : 0;
+        const auto n_sig = k == 0 ? static_cast<std::int64_t>(top.sigma33.size()) : 0;
+        const auto n_hard = k == 0 ? static_cast<std::int64_t>(top.hard_v3.size()) : 0;
+        for (std::int64_t i = 0; i < n1; ++i) {
+            const double old = v[i];
+            const std::int64_t j = i - begin;
+            const double outside = (j >= 0 && j < n_sig) ? top.sigma33[static_cast<std::size_t>(j)] : 0.0;
+            double nv = old + 2.0 * b * sign * (inside[i] - outside);
+            if (j >= 0 && j < n_hard) nv = top.hard_v3[static_cast<std::size_t>(j)];
+            v[i] = nv;
+            if constexpr (Sums) {
+                d += old * nv;
+                s += nv * nv;
             }
-            d *= 0.5, s *= 0.5;
-        } else {
-            // Interior: between the T33 rows k - 1 (above) and k (below).
-            const double* above = f.t33 + (k - 1) * n1;
-            const double* below = above + n1;
-            const double* t13r = f.t13 + k * s1;
+        }
+        d *= 0.5, s *= 0.5;
+    } else {
+        // Interior: between the T33 rows k - 1 (above) and k (below).
+        const double* above = f.t33 + (k - 1) * n1;
+        const double* below = above + n1;
+        const double* t13r = f.t13 + k * s1;
 #pragma omp simd reduction(+ : d, s)
-            for (std::int64_t i = 0; i < n1; ++i) {
-                const double old = v[i];
-                const double nv = old + b * ((t13r[i + 1] - t13r[i]) + (below[i] - above[i]));
-                v[i] = nv;
-                if constexpr (Sums) {
-                    d += old * nv;
-                    s += nv * nv;
-                }
+        for (std::int64_t i = 0; i < n1; ++i) {
+            const double old = v[i];
+            const double nv = old + b * ((t13r[i + 1] - t13r[i]) + (below[i] - above[i]));
+            v[i] = nv;
+            if constexpr (Sums) {
+                d += old * nv;
+                s += nv * nv;
             }
         }
-        return RowSums{dd + d, ss + s};
+    }
+    return RowSums{dd + d, ss + s};
 }
 
 WAVE_EFIT_CLONES RowSums velocity_row(const Layout& g, double b, std::int64_t k, const TopBoundary& top,

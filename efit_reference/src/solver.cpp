@@ -317,7 +317,7 @@ void EfitSolver::start(const wave::TimePlan& plan) {
     snapshots_taken_ = 0;
 }
 
-void EfitSolver::source_values(double t_n, double dt, std::span<double> values) const {
+TopBoundary EfitSolver::top_boundary(double t_n, double dt, std::span<double> values) const {
     const wave::TimeFunction& f = scene_.source.time_function;
     if (scene_.source.kind == wave::SourceKind::traction) {
         // sigma33 = -p(t_n) on the patch, at the stress time level of this velocity update.
@@ -328,6 +328,13 @@ void EfitSolver::source_values(double t_n, double dt, std::span<double> values) 
         const double sd = f.derivative(t_n + 0.5 * dt);
         for (std::size_t j = 0; j < profile_.size(); ++j) values[j] = sd * profile_[j];
     }
+    TopBoundary top;
+    top.begin = patch_begin_;
+    if (scene_.source.kind == wave::SourceKind::traction)
+        top.sigma33 = values;
+    else
+        top.hard_v3 = values;
+    return top;
 }
 
 bool EfitSolver::step_energy(std::int64_t n, const StepSums& sums, wave::StepEnergy& energy) {
@@ -347,13 +354,7 @@ bool EfitSolver::step_energy(std::int64_t n, const StepSums& sums, wave::StepEne
 bool EfitSolver::advance(double dt, wave::StepEnergy& energy) {
     const std::int64_t n = step_;
     const double t_n = static_cast<double>(n) * dt;
-    source_values(t_n, dt, source_values_);
-    TopBoundary top;
-    top.begin = patch_begin_;
-    if (scene_.source.kind == wave::SourceKind::traction)
-        top.sigma33 = source_values_;
-    else
-        top.hard_v3 = source_values_;
+    const TopBoundary top = top_boundary(t_n, dt, source_values_);
     const bool energy_now = n % energy_interval_ == 0;
     const bool strain_next = (n + 1) % energy_interval_ == 0;
     // Velocities to v^{n+1/2}, then stresses to T^{n+1}, in one fused sweep.
@@ -418,18 +419,17 @@ void EfitSolver::on_row(void* self, std::int64_t s, std::int64_t k) {
 
 void EfitSolver::advance_block(double dt, std::int64_t m, std::span<wave::StepEnergy> energy,
                                std::span<std::uint8_t> have, std::span<double> u1, std::span<double> u3) {
+    if (m == 1) {
+        // One step (--time-block 1, or a block cut to one step): the single fused step.
+        have[0] = advance(dt, energy[0]) ? 1 : 0;
+        return;
+    }
     const std::size_t np = profile_.size(), nm = static_cast<std::size_t>(m);
     for (std::size_t i = 0; i < nm; ++i) {
         const std::int64_t n = step_ + static_cast<std::int64_t>(i);
         const std::span<double> values = std::span(block_source_).subspan(i * np, np);
-        source_values(static_cast<double>(n) * dt, dt, values);
         BlockStep& st = block_steps_[i];
-        st.top = TopBoundary{};
-        st.top.begin = patch_begin_;
-        if (scene_.source.kind == wave::SourceKind::traction)
-            st.top.sigma33 = values;
-        else
-            st.top.hard_v3 = values;
+        st.top = top_boundary(static_cast<double>(n) * dt, dt, values);
         st.want_sums = n % energy_interval_ == 0;
         st.want_energy = (n + 1) % energy_interval_ == 0;
     }
@@ -439,8 +439,8 @@ void EfitSolver::advance_block(double dt, std::int64_t m, std::span<wave::StepEn
     for (std::size_t i = 0; i < nm; ++i)
         have[i] = step_energy(step_ + static_cast<std::int64_t>(i), block_sums_[i], energy[i]) ? 1 : 0;
     const std::size_t nr = rec1_.size();
-    std::copy_n(block_u1_.begin(), nm * nr, u1.begin());
-    std::copy_n(block_u3_.begin(), nm * nr, u3.begin());
+    std::copy_n(block_u1_.begin(), (nm - 1) * nr, u1.begin());
+    std::copy_n(block_u3_.begin(), (nm - 1) * nr, u3.begin());
     step_ += m;
 }
 

@@ -39,6 +39,18 @@ struct Fields {
     std::vector<double> t11, t33, t13, v1, v3;
 };
 
+// Random stresses (~1e6 Pa) and velocities (~1e-3 m/s) on every node, zero T13 on the faces.
+Fields random_fields(const Layout& g, unsigned seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    Fields f(g);
+    for (auto* v : {&f.t11, &f.t33, &f.v1, &f.v3})
+        for (double& x : *v) x = u(rng) * (v == &f.v1 || v == &f.v3 ? 1e-3 : 1e6);
+    for (std::int64_t k = 1; k < g.n3; ++k)
+        for (std::int64_t i = 1; i < g.n1; ++i) f.t13[static_cast<std::size_t>(k * (g.n1 + 1) + i)] = 1e6 * u(rng);
+    return f;
+}
+
 const Stiffness cfrp{125.5e9, 8.0e9, 15.1e9, 6.5e9};
 constexpr double rho_cfrp = 1600.0;
 
@@ -154,14 +166,7 @@ TEST(EfitKernels, FusedStepEqualsTwoKernels) {
     const Stiffness s{125.5e9, 8.0e9, 15.1e9, 6.5e9};
     const double h = 1e-4, rho = 1600.0, dt = 5e-9;
     for (const Layout g : {Layout{16384, 2}, Layout{4096, 8}, Layout{300, 110}, Layout{13, 5}}) {
-        std::mt19937_64 rng(3);
-        std::uniform_real_distribution<double> u(-1.0, 1.0);
-        Fields start(g);
-        for (auto* f : {&start.t11, &start.t33, &start.v1, &start.v3})
-            for (double& x : *f) x = u(rng) * (f == &start.v1 || f == &start.v3 ? 1e-3 : 1e6);
-        for (std::int64_t k = 1; k < g.n3; ++k)
-            for (std::int64_t i = 1; i < g.n1; ++i)
-                start.t13[static_cast<std::size_t>(k * (g.n1 + 1) + i)] = 1e6 * u(rng);
+        const Fields start = random_fields(g, 3);
         const std::vector<double> values{0.3e-3, -0.2e-3, 0.1e-3};
         for (int kind = 0; kind < 2; ++kind) {
             efit::TopBoundary top;
@@ -213,14 +218,7 @@ TEST(EfitKernels, BlockEqualsSteps) {
         }
     };
     for (const Layout g : {Layout{4096, 12}, Layout{300, 110}, Layout{13, 5}}) {
-        std::mt19937_64 rng(5);
-        std::uniform_real_distribution<double> u(-1.0, 1.0);
-        Fields start(g);
-        for (auto* f : {&start.t11, &start.t33, &start.v1, &start.v3})
-            for (double& x : *f) x = u(rng) * (f == &start.v1 || f == &start.v3 ? 1e-3 : 1e6);
-        for (std::int64_t k = 1; k < g.n3; ++k)
-            for (std::int64_t i = 1; i < g.n1; ++i)
-                start.t13[static_cast<std::size_t>(k * (g.n1 + 1) + i)] = 1e6 * u(rng);
+        const Fields start = random_fields(g, 5);
         for (int kind = 0; kind < 2; ++kind)
             for (std::int64_t m : {1, 2, 5, 16})
                 for (std::int64_t split : {g.n3 / 2, std::int64_t{1}, g.n3 - 2, std::int64_t{0}})

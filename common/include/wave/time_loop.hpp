@@ -51,12 +51,13 @@ public:
     // (into `energy`); a solver may compute it only every output.energy_interval steps.
     virtual bool advance(double dt, StepEnergy& energy) = 0;
     // Temporal blocking: the most steps advance_block() takes in one call (1: the solver has no
-    // block of its own and the loop calls advance() step by step).
+    // block of its own).
     [[nodiscard]] virtual std::int64_t block_steps() const { return 1; }
     // m steps from t_n to t_{n+m} (1 <= m <= block_steps()), exactly what m calls of advance()
     // would do, bit for bit: step i's energy into energy[i] and whether it computed it into
-    // have[i], the receivers' displacement at level n + 1 + i (as sample_receivers() would give
-    // it there) into u1[i * n_rec + r] and u3[i * n_rec + r], r the receiver.
+    // have[i], and for the levels inside the block, n + 1 + i with i < m - 1, the receivers'
+    // displacement (as sample_receivers() would give it there) into u1[i * n_rec + r] and
+    // u3[i * n_rec + r], r the receiver. The default calls advance() m times.
     virtual void advance_block(double dt, std::int64_t m, std::span<StepEnergy> energy,
                                std::span<std::uint8_t> have, std::span<double> u1, std::span<double> u3);
     // The displacement at each of the scene's receivers at the current level (this process's

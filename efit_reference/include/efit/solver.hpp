@@ -105,8 +105,9 @@ public:
     [[nodiscard]] std::int64_t step() const { return step_; }
 
 private:
-    // The patch's values (sigma33 or v3) for the step from t_n, into `values`.
-    void source_values(double t_n, double dt, std::span<double> values) const;
+    // The patch's values (sigma33 or v3) for the step from t_n, into `values`, and the top
+    // boundary that applies them.
+    [[nodiscard]] TopBoundary top_boundary(double t_n, double dt, std::span<double> values) const;
     // The energy of level n from the sums of the step n -> n + 1 (true if computed), as advance().
     bool step_energy(std::int64_t n, const StepSums& sums, wave::StepEnergy& energy);
     // leapfrog_block's row hook: after velocity row k of the block's step s, the displacement
