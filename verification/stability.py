@@ -77,13 +77,15 @@ def mps_variants() -> tuple[str, ...]:
 
 # The MPS variants (mps/README.md "Variants") on the hard cases their stencil path
 # supports: not the jittered sets (list path), not re 3.1 / 4.0 for drp (its own fixed stencil).
-# Each variant also on the face-aligned lattice (mps.boundary = face: "_face" cases).
+# Each variant also on the face-aligned lattice (mps.boundary = face: "_face" cases), and drp also
+# with its axis moduli ("_axis" cases: mps.stabilisation = axis, mps/README.md "Axis moduli").
 def _variant_cases():
     out = []
-    for v in mps_variants():
+    for v, moduli in [(v, m) for v in mps_variants() for m in (("", "_axis") if v == "drp" else ("",))]:
         for lattice in ("", "_face"):
-            x = ("--variant", v) + (("--boundary", "face") if lattice else ())
-            n = v + lattice
+            x = (("--variant", v) + (("--boundary", "face") if lattice else ())
+                 + (("--stabilisation", "axis") if moduli else ()))
+            n = v + lattice + moduli
             out += [Case(f"cfrp_{n}", "scenes/hard/cfrp.toml", methods=("mps",), quick=True, grid_share=True,
                          extra=x),
                     Case(f"zinc_{n}", "scenes/hard/zinc.toml", methods=("mps",), quick=True, extra=x),

@@ -330,7 +330,7 @@ Scene parse_scene_string(const std::string& text, const std::string& label) {
     if (const toml::table* m = r.table(root, "mps", false)) {
         r.only_keys(*m, "mps",
                     {"spacing", "re_over_l0", "n0", "rotation", "jitter", "seed", "neighbours",
-                     "variant", "boundary", "kinematics", "patch_edge"});
+                     "variant", "boundary", "kinematics", "patch_edge", "stabilisation"});
         s.mps.spacing = r.number_or(m, "mps", "spacing", s.mps.spacing);
         s.mps.re_over_l0 = r.number_or(m, "mps", "re_over_l0", s.mps.re_over_l0);
         s.mps.n0 = r.choice(m, "mps", "n0", s.mps.n0, kMpsN0);
@@ -343,6 +343,7 @@ Scene parse_scene_string(const std::string& text, const std::string& label) {
         s.mps.boundary = r.choice(m, "mps", "boundary", s.mps.boundary, kMpsBoundaries);
         s.mps.kinematics = r.choice(m, "mps", "kinematics", s.mps.kinematics, kMpsKinematics);
         s.mps.patch_edge = r.choice(m, "mps", "patch_edge", s.mps.patch_edge, kMpsPatchEdges);
+        s.mps.stabilisation = r.choice(m, "mps", "stabilisation", s.mps.stabilisation, kMpsStabilisations);
     }
     if (const toml::table* e = r.table(root, "efit", false)) {
         r.only_keys(*e, "efit", {"spacing"});

@@ -9,7 +9,7 @@
 namespace {
 struct Options {
     double re = 0.0;
-    std::string n0, rotation, neighbours, variant, boundary, kinematics, patch_edge;
+    std::string n0, rotation, neighbours, variant, boundary, kinematics, patch_edge, stabilisation;
     double jitter = -1.0;
     bool source_at_face = false;
 };
@@ -45,6 +45,10 @@ int main(int argc, char** argv) {
                        "Displacement patch edges: " + join_choices(wave::kMpsPatchEdges) +
                            " (scene mps.patch_edge; auto: spring for the variants, prescribed for the seed)")
             ->check(CLI::IsMember(wave::kMpsPatchEdges));
+        app.add_option("--stabilisation", opt.stabilisation,
+                       "drp's stabilisation moduli: " + join_choices(wave::kMpsStabilisations) +
+                           " (scene mps.stabilisation; axis: one per axis and component, from the material)")
+            ->check(CLI::IsMember(wave::kMpsStabilisations));
         app.add_flag("--source-at-face", opt.source_at_face,
                      "Variants: impose the displacement source at the face (rows 0, 1 extrapolated)");
         app.add_option("--jitter", opt.jitter, "Seeded jitter of the initial positions (fraction of l0)");
@@ -59,6 +63,7 @@ int main(int argc, char** argv) {
         if (!opt.boundary.empty()) s.mps.boundary = opt.boundary;
         if (!opt.kinematics.empty()) s.mps.kinematics = opt.kinematics;
         if (!opt.patch_edge.empty()) s.mps.patch_edge = opt.patch_edge;
+        if (!opt.stabilisation.empty()) s.mps.stabilisation = opt.stabilisation;
     };
     d.estimate_memory_bytes = [](const wave::Scene& s) {
         const wave::mps::ModelSettings m = wave::mps::settings_from_scene(s);

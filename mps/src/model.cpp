@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <memory>
+#include <numbers>
 #include <numeric>
 #include <random>
 #include <stdexcept>
@@ -67,6 +68,14 @@ Kinematics parse_kinematics(const std::string& s) {
 
 const char* to_string(Kinematics k) { return k == Kinematics::green_lagrange ? "green_lagrange" : "small_strain"; }
 
+Stabilisation parse_stabilisation(const std::string& s) {
+    if (s == "isotropic") return Stabilisation::isotropic;
+    if (s == "axis") return Stabilisation::axis;
+    throw BadInput("mps.stabilisation: \"" + s + "\" is not one of isotropic, axis");
+}
+
+const char* to_string(Stabilisation s) { return s == Stabilisation::axis ? "axis" : "isotropic"; }
+
 double lattice_position(Boundary b, std::int64_t i, double l0) {
     return (static_cast<double>(i) + (b == Boundary::face ? 0.0 : 0.5)) * l0;
 }
@@ -102,6 +111,41 @@ std::vector<Offset> variant_offsets(const ModelSettings& s) {
 double variant_kappa(const ModelSettings& s) {
     const double f = s.variant == Variant::drp ? s.drp_kappa_over_c55 : kCorrectedKappaOverC55;
     return f * s.material.C55;
+}
+
+AxisModuli axis_moduli(const ModelSettings& s) {
+    const double kappa = variant_kappa(s);
+    AxisModuli m{kappa, kappa, kappa, kappa};
+    if (s.stabilisation != Stabilisation::axis) return m;
+    // The interior symbol of drp (mps/tools/drp_design.py, l0 = 1): per axis a the gradient
+    // g_a = (2 sin k_a + w2 sin 2k_a) / m2 and the residual e_a = L_a - g_a^2,
+    // L_a = (2 / m2) (2 (1 - cos k_a) + w2 / 2 (1 - cos 2k_a)), m2 = 2 + 2 w2;
+    // rho omega^2 = eig[ Gamma(g) + diag(k11 e_1 + k13 e_3, k31 e_1 + k33 e_3) ].
+    const Material& c = s.material;
+    const double w2 = s.drp_w2, m2 = 2.0 + 2.0 * w2;
+    auto axis = [&](double k, double& g, double& e) {
+        g = (2.0 * std::sin(k) + w2 * std::sin(2.0 * k)) / m2;
+        e = 2.0 / m2 * (2.0 * (1.0 - std::cos(k)) + 0.5 * w2 * (1.0 - std::cos(2.0 * k))) - g * g;
+    };
+    double stiffest = 0.0;  // the isotropic operator's largest rho omega^2 over the Brillouin zone
+    const int n = 48;
+    for (int a = 0; a <= n; ++a)
+        for (int b = 0; b <= n; ++b) {
+            double g1, e1, g3, e3;
+            axis(std::numbers::pi * a / n, g1, e1);
+            axis(std::numbers::pi * b / n, g3, e3);
+            const double d11 = c.C11 * g1 * g1 + c.C55 * g3 * g3 + kappa * (e1 + e3);
+            const double d33 = c.C55 * g1 * g1 + c.C33 * g3 * g3 + kappa * (e1 + e3);
+            const double d13 = (c.C13 + c.C55) * g1 * g3;
+            stiffest = std::max(stiffest, 0.5 * (d11 + d33) + std::hypot(0.5 * (d11 - d33), d13));
+        }
+    const double checkerboard = 8.0 / m2;  // L_a(pi): the residual's symbol where g_a = 0
+    auto pick = [&](double modulus) {
+        const double k = 1.2 * modulus;  // 6/5: the k^6 terms of C g^2 (-k^6/15) and of k e (k^6/18) cancel
+        return k * checkerboard <= stiffest ? k : kappa;
+    };
+    m.k11 = pick(c.C11), m.k13 = pick(c.C55), m.k31 = pick(c.C55), m.k33 = pick(c.C33);
+    return m;
 }
 
 std::vector<Offset> lattice_offsets(double l0, double re_over_l0) {
@@ -535,6 +579,8 @@ Operator::Operator(const ModelSettings& s) : s_(s) {
     vp.inv_rho = 1.0 / m.rho;
     vp.kinematics = s.kinematics;
     vp.two_c = variant_kappa(s) / m2;  // 2c = kappa / m2 (V4, V5)
+    const AxisModuli am = axis_moduli(s);
+    vp.two_c11 = am.k11 / m2, vp.two_c13 = am.k13 / m2, vp.two_c31 = am.k31 / m2, vp.two_c33 = am.k33 / m2;
     st.offsets = vo;
     fv_ = face_volumes(s);
     if (s.variant == Variant::lsmps)

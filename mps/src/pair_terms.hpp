@@ -116,15 +116,24 @@ template <class S, class WX, class WZ>
 [[gnu::always_inline]] inline double stabilisation_weight(double wc, double sk, double sl) { return wc * (sk + sl); }
 
 // (V5) rho a_k = sum_j [ (W_kj Y_k + W_jk Y_j) r0_kj + 2c (W_kj + W_jk)(u_j - u_k) ] with
-// W_kj = W_o sk, W_jk = W_o sl; Y already divided by rho; wx = W_o dx, wz = W_o dz.
+// W_kj = W_o sk, W_jk = W_o sl; Y already divided by rho; wx = W_o dx, wz = W_o dz; wc1, wc3 =
+// W_o 2c_CA / rho for the components C = 1, 3 along the pair's axis A (equal: one kappa).
 template <class S, class WX, class WZ>
 [[gnu::always_inline]] inline void variational_force_pair(S sk, S sl, double du1, double du3, WX wx, WZ wz,
-                                                          double wc, double y11k, double y13k, double y31k,
-                                                          double y33k, double y11j, double y13j, double y31j,
-                                                          double y33j, double& f1, double& f3) {
-    const double ws = stabilisation_weight(wc, sk, sl);
-    f1 += wx * (sk * y11k + sl * y11j) + wz * (sk * y13k + sl * y13j) + ws * du1;
-    f3 += wx * (sk * y31k + sl * y31j) + wz * (sk * y33k + sl * y33j) + ws * du3;
+                                                          double wc1, double wc3, double y11k, double y13k,
+                                                          double y31k, double y33k, double y11j, double y13j,
+                                                          double y31j, double y33j, double& f1, double& f3) {
+    const double ws1 = stabilisation_weight(wc1, sk, sl), ws3 = stabilisation_weight(wc3, sk, sl);
+    f1 += wx * (sk * y11k + sl * y11j) + wz * (sk * y13k + sl * y13j) + ws1 * du1;
+    f3 += wx * (sk * y31k + sl * y31j) + wz * (sk * y33k + sl * y33j) + ws3 * du3;
+}
+
+// 2c_CA / rho of a pair (dx, dz) for component 1 and 3: along x1 (dz = 0) 2c_11, 2c_31; along x3
+// 2c_13, 2c_33; a diagonal pair has them all equal (kernels.hpp VariationalParams).
+[[gnu::always_inline]] inline void stabilisation_coefficients(const VariationalParams& vp, double dz, double& c1,
+                                                              double& c3) {
+    c1 = (dz == 0.0 ? vp.two_c11 : vp.two_c13) * vp.inv_rho;
+    c3 = (dz == 0.0 ? vp.two_c31 : vp.two_c33) * vp.inv_rho;
 }
 
 // (V2) Green-Lagrange strain E = 1/2 (G + G^T + G^T G), S = C : E and the first Piola-Kirchhoff
@@ -153,10 +162,10 @@ template <class S, class WX, class WZ>
     const double g31 = m31 * b11 + m33 * b13, g33 = m31 * b13 + m33 * b33;
     double p11, p13, p31, p33;
     piola_stress(vp, g11, g13, g31, g33, p11, p13, p31, p33);
-    y11 = vp.inv_rho * (p11 * b11 + p13 * b13 - vp.two_c * g11);  // Y = (P B - 2c G) / rho (V5)
-    y13 = vp.inv_rho * (p11 * b13 + p13 * b33 - vp.two_c * g13);
-    y31 = vp.inv_rho * (p31 * b11 + p33 * b13 - vp.two_c * g31);
-    y33 = vp.inv_rho * (p31 * b13 + p33 * b33 - vp.two_c * g33);
+    y11 = vp.inv_rho * (p11 * b11 + p13 * b13 - vp.two_c11 * g11);  // Y = (P B - 2c G) / rho (V5)
+    y13 = vp.inv_rho * (p11 * b13 + p13 * b33 - vp.two_c13 * g13);
+    y31 = vp.inv_rho * (p31 * b11 + p33 * b13 - vp.two_c31 * g31);
+    y33 = vp.inv_rho * (p31 * b13 + p33 * b33 - vp.two_c33 * g33);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -42,6 +42,9 @@ ModelSettings settings_from_scene(const Scene& scene) {
         throw BadInput("mps.neighbours: \"stencil\" needs mps.jitter = 0 (jitter forces the list)");
     s.path = (nb == "list" || (nb == "auto" && s.jitter > 0.0)) ? NeighbourPath::list
                                                                  : NeighbourPath::stencil;
+    s.stabilisation = parse_stabilisation(scene.mps.stabilisation);
+    if (s.stabilisation == Stabilisation::axis && s.variant != Variant::drp)
+        throw BadInput("mps.stabilisation: \"axis\" needs mps.variant = drp (its stencil has no diagonal pairs)");
     if (s.variant != Variant::seed) {
         // The variational variants (mps/README.md "Variants") have no rotation pass and no n0:
         // refuse the seed's options rather than ignore them.
@@ -324,7 +327,14 @@ void Solver::add_attributes(Results& r, const LoopTiming& timing) const {
                                                                              : "small-strain stress C : sym G (V2 linearised), ") +
                               std::string("residual stabilisation kappa (V3-V5); no rotation pass, no n0" +
                                       std::string(ms_.variant == Variant::lsmps ? "; fit of order 2 (L1-L2)" : "")));
-        if (ms_.variant == Variant::drp) r.set("drp_w2", ms_.drp_w2);
+        if (ms_.variant == Variant::drp) {
+            r.set("drp_w2", ms_.drp_w2);
+            const AxisModuli am = axis_moduli(ms_);
+            r.set("stabilisation", std::string(to_string(ms_.stabilisation)));
+            // kappa per component C along axis A (Pa), kappa_CA
+            r.set("stabilisation_kappa_11", am.k11), r.set("stabilisation_kappa_13", am.k13);
+            r.set("stabilisation_kappa_31", am.k31), r.set("stabilisation_kappa_33", am.k33);
+        }
     }
     r.set("source_particles", static_cast<std::int64_t>(source_index_.size()));
     r.set("patch_edge", patch_edge_);

@@ -60,12 +60,13 @@ template <Shape S>
                                                 const double* __restrict Y13, const double* __restrict Y31,
                                                 const double* __restrict Y33, double* __restrict A1,
                                                 double* __restrict A3, const double* wdx_, const double* wdz_,
-                                                const double* wc_) {
+                                                const double* wc1_, const double* wc3_) {
     const int nall = S.fixed() ? S.nx + S.nz + S.nd : pl.size();
     const bool banded = any_banded<S>(pl);
     std::int64_t off[Plan::kMax];
-    double wdx[Plan::kMax], wdz[Plan::kMax], wc[Plan::kMax];
-    for (int o = 0; o < nall; ++o) off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o], wc[o] = wc_[o];
+    double wdx[Plan::kMax], wdz[Plan::kMax], wc1[Plan::kMax], wc3[Plan::kMax];
+    for (int o = 0; o < nall; ++o)
+        off[o] = pl.off[o], wdx[o] = wdx_[o], wdz[o] = wdz_[o], wc1[o] = wc1_[o], wc3[o] = wc3_[o];
 #pragma omp simd
     for (std::int64_t p = pb; p < pe; ++p) {
         const double u1c = U1[p], u3c = U3[p];
@@ -75,7 +76,7 @@ template <Shape S>
         for_each_offset<S>(pl, [&](int o, auto kind, auto cls) __attribute__((always_inline)) {
             const std::int64_t j = p + off[o];
             variational_force_pair(class_factor(cls, sk), class_factor(cls, CL[j]), U1[j] - u1c, U3[j] - u3c,
-                                   x_part(kind, wdx[o]), z_part(kind, wdz[o]), wc[o], a11, a13, a31, a33, Y11[j],
+                                   x_part(kind, wdx[o]), z_part(kind, wdz[o]), wc1[o], wc3[o], a11, a13, a31, a33, Y11[j],
                                    Y13[j], Y31[j], Y33[j], f1, f3);
         });
         A1[p] = f1;
@@ -94,9 +95,9 @@ WAVE_MPS_CLONES void vgrad_row(const Plan& pl, std::int64_t pb, std::int64_t pe,
 WAVE_MPS_CLONES void vforce_row(const Plan& pl, std::int64_t pb, std::int64_t pe, const double* U1,
                                 const double* U3, const double* CL, const double* Y11, const double* Y13,
                                 const double* Y31, const double* Y33, double* A1, double* A3, const double* wdx,
-                                const double* wdz, const double* wc) {
+                                const double* wdz, const double* wc1, const double* wc3) {
     with_shape<kVariationalShapes>(pl, [&]<Shape S>() __attribute__((always_inline)) {
-        vforce_row_t<S>(pl, pb, pe, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc);
+        vforce_row_t<S>(pl, pb, pe, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc1, wc3);
     });
 }
 
@@ -150,14 +151,16 @@ struct ForceRows {
     const double *U1, *U3, *CL;
     const double *Y11 = nullptr, *Y13 = nullptr, *Y31 = nullptr, *Y33 = nullptr;
     double *A1 = nullptr, *A3 = nullptr;
-    double wdx[Plan::kMax], wdz[Plan::kMax], wc[Plan::kMax];
+    double wdx[Plan::kMax], wdz[Plan::kMax], wc1[Plan::kMax], wc3[Plan::kMax];
 
     ForceRows(const Stencil& s, const Plan& p, const VariationalParams& vp, const VariationalGeometry& g,
               std::span<const double> u1, std::span<const double> u3)
         : st(s), pl(p), U1(u1.data()), U3(u3.data()), CL(g.cls.data()) {
-        const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho
-        for (int o = 0; o < pl.size(); ++o)
-            wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], wc[o] = pl.wl[o] * c2;
+        for (int o = 0; o < pl.size(); ++o) {
+            double c1, c3;  // 2c / rho of the pair's axis
+            stabilisation_coefficients(vp, pl.dz[o], c1, c3);
+            wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], wc1[o] = pl.wl[o] * c1, wc3[o] = pl.wl[o] * c3;
+        }
     }
     void operator()(std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) const {
         const bool full = rp == &pl;  // the rows next to the top and bottom faces: per particle
@@ -172,10 +175,10 @@ struct ForceRows {
                     const std::int64_t j = p + pl.off[o];
                     const double du1 = U1[j] - U1[p], du3 = U3[j] - U3[p];
                     if (pl.banded[o])
-                        variational_force_pair(CL[p], CL[j], du1, du3, wdx[o], wdz[o], wc[o], Y11[p], Y13[p], Y31[p],
+                        variational_force_pair(CL[p], CL[j], du1, du3, wdx[o], wdz[o], wc1[o], wc3[o], Y11[p], Y13[p], Y31[p],
                                                Y33[p], Y11[j], Y13[j], Y31[j], Y33[j], f1, f3);
                     else
-                        variational_force_pair(One{}, One{}, du1, du3, wdx[o], wdz[o], wc[o], Y11[p], Y13[p], Y31[p],
+                        variational_force_pair(One{}, One{}, du1, du3, wdx[o], wdz[o], wc1[o], wc3[o], Y11[p], Y13[p], Y31[p],
                                                Y33[p], Y11[j], Y13[j], Y31[j], Y33[j], f1, f3);
                 }
                 A1[p] = f1;
@@ -183,7 +186,7 @@ struct ForceRows {
             }
             return;
         }
-        vforce_row(pl, row + ib, row + ie, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc);
+        vforce_row(pl, row + ib, row + ie, U1, U3, CL, Y11, Y13, Y31, Y33, A1, A3, wdx, wdz, wc1, wc3);
     }
 };
 
@@ -366,20 +369,21 @@ void variational_force_list(const NeighbourList& nl, const VariationalParams& vp
                             std::span<double> a1, std::span<double> a3) {
     const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
     const bool any_banded = !nl.banded.empty();
-    const double c2 = vp.two_c * vp.inv_rho;  // 2c / rho
 #pragma omp parallel for schedule(static)
     for (std::int64_t p = 0; p < n; ++p) {
         double f1 = 0.0, f3 = 0.0;
         for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
             const std::int32_t j = nl.index[e];
             const double du1 = u1[j] - u1[p], du3 = u3[j] - u3[p];
-            const double wx = nl.wl[e] * nl.dx[e], wz = nl.wl[e] * nl.dz[e], wc = nl.wl[e] * c2;
+            double c1, c3;  // 2c / rho of the pair's axis
+            stabilisation_coefficients(vp, nl.dz[e], c1, c3);
+            const double wx = nl.wl[e] * nl.dx[e], wz = nl.wl[e] * nl.dz[e], wc1 = nl.wl[e] * c1, wc3 = nl.wl[e] * c3;
             if (any_banded && nl.banded[e])
-                variational_force_pair(g.cls[p], g.cls[j], du1, du3, wx, wz, wc, y11[p], y13[p], y31[p], y33[p], y11[j],
-                                       y13[j], y31[j], y33[j], f1, f3);
+                variational_force_pair(g.cls[p], g.cls[j], du1, du3, wx, wz, wc1, wc3, y11[p], y13[p], y31[p], y33[p],
+                                       y11[j], y13[j], y31[j], y33[j], f1, f3);
             else
-                variational_force_pair(One{}, One{}, du1, du3, wx, wz, wc, y11[p], y13[p], y31[p], y33[p], y11[j],
-                                       y13[j], y31[j], y33[j], f1, f3);
+                variational_force_pair(One{}, One{}, du1, du3, wx, wz, wc1, wc3, y11[p], y13[p], y31[p], y33[p],
+                                       y11[j], y13[j], y31[j], y33[j], f1, f3);
         }
         a1[p] = f1;
         a3[p] = f3;

@@ -15,7 +15,7 @@ The optimisation (stated): minimise over (w2, kappa/C55)
 e the phase-velocity error of the fully discrete scheme at the scenes' courant 0.5
 (dt = 0.5 x 0.99 x the interior limit), for isotropic lambda = mu. |e|/ppw is the phase error
 accumulated per unit distance, so the objective weights each wavelength by how much it costs at a
-receiver a fixed distance away. Usage: drp_design.py [--optimise] [--check]
+receiver a fixed distance away. Usage: drp_design.py [--optimise] [--check] [--check-axis]
 """
 from __future__ import annotations
 
@@ -54,6 +54,55 @@ def symbol(C, k, offs, kappa):
     g = sum(W * np.sin(k[0] * dx + k[1] * dz) * np.array([dx, dz]) for dx, dz, W in offs) / m2
     L = 2.0 / m2 * sum(W * (1 - np.cos(k[0] * dx + k[1] * dz)) for dx, dz, W in offs)
     return christoffel(C, g) + kappa * (L - g @ g) * np.eye(2)
+
+
+def symbol_axis(C, k, w2, K):
+    """drp's symbol with one stabilisation modulus per component and axis, K = (k11, k13, k31, k33)
+    (k<C><A>: component C along axis A; mps/include/mps/model.hpp AxisModuli): per axis a the
+    residual e_a = L_a - g_a^2 of that axis's pairs, rho omega^2 = eig[Gamma(g) + diag(k11 e_1 +
+    k13 e_3, k31 e_1 + k33 e_3)]. All four equal kappa: symbol(C, k, drp_offsets(w2), kappa)."""
+    m2 = 2 + 2 * w2
+
+    def axis(kk):
+        g = (2 * np.sin(kk) + w2 * np.sin(2 * kk)) / m2
+        return g, 2 / m2 * (2 * (1 - np.cos(kk)) + 0.5 * w2 * (1 - np.cos(2 * kk))) - g * g
+
+    (g1, e1), (g3, e3) = axis(k[0]), axis(k[1])
+    k11, k13, k31, k33 = K
+    return christoffel(C, (g1, g3)) + np.diag([k11 * e1 + k13 * e3, k31 * e1 + k33 * e3])
+
+
+def axis_moduli(C, w2, kappa, n=48):
+    """The rule of model.cpp axis_moduli: 6/5 of the axis wave's modulus (C11, C55 along x1; C55,
+    C33 along x3), kept at kappa where the checkerboard mode (8 / m2 times it) would be stiffer than
+    the isotropic operator's stiffest mode."""
+    iso = (kappa,) * 4
+    stiffest = max(np.linalg.eigvalsh(symbol_axis(C, np.pi * np.array([a, b]) / n, w2, iso))[-1]
+                   for a in range(n + 1) for b in range(n + 1))
+    pick = lambda modulus: 1.2 * modulus if 1.2 * modulus * 8 / (2 + 2 * w2) <= stiffest else kappa
+    C11, C13, C33, C55 = C
+    return pick(C11), pick(C55), pick(C55), pick(C33)
+
+
+def phase_errors_axis(C, w2, K, ppw, phi):
+    """(S, P) semi-discrete phase-velocity errors of symbol_axis."""
+    kk = 2 * np.pi / ppw
+    k = kk * np.array([np.cos(phi), np.sin(phi)])
+    w = np.sqrt(np.maximum(np.linalg.eigvalsh(symbol_axis(C, k, w2, K)), 0))
+    return w / np.sqrt(np.linalg.eigvalsh(christoffel(C, k))) - 1
+
+
+CFRP = (125.5 / 6.5, 8.0 / 6.5, 15.1 / 6.5, 1.0)  # cfrp_plate in units of C55
+
+
+def check_axis(w2, a):
+    """The numbers test_mps_variants asserts for drp's axis moduli on CFRP (semi-discrete, %)."""
+    K = axis_moduli(CFRP, w2, a * CFRP[3])
+    print("cfrp axis moduli / C55: k11 %.4f k13 %.4f k31 %.4f k33 %.4f" % K)
+    for ppw in (10, 20):
+        e = [phase_errors_axis(CFRP, w2, K, ppw, phi) for phi in (0.0, np.pi / 4, np.pi / 2)]
+        print(f"drp/axis  {ppw:2d} ppw: S {100 * e[0][0]:+.4f} / {100 * e[1][0]:+.4f} / {100 * e[2][0]:+.4f}, "
+              f"P {100 * e[0][1]:+.4f} / {100 * e[1][1]:+.4f} / {100 * e[2][1]:+.4f}  (x1 / 45 deg / x3, %)")
 
 
 def omega2(C, k, offs, kappa, rho=1.0):
@@ -115,3 +164,5 @@ if __name__ == "__main__":
         print(f"optimum: w2 = {W2:.4f}, kappa = {A:.3f} C55, objective {f:.3e}")
     if "--check" in sys.argv or len(sys.argv) == 1:
         check(W2, A)
+    if "--check-axis" in sys.argv or len(sys.argv) == 1:
+        check_axis(W2, A)

@@ -33,9 +33,13 @@ struct Case {
     Variant variant;
     Boundary boundary;
     Rotation rotation;
+    // drp's axis moduli (model.hpp AxisModuli), on CFRP: its four moduli are then 1.331, 1.2, 1.2
+    // and 2.79 C55, three of them unlike the isotropic kappa.
+    Stabilisation stabilisation = Stabilisation::isotropic;
     std::string label() const {
         std::string s = to_string(variant);
         if (boundary == Boundary::face) s += "/face";
+        if (stabilisation == Stabilisation::axis) s += "/axis (CFRP)";
         if (variant == Variant::seed) s += std::string(" ") + to_string(rotation);
         return s;
     }
@@ -46,7 +50,9 @@ const std::vector<Case>& cases() {
         {Variant::seed, Boundary::cell, Rotation::polar},        {Variant::seed, Boundary::cell, Rotation::bond},
         {Variant::corrected, Boundary::cell, Rotation::polar},   {Variant::drp, Boundary::cell, Rotation::polar},
         {Variant::lsmps, Boundary::cell, Rotation::polar},       {Variant::corrected, Boundary::face, Rotation::polar},
-        {Variant::drp, Boundary::face, Rotation::polar},         {Variant::lsmps, Boundary::face, Rotation::polar}};
+        {Variant::drp, Boundary::face, Rotation::polar},         {Variant::lsmps, Boundary::face, Rotation::polar},
+        {Variant::drp, Boundary::cell, Rotation::polar, Stabilisation::axis},
+        {Variant::drp, Boundary::face, Rotation::polar, Stabilisation::axis}};
     return c;
 }
 
@@ -63,6 +69,8 @@ ModelSettings settings(const Case& c, Kinematics k, std::int64_t n1 = 23, std::i
     s.variant = c.variant;
     s.boundary = c.boundary;
     s.kinematics = k;
+    s.stabilisation = c.stabilisation;
+    if (c.stabilisation == Stabilisation::axis) s.material = wave::Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9};
     return s;
 }
 
@@ -232,12 +240,13 @@ double variational_energy(const Operator& op, const Field& u) {
             }
             const double psi = 0.5 * (vp.C11 * e11 * e11 + 2.0 * vp.C13 * e11 * e33 + vp.C33 * e33 * e33 +
                                       4.0 * vp.C55 * e13 * e13);
-            double stab = 0.0;
+            double stab = 0.0;  // sum_j W_ij 2c_CA delta_ij,C^2, A the pair's axis (a diagonal pair: all equal)
             each([&](const Offset& o, double w, double d1, double d3) {
                 const double r1 = d1 - (g11 * o.dx + g13 * o.dz), r3 = d3 - (g31 * o.dx + g33 * o.dz);
-                stab += w * (r1 * r1 + r3 * r3);
+                const bool along_x1 = o.dk == 0;
+                stab += w * ((along_x1 ? vp.two_c11 : vp.two_c13) * r1 * r1 + (along_x1 ? vp.two_c31 : vp.two_c33) * r3 * r3);
             });
-            e_tot += vol[static_cast<std::size_t>(p)] * (psi + 0.5 * vp.two_c * stab) * vp.inv_rho;
+            e_tot += vol[static_cast<std::size_t>(p)] * (psi + 0.5 * stab) * vp.inv_rho;
         }
     return e_tot;
 }

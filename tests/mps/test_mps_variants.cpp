@@ -153,7 +153,7 @@ TEST(MpsVariants, GradientExactForLinearFieldsEverywhere) {
             u3[p] = -2e-6 + g31 * op.x1()[p] + g33 * op.x3()[p];
         }
         VariationalParams vp;
-        vp.inv_rho = 1.0, vp.two_c = -1.0;
+        vp.inv_rho = 1.0, vp.two_c11 = vp.two_c13 = vp.two_c31 = vp.two_c33 = -1.0;  // C = 0: Y = G
         variational_gradient_stencil(op.stencil(), vp, op.variational_geometry(), u1, u3, y11, y13, y31, y33);
         double worst = 0.0;
         for (std::size_t p = 0; p < n; ++p)
@@ -268,6 +268,66 @@ TEST(MpsVariants, InteriorStabilityLimit) {
         const double lim = sym.interior_limit(24);
         std::printf("[ info ] %s: interior dt_max = %.4f l0 / c_P (lambda = mu)\n", to_string(v), lim);
         EXPECT_NEAR(lim, expect, interior_limit_closed_form * expect);
+    }
+}
+
+// drp's axis moduli (model.hpp AxisModuli) on CFRP (cfrp_plate's constants), tier: kernel symbol
+// against the closed form (closed_form_table_rel). The rule gives k11 = kappa (1.2 C11 would stiffen
+// the checkerboard mode beyond the isotropic operator's stiffest), k13 = k31 = 1.2 C55, k33 = 1.2 C33
+// (exact products of the constants); the symbol read off the kernels matches drp_design.py
+// --check-axis along x1, at 45 degrees and along x3 (along x3 at 10 ppw -0.003 % for both branches,
+// sixth order; the isotropic kappa's P there is -0.27 %, drp_design.py phase_errors); the interior limit
+// stays the isotropic operator's to 1 %; the dense operator of a free-faced plate, on both lattices,
+// stays symmetric (times the volume fractions) and positive with its three rigid modes.
+TEST(MpsVariants, AxisModuliOnCfrp) {
+    one_thread();
+    const wave::Material cfrp{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9};
+    ModelSettings s = variant_lattice(Variant::drp, 17, 17, cfrp);
+    const double kappa = variant_kappa(s);
+    s.stabilisation = Stabilisation::axis;
+    const AxisModuli am = axis_moduli(s);
+    EXPECT_EQ(am.k11, kappa);
+    EXPECT_EQ(am.k13, 1.2 * cfrp.C55);
+    EXPECT_EQ(am.k31, 1.2 * cfrp.C55);
+    EXPECT_EQ(am.k33, 1.2 * cfrp.C33);
+    struct Row {
+        double ppw;
+        double s[3], p[3];  // x1, 45 degrees, x3 (%)
+    };
+    const Row rows[] = {
+        {10, {-0.0028, 0.0108, -0.0028}, {-0.4792, -0.1198, -0.0028}},
+        {20, {-0.0004, 0.0007, -0.0004}, {-0.0335, -0.0088, -0.0004}},
+    };
+    PlaneWaveSymbol sym(s);
+    for (const Row& r : rows)
+        for (int d = 0; d < 3; ++d) {
+            const auto e = sym.phase_error(r.ppw, std::numbers::pi / 4 * d);
+            std::printf("[ info ] drp/axis CFRP %2.0f ppw, %2d deg: S %+.4f %%, P %+.4f %%\n", r.ppw, 45 * d, 100 * e[0],
+                        100 * e[1]);
+            const double tol = closed_form_table_rel, floor = closed_form_table_abs_percent;
+            EXPECT_NEAR(100 * e[0], r.s[d], tol * std::abs(r.s[d]) + floor);
+            EXPECT_NEAR(100 * e[1], r.p[d], tol * std::abs(r.p[d]) + floor);
+        }
+    ModelSettings iso = s;
+    iso.stabilisation = Stabilisation::isotropic;
+    const double lim_axis = sym.interior_limit(24), lim_iso = PlaneWaveSymbol(iso).interior_limit(24);
+    std::printf("[ info ] drp CFRP interior limit: axis %.4f, isotropic %.4f l0 / c_P\n", lim_axis, lim_iso);
+    EXPECT_GT(lim_axis, 0.99 * lim_iso);
+    for (Boundary b : {Boundary::cell, Boundary::face}) {
+        ModelSettings ms = variant_lattice(Variant::drp, 20, 12, cfrp, b);
+        ms.stabilisation = Stabilisation::axis;
+        Operator op(ms);
+        // v K (v the volume fractions: 1/2 on a face, 1/4 at a corner) is the energy's Hessian
+        Eigen::MatrixXd K = dense_operator(op);
+        const auto n = static_cast<Eigen::Index>(op.size());
+        for (Eigen::Index r = 0; r < 2 * n; ++r) K.row(r) *= op.volumes().volume(r % n);
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (K + K.transpose()));
+        const Eigen::VectorXd ev = es.eigenvalues();
+        int zero = 0;
+        for (int i = 0; i < ev.size(); ++i) zero += std::abs(ev(i)) < zero_eigenvalue * ev(ev.size() - 1);
+        EXPECT_LT((K - K.transpose()).norm() / K.norm(), tiers::kernel) << to_string(b);
+        EXPECT_GT(ev(0), -zero_eigenvalue * ev(ev.size() - 1)) << to_string(b);
+        EXPECT_EQ(zero, 3) << to_string(b);
     }
 }
 

@@ -19,8 +19,8 @@ from verification.runs.runner import ROOT
 
 BEGIN, END = "<!-- answer-table: begin -->", "<!-- answer-table: end -->"
 LABELS = {"mps": "MPS, the seed's formulation", "mps_drp_face": "MPS, best treatment (drp/face)",
-          "efit": "EFIT", "fem": "FEM"}
-ORDER = ("fem", "efit", "mps_drp_face", "mps")
+          "mps_drp_face_axis": "MPS, drp/face with axis moduli", "efit": "EFIT", "fem": "FEM"}
+ORDER = ("fem", "efit", "mps_drp_face", "mps_drp_face_axis", "mps")
 
 
 def _time(cell: dict) -> str:

@@ -250,12 +250,17 @@ def time_to_error(points: list[dict], targets=TARGETS) -> dict:
 
 def mps_variant_label(extra: tuple[str, ...]) -> str | None:
     """The variant a run's solver options name: "seed" for none, "drp" for `--variant drp`,
-    "drp/face" with `--boundary face` (the face-aligned lattice); None for any other option."""
+    "drp/face" with `--boundary face` (the face-aligned lattice), "drp/face/axis" with
+    `--stabilisation axis` (drp's axis moduli); None for any other option."""
     opts = dict(zip(extra[::2], extra[1::2])) if len(extra) % 2 == 0 else None
-    if opts is None or set(opts) - {"--variant", "--boundary"}:
+    if opts is None or set(opts) - {"--variant", "--boundary", "--stabilisation"}:
         return None
-    variant = opts.get("--variant", "seed")
-    return variant + "/face" if opts.get("--boundary", "cell") == "face" else variant
+    label = opts.get("--variant", "seed")
+    if opts.get("--boundary", "cell") == "face":
+        label += "/face"
+    if opts.get("--stabilisation", "isotropic") == "axis":
+        label += "/axis"
+    return label
 
 
 def mps_variant_entries(scene_name: str, ref: RunResults, end: float, left_out: list[str] | None = None) -> dict:
@@ -700,7 +705,8 @@ def render_part(macro: str, data: dict) -> str:
 # The pages' names of the built-in methods and of the best MPS treatment; any other registered method
 # goes by its registry label (methods.toml).
 _LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM",
-           "mps_drp_face": "MPS drp/face (the best treatment)"}
+           "mps_drp_face": "MPS drp/face (the best treatment)",
+           "mps_drp_face_axis": "MPS drp/face/axis (drp's axis moduli)"}
 
 
 def method_label(key: str) -> str:
@@ -759,8 +765,8 @@ def finer_specs(name: str, scene_file: str) -> dict[str, RunSpec]:
     """The headline variants at the scene's finer spacings (config.HEADLINE_FINER_SPACINGS), label ->
     spec: runs of the report without a homogeneity companion (the scene-spacing run has one)."""
     return {f"{label} at {h * 1e3:g} mm": RunSpec(method, scene_file, spacing=h, extra=extra)
-            for h in config.HEADLINE_FINER_SPACINGS.get(name, ())
-            for label, (method, extra) in config.HEADLINE_VARIANTS.items()}
+            for label, (method, extra) in config.HEADLINE_VARIANTS.items()
+            for h in config.HEADLINE_FINER_SPACINGS.get(name, {}).get(label, ())}
 
 
 def report_specs(name: str, scene_file: str) -> dict[str, RunSpec]:

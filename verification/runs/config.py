@@ -50,8 +50,13 @@ REGRESSION_SCENES = {"steel_plate_ci": "scenes/steel_plate_ci.toml"}
 # Baselines beside the three methods' (label -> method, solver options): the best MPS variant on
 # the cell lattice (drp: the lowest error at A at every l0 measured on steel_plate, README "MPS
 # variants") and on the face-aligned lattice (drp/face, README "MPS face-aligned lattice").
+# drp/face/axis: the same with drp's stabilisation moduli per axis and component (mps/README.md
+# "Axis moduli"; on steel its shear moduli differ from the isotropic kappa, so the baseline checks
+# that code path).
 REGRESSION_VARIANTS = {"mps_drp": ("mps", ("--variant", "drp")),
-                      "mps_drp_face": ("mps", ("--variant", "drp", "--boundary", "face"))}
+                      "mps_drp_face": ("mps", ("--variant", "drp", "--boundary", "face")),
+                      "mps_drp_face_axis": ("mps", ("--variant", "drp", "--boundary", "face",
+                                                    "--stabilisation", "axis"))}
 # The MPS variants the report runs itself on the exact scenes (EXACT_SCENES), at the scene's spacing,
 # beside the three methods: the best on each lattice, for REGRESSION_VARIANTS' reasons. Every other
 # MPS run of such a scene in the cache (convergence studies: other spacings, other variants) joins
@@ -61,13 +66,18 @@ EXACT_SCENE_VARIANTS = REGRESSION_VARIANTS
 # the lowest error at A of every variant at every l0 on the three report scenes), run by the report
 # on every report scene at the scene's spacing: its own row in the headline beside the seed's, with
 # its own wall time and time to 3 % and 1 % (its series only; the seed's row has the seed's).
-HEADLINE_VARIANTS = {"mps_drp_face": REGRESSION_VARIANTS["mps_drp_face"]}
-# Finer spacings at which the report runs the headline variants too (scene name -> spacings, m), so
-# that a fresh clone's report has the point where the MPS reaches 1 % at A in its time-to-error
-# columns: steel_plate's drp/face at 0.05 mm (0.94 % against the reference, 0.69 % against the exact
-# solution; about 40 s on 2 cores since the composite stencil). CFRP reaches 1 % only at 0.025 mm
-# (0.77 %; several minutes): its time to 1 % needs the convergence study (README).
-HEADLINE_FINER_SPACINGS = {"steel_plate": (5e-5,)}
+# Beside it drp/face/axis, drp with the material's axis moduli (docs/mps_variants.md "Axis moduli"):
+# on cfrp_plate 3.1 % at A at 0.1 mm against drp/face's 11.4 %, on steel within 0.2 points of it.
+HEADLINE_VARIANTS = {"mps_drp_face": REGRESSION_VARIANTS["mps_drp_face"],
+                     "mps_drp_face_axis": REGRESSION_VARIANTS["mps_drp_face_axis"]}
+# Finer spacings at which the report runs a headline variant too (scene name -> label -> spacings,
+# m), so that a fresh clone's report has the point where the MPS reaches 1 % at A in its
+# time-to-error columns: steel_plate's drp/face at 0.05 mm (0.94 % against the reference, 0.69 %
+# against the exact solution; about 40 s on 2 cores since the composite stencil), cfrp_plate's
+# drp/face/axis at 0.05 mm (drp/face reaches 1 % there only at 0.025 mm, 0.77 %, several minutes:
+# the convergence study's).
+HEADLINE_FINER_SPACINGS = {"steel_plate": {"mps_drp_face": (5e-5,)},
+                           "cfrp_plate": {"mps_drp_face_axis": (5e-5,)}}
 # A small smooth-source scene where the references must agree at the cross-method tier.
 CROSS_METHOD_SCENE = "scenes/block_ricker_ci.toml"
 

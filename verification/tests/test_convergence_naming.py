@@ -36,5 +36,7 @@ def test_report_labels_a_face_lattice_run_beside_its_variant():
     assert mps_variant_label(("--variant", "drp", "--boundary", "cell")) == "drp"
     assert mps_variant_label(("--variant", "drp", "--boundary", "face")) == "drp/face"
     assert mps_variant_label(("--boundary", "face", "--variant", "lsmps")) == "lsmps/face"
+    assert mps_variant_label(("--variant", "drp", "--boundary", "face", "--stabilisation", "axis")) == "drp/face/axis"
+    assert mps_variant_label(("--variant", "drp", "--stabilisation", "isotropic")) == "drp"
     assert mps_variant_label(("--rotation", "bond")) is None
     assert mps_variant_label(("--variant",)) is None

@@ -73,6 +73,10 @@ inline const std::vector<std::string> kMpsBoundaries{"cell", "face"};
 // edge tied to s(t) by a spring calibrated on the lattice, so that the discrete patch is as wide as
 // the scene's), "prescribed" (every particle whose centre lies on the patch follows s(t)).
 inline const std::vector<std::string> kMpsPatchEdges{"auto", "spring", "prescribed"};
+// The drp variant's stabilisation moduli (mps/README.md "Axis moduli"): "isotropic" (one kappa,
+// kDrpKappaOverC55 C55: the design for steel) or "axis" (one per axis and component, from the
+// material's own axis moduli: sixth order along the axes where the time step allows).
+inline const std::vector<std::string> kMpsStabilisations{"isotropic", "axis"};
 inline const std::vector<std::string> kMpsRotations{"polar", "bond", "none"};
 // Which equations the MPS discretises (mps/include/mps/kernels.hpp Kinematics): "small_strain"
 // (linear elastodynamics, what every reference solves: the default) or "green_lagrange"
@@ -93,7 +97,8 @@ inline const std::vector<SceneChoice> kSceneChoices{
     {"source.time_function", &kTimeFunctions}, {"mps.n0", &kMpsN0},
     {"mps.rotation", &kMpsRotations},    {"mps.neighbours", &kMpsNeighbours},
     {"mps.variant", &kMpsVariants},      {"mps.boundary", &kMpsBoundaries},
-    {"mps.kinematics", &kMpsKinematics}, {"mps.patch_edge", &kMpsPatchEdges}};
+    {"mps.kinematics", &kMpsKinematics}, {"mps.patch_edge", &kMpsPatchEdges},
+    {"mps.stabilisation", &kMpsStabilisations}};
 
 // "a | b | c": the values for a --help line.
 [[nodiscard]] std::string join_choices(const std::vector<std::string>& values, const char* sep = " | ");
@@ -110,6 +115,7 @@ struct MpsSettings {
     std::string boundary = "cell";   // one of kMpsBoundaries
     std::string kinematics = "small_strain";  // one of kMpsKinematics
     std::string patch_edge = "auto";          // one of kMpsPatchEdges
+    std::string stabilisation = "isotropic";  // one of kMpsStabilisations (drp only)
 };
 
 struct EfitSettings {

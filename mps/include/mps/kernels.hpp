@@ -180,7 +180,14 @@ struct VariationalParams {
     // Psi(sym G): its derivative in G is S, so (V5) stays its exact gradient).
     Kinematics kinematics = Kinematics::small_strain;
     double inv_rho = 0.0;
-    double two_c = 0.0;  // 2c = kappa / m2  (V4, V5)
+    double two_c = 0.0;  // 2c = kappa / m2  (V4, V5; lsmps)
+    // corrected and drp: 2c per component C along axis A, two_c<C><A> = kappa_CA / m2 (model.hpp
+    // AxisModuli; all equal to two_c but for drp's axis moduli). The residual energy is then
+    // sum_j W_ij kappa_CA / (2 m2) delta_ij,C^2 with A the axis of the pair: each axis's pairs'
+    // residual is still orthogonal to the fit (a stencil without diagonal pairs), so (V5) holds with
+    // Y_CA = (P B)_CA - 2c_CA G_CA and the pair term 2c_CA (W_kj + W_jk)(u_j - u_k)_C. A diagonal
+    // pair (corrected) needs them equal.
+    double two_c11 = 0.0, two_c13 = 0.0, two_c31 = 0.0, two_c33 = 0.0;
 };
 
 // Pass 1 of a variational variant: G_i (V1), then Y_i / rho (V2, V5) into y11, y13, y31, y33.

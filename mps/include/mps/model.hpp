@@ -30,6 +30,12 @@ enum class Variant { seed, corrected, lsmps, drp };
 // variants only.
 enum class Boundary { cell, face };
 
+// drp's stabilisation moduli (mps/README.md "Axis moduli"): isotropic, one kappa for both
+// components along both axes (kDrpKappaOverC55 C55); axis, one per component and axis
+// (axis_moduli below). Only drp: its stencil has no diagonals, so the residual of each axis's
+// pairs stays orthogonal to the fit and the force keeps its pair form (kernels.hpp V5).
+enum class Stabilisation { isotropic, axis };
+
 // drp (mps/README.md "Variants"): pair weights W = w/|r0|^2 with w = 1 at |r0| = l0 and
 // w = kDrpW2 at |r0| = 2 l0 on the axes (no diagonals), kappa = kDrpKappa C55. Chosen by the
 // minimax of the interior phase error per wavelength travelled (mps/tools/drp_design.py).
@@ -58,6 +64,7 @@ struct ModelSettings {
     Boundary boundary = Boundary::cell;
     double drp_w2 = kDrpW2;                 // drp only (tests vary it)
     double drp_kappa_over_c55 = kDrpKappaOverC55;
+    Stabilisation stabilisation = Stabilisation::isotropic;
     // The fused passes (kernels.hpp "Fused passes") where the variant has them, in tiles of
     // tile_rows rows (0: kDefaultTileRows); false: the unfused passes (the benchmark's before, a
     // test oracle).
@@ -76,6 +83,8 @@ struct ModelSettings {
 [[nodiscard]] const char* to_string(Variant v);
 [[nodiscard]] Boundary parse_boundary(const std::string& s);
 [[nodiscard]] Kinematics parse_kinematics(const std::string& s);
+[[nodiscard]] Stabilisation parse_stabilisation(const std::string& s);
+[[nodiscard]] const char* to_string(Stabilisation s);
 [[nodiscard]] const char* to_string(Kinematics k);
 [[nodiscard]] const char* to_string(Boundary b);
 
@@ -92,6 +101,18 @@ struct ModelSettings {
 // its banded long offsets) and its kappa (Pa).
 [[nodiscard]] std::vector<Offset> variant_offsets(const ModelSettings& s);
 [[nodiscard]] double variant_kappa(const ModelSettings& s);
+
+// The stabilisation moduli per component C along axis A (Pa): the pairs along x_A carry
+// kappa_CA on u_C (kernels.hpp V4 with kappa per axis and component). isotropic: all four are
+// variant_kappa. axis (drp): kappa_CA = 6/5 Gamma_CC(e_A), the material's modulus of the axis wave
+// of that component (C11, C55 along x1; C55, C33 along x3), which cancels the k^6 term of the axis
+// symbol (sixth order along the axes; drp's gradient is fourth order at w2 = -1/4), except where
+// the checkerboard mode would then be stiffer than the isotropic operator's stiffest mode: there
+// kappa_CA stays variant_kappa, so the time step is the isotropic design's.
+struct AxisModuli {
+    double k11 = 0.0, k13 = 0.0, k31 = 0.0, k33 = 0.0;  // k<C><A>: component C, axis A
+};
+[[nodiscard]] AxisModuli axis_moduli(const ModelSettings& s);
 
 // The lattice offsets within re (in units of l0) with their (S1) weights: the stencil of an
 // interior particle of the unjittered lattice.
