@@ -10,11 +10,14 @@
 namespace wave::mps {
 
 PlaneWaveOffset plane_wave_offset(Variant variant, PlaneWaveSource source, double l0, double courant, double D,
-                                  const wave::Material& material) {
+                                  const wave::Material& material, Stabilisation stabilisation) {
     if (source != PlaneWaveSource::row && variant == Variant::seed)
         throw BadInput("plane wave: the face source and the face lattice need a variant");
+    if (stabilisation == Stabilisation::axis && variant != Variant::drp)
+        throw BadInput("plane wave: the axis moduli need the drp variant");
     ModelSettings s;
     s.variant = variant;
+    s.stabilisation = stabilisation;
     s.l0 = l0;
     if (source == PlaneWaveSource::lattice) s.boundary = Boundary::face;
     s.material = material;

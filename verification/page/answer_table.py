@@ -1,5 +1,5 @@
 """The answer table from a report's summary: per scene and headline row (the three methods and the
-best MPS treatment), the rel-L2 at A (against the stored reference, and against the exact solution
+headline MPS treatments), the rel-L2 at A (against the stored reference, and against the exact solution
 in A's window where the scene has one), the wall time, the time to 3 % and 1 % at A, and the
 non-linearity at the scene's amplitude, as Markdown. README.md's table is this command's output
 between its two markers, never typed by hand:
@@ -18,7 +18,7 @@ from pathlib import Path
 from verification.runs.runner import ROOT
 
 BEGIN, END = "<!-- answer-table: begin -->", "<!-- answer-table: end -->"
-LABELS = {"mps": "MPS, the seed's formulation", "mps_drp_face": "MPS, best treatment (drp/face)",
+LABELS = {"mps": "MPS, the seed's formulation", "mps_drp_face": "MPS, drp/face",
           "mps_drp_face_axis": "MPS, drp/face with axis moduli", "efit": "EFIT", "fem": "FEM"}
 ORDER = ("fem", "efit", "mps_drp_face", "mps_drp_face_axis", "mps")
 

@@ -702,11 +702,12 @@ def render_part(macro: str, data: dict) -> str:
     return _render(lambda: str(getattr(parts.module, macro)(_tracked(data, macro))), f"report part {macro}")
 
 
-# The pages' names of the built-in methods and of the best MPS treatment; any other registered method
+# The pages' names of the built-in methods and of the headline MPS treatments (drp/face: the best on
+# steel; drp/face/axis: the best on CFRP); any other registered method
 # goes by its registry label (methods.toml).
 _LABELS = {"mps": "MPS (the seed's formulation)", "efit": "EFIT", "fem": "FEM",
-           "mps_drp_face": "MPS drp/face (the best treatment)",
-           "mps_drp_face_axis": "MPS drp/face/axis (drp's axis moduli)"}
+           "mps_drp_face": "MPS drp/face (drp's κ)",
+           "mps_drp_face_axis": "MPS drp/face/axis (the material's axis moduli)"}
 
 
 def method_label(key: str) -> str:

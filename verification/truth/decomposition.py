@@ -53,13 +53,14 @@ def lattice_offset(x: float, l0: float, boundary: str) -> float:
     return abs(q - round(q))
 
 
-def plane_wave(variant: str, boundary: str, l0: float, courant: float, depth: float, material: dict) -> dict:
+def plane_wave(variant: str, boundary: str, l0: float, courant: float, depth: float, material: dict,
+               stabilisation: str = "isotropic") -> dict:
     from verification.runs.runner import build_dir
     mode = "row" if variant == "seed" else ("lattice" if boundary == "face" else "row")
     exe = build_dir() / "bin" / "mps_plane_wave"
     mat = [f"{float(material[k]):.17g}" for k in ("rho", "C11", "C13", "C33", "C55")]
-    p = subprocess.run([str(exe), variant, mode, f"{l0:.17g}", f"{courant:.17g}", f"{depth:.17g}", *mat],
-                       capture_output=True, text=True)
+    p = subprocess.run([str(exe), variant, mode, f"{l0:.17g}", f"{courant:.17g}", f"{depth:.17g}", *mat,
+                        stabilisation], capture_output=True, text=True)
     if p.returncode != 0:
         return {"error": (p.stderr.strip().splitlines() or ["mps_plane_wave failed"])[-1]}
     line = p.stdout.strip()
@@ -84,6 +85,7 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
     base_extra = _without(extra, "--courant")
     variant = _option(extra, "--variant", table.get("mps", {}).get("variant", "seed"))
     boundary = _option(extra, "--boundary", table.get("mps", {}).get("boundary", "cell"))
+    stabilisation = _option(extra, "--stabilisation", table.get("mps", {}).get("stabilisation", "isotropic"))
     l0 = float(spacing if spacing is not None else table.get("mps", {}).get("spacing", 0.1e-3))
     scene_rel = str(scene_file)
     show = not quiet
@@ -118,7 +120,8 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
             dist = float(sprung.attrs["patch_edge_width_l0"])
     receivers = {r["name"]: r for r in table.get("receivers", [])}
     planes: dict[float, dict] = {}  # by depth: receivers at one depth share the plane wave
-    out = {"scene": tr.scene, "variant": variant, "boundary": boundary, "spacing": l0, "courant": courant,
+    out = {"scene": tr.scene, "variant": variant, "boundary": boundary, "stabilisation": stabilisation,
+           "spacing": l0, "courant": courant,
            "extra": list(extra), "patch_edge": treatment,
            "wall_time_s": float(base.attrs.get("wall_time_s", float("nan"))),
            "runs": {"base": str(base.path), "quarter_courant": str(fine_dt.path)}
@@ -150,7 +153,7 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
         row["sampling"] = "on a particle: none" if on else "between particles (bilinear): not separated"
         if 0.0 < x3 < float(table["domain"]["height"]):
             if x3 not in planes:
-                planes[x3] = plane_wave(variant, boundary, l0, courant, x3, table["material"])
+                planes[x3] = plane_wave(variant, boundary, l0, courant, x3, table["material"], stabilisation)
             row["plane_wave"] = planes[x3]
         out["receivers"][rec] = row
     return out

@@ -29,7 +29,9 @@ struct PlaneWaveOffset {
 // The material defaults to the steel of the seed's plate; the wave is the qP wave along x3,
 // c = sqrt(C33 / rho).
 inline const wave::Material kPlaneWaveSteel{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9};
+// stabilisation: drp's moduli (model.hpp Stabilisation; axis only with drp).
 [[nodiscard]] PlaneWaveOffset plane_wave_offset(Variant variant, PlaneWaveSource source, double l0, double courant,
-                                                double depth, const wave::Material& material = kPlaneWaveSteel);
+                                                double depth, const wave::Material& material = kPlaneWaveSteel,
+                                                Stabilisation stabilisation = Stabilisation::isotropic);
 
 }  // namespace wave::mps
