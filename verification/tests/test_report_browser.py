@@ -98,8 +98,8 @@ def test_summary_has_the_exact_keys(ci_report, scene):
         assert set(run["errors"]) == {"A", "C"}
         for e in run["errors"].values():
             assert {"rel_l2", "rel_l2_abs", "peak_rel", "shift_s", "window_end_s"} <= set(e)
-    assert {"seed", "drp", "drp/face"} <= set(x["mps_variants"])
-    assert len(config.EXACT_SCENE_VARIANTS) == 2
+    assert {"seed", "drp", "drp/face", "drp/face/axis"} <= set(x["mps_variants"])
+    assert len(config.EXACT_SCENE_VARIANTS) == 3
     for series in ("fem", "efit:courant=1", "mps seed", "mps drp", "mps drp/face"):
         assert series in x["orders"], series
     # the stored levels give three spacings, hence an order, for the FEM and the EFIT cross-check
@@ -147,7 +147,7 @@ def test_the_answer_table_is_made_from_the_summary(ci_report, tmp_path):
     text = answer_table.table(s)
     rows = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line][1:]
     expected = sum(len(e["headline"]["methods"]) for e in s["scenes"].values())
-    assert len(rows) == expected == 3 * 4, text
+    assert len(rows) == expected == 3 * 5, text  # FEM, EFIT, the seed, drp/face, drp/face/axis
     fem = next(r for r in rows if r.startswith("| steel_plate_ci | FEM |"))
     assert f"{s['scenes']['steel_plate_ci']['headline']['methods']['fem']['rel_l2']['A']:.2%}" in fem
     readme = tmp_path / "README.md"
