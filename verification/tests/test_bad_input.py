@@ -81,7 +81,10 @@ SOLVER_BAD_ARGS = {
             (["--re", "0.5"], "re_over_l0"),
             (["--boundary", "edge"], "--boundary"),
             (["--boundary", "face"], "mps.boundary"),  # the seed keeps its cell lattice
-            (["--boundary", "face", "--variant", "drp", "--source-at-face"], "--source-at-face")],
+            (["--boundary", "face", "--variant", "drp", "--source-at-face"], "--source-at-face"),
+            (["--stabilisation", "axis"], "mps.stabilisation"),  # drp only
+            (["--variant", "corrected", "--stabilisation", "axis"], "mps.stabilisation"),
+            (["--variant", "drp", "--stabilisation", "diagonal"], "--stabilisation")],
     "efit": [(["--spacing", "1e-7"], "GiB")],       # absurd: refused with the memory estimate
     "fem": [(["--spacing", "1e-7"], "fem.cell_size"),  # absurd: refused by its cell count, before the mesh
             (["--degree", "9"], "degree"),

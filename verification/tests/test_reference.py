@@ -54,7 +54,7 @@ def test_level_specs_default_and_raised():
     ci = [s.spacing for s in config.level_specs("scenes/cfrp_plate_ci.toml", "fem")]
     assert ci[0] is None and ci[1:] == pytest.approx([1.25e-3, 6.25e-4])
     efit = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "efit")]
-    assert efit == [None, 2.5e-5, 1.25e-5]  # raised: the scene's, half and a quarter of it
+    assert efit == [2.5e-5, 1.25e-5, 6.25e-6]  # raised: half, a quarter and an eighth of the scene's
     cfrp = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "efit")]
     assert cfrp == [2.5e-5, 1.25e-5, 6.25e-6]  # raised likewise
     # the report scenes' cross-check at the stability limit on the mirror half; the reference at
