@@ -81,22 +81,23 @@ def mps_variants() -> tuple[str, ...]:
 # with its axis moduli ("_axis" cases: mps.stabilisation = axis, mps/README.md "Axis moduli").
 def _variant_cases():
     out = []
-    for v, moduli in [(v, m) for v in mps_variants() for m in (("", "_axis") if v == "drp" else ("",))]:
-        for lattice in ("", "_face"):
-            x = (("--variant", v) + (("--boundary", "face") if lattice else ())
-                 + (("--stabilisation", "axis") if moduli else ()))
-            n = v + lattice + moduli
-            out += [Case(f"cfrp_{n}", "scenes/hard/cfrp.toml", methods=("mps",), quick=True, grid_share=True,
-                         extra=x),
-                    Case(f"zinc_{n}", "scenes/hard/zinc.toml", methods=("mps",), quick=True, extra=x),
-                    Case(f"near_fluid_{n}", "scenes/hard/near_fluid.toml", methods=("mps",), quick=True,
-                         grid_share=True, extra=x),
-                    Case(f"corners_{n}", "scenes/hard/corners.toml", methods=("mps",), extra=x),
-                    Case(f"long_run_{n}", "scenes/hard/long_run.toml", methods=("mps",), slow=True, long_run=True,
-                         extra=x)]
-            if v != "drp":
-                out += [Case(f"mps_re31_{n}", "scenes/hard/mps_re31.toml", methods=("mps",), extra=x),
-                        Case(f"mps_re40_{n}", "scenes/hard/mps_re40.toml", methods=("mps",), extra=x)]
+    for v in mps_variants():
+        for moduli in ("", "_axis") if v == "drp" else ("",):
+            for lattice in ("", "_face"):
+                x = (("--variant", v) + (("--boundary", "face") if lattice else ())
+                     + (("--stabilisation", "axis") if moduli else ()))
+                n = v + lattice + moduli
+                out += [Case(f"cfrp_{n}", "scenes/hard/cfrp.toml", methods=("mps",), quick=True, grid_share=True,
+                             extra=x),
+                        Case(f"zinc_{n}", "scenes/hard/zinc.toml", methods=("mps",), quick=True, extra=x),
+                        Case(f"near_fluid_{n}", "scenes/hard/near_fluid.toml", methods=("mps",), quick=True,
+                             grid_share=True, extra=x),
+                        Case(f"corners_{n}", "scenes/hard/corners.toml", methods=("mps",), extra=x),
+                        Case(f"long_run_{n}", "scenes/hard/long_run.toml", methods=("mps",), slow=True, long_run=True,
+                             extra=x)]
+                if v != "drp":
+                    out += [Case(f"mps_re31_{n}", "scenes/hard/mps_re31.toml", methods=("mps",), extra=x),
+                            Case(f"mps_re40_{n}", "scenes/hard/mps_re40.toml", methods=("mps",), extra=x)]
     return tuple(out)
 
 

@@ -65,16 +65,16 @@ void variational_face_volumes(const Stencil& st, const VariationalParams& vp, co
                               std::span<const double> y11, std::span<const double> y13,
                               std::span<const double> y31, std::span<const double> y33, std::span<double> a1,
                               std::span<double> a3) {
+    const detail::StabilisationRates c(vp);  // 2c / rho of each pair's axis, as variational_force_stencil's
     for_each_face_particle(st, fv, [&](std::size_t e) {
         const std::int64_t p = fv.index[e];
         double f1 = 0.0, f3 = 0.0;
         for_each_neighbour(st, p, [&](const Offset& o, std::int64_t j) {
             const double s = fv.deficit[e] * (o.banded ? g.cls[p] : 1.0);
-            double s1 = 0.0, s3 = 0.0, c1, c3;  // c1, c3: 2c / rho of the pair's axis, as variational_force_stencil's
-            detail::stabilisation_coefficients(vp, o.dz, c1, c3);
-            detail::variational_force_pair(s, 0.0, u1[j] - u1[p], u3[j] - u3[p], o.wl * o.dx, o.wl * o.dz, o.wl * c1,
-                                           o.wl * c3, y11[p], y13[p], y31[p], y33[p], y11[j], y13[j], y31[j], y33[j],
-                                           s1, s3);
+            double s1 = 0.0, s3 = 0.0;
+            detail::variational_force_pair(s, 0.0, u1[j] - u1[p], u3[j] - u3[p], o.wl * o.dx, o.wl * o.dz,
+                                           o.wl * c.c1(o.dz), o.wl * c.c3(o.dz), y11[p], y13[p], y31[p], y33[p],
+                                           y11[j], y13[j], y31[j], y33[j], s1, s3);
             f1 += s1, f3 += s3;
             a1[j] += s1, a3[j] += s3;
         });

@@ -128,13 +128,17 @@ template <class S, class WX, class WZ>
     f3 += wx * (sk * y31k + sl * y31j) + wz * (sk * y33k + sl * y33j) + ws3 * du3;
 }
 
-// 2c_CA / rho of a pair (dx, dz) for component 1 and 3: along x1 (dz = 0) 2c_11, 2c_31; along x3
-// 2c_13, 2c_33; a diagonal pair has them all equal (kernels.hpp VariationalParams).
-[[gnu::always_inline]] inline void stabilisation_coefficients(const VariationalParams& vp, double dz, double& c1,
-                                                              double& c3) {
-    c1 = (dz == 0.0 ? vp.two_c11 : vp.two_c13) * vp.inv_rho;
-    c3 = (dz == 0.0 ? vp.two_c31 : vp.two_c33) * vp.inv_rho;
-}
+// 2c_CA / rho, made once per pass: of a pair (dx, dz), for component 1 and 3, along x1 (dz = 0)
+// 2c_11, 2c_31, along x3 2c_13, 2c_33; a diagonal pair has them all equal (kernels.hpp
+// VariationalParams).
+struct StabilisationRates {
+    double x1_c1, x1_c3, x3_c1, x3_c3;
+    explicit StabilisationRates(const VariationalParams& vp)
+        : x1_c1(vp.two_c11 * vp.inv_rho), x1_c3(vp.two_c31 * vp.inv_rho), x3_c1(vp.two_c13 * vp.inv_rho),
+          x3_c3(vp.two_c33 * vp.inv_rho) {}
+    [[gnu::always_inline]] double c1(double dz) const { return dz == 0.0 ? x1_c1 : x3_c1; }
+    [[gnu::always_inline]] double c3(double dz) const { return dz == 0.0 ? x1_c3 : x3_c3; }
+};
 
 // (V2) Green-Lagrange strain E = 1/2 (G + G^T + G^T G), S = C : E and the first Piola-Kirchhoff
 // stress P = F S, F = I + G; shared by the variational variants and lsmps. With small_strain the

@@ -156,11 +156,10 @@ struct ForceRows {
     ForceRows(const Stencil& s, const Plan& p, const VariationalParams& vp, const VariationalGeometry& g,
               std::span<const double> u1, std::span<const double> u3)
         : st(s), pl(p), U1(u1.data()), U3(u3.data()), CL(g.cls.data()) {
-        for (int o = 0; o < pl.size(); ++o) {
-            double c1, c3;  // 2c / rho of the pair's axis
-            stabilisation_coefficients(vp, pl.dz[o], c1, c3);
-            wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], wc1[o] = pl.wl[o] * c1, wc3[o] = pl.wl[o] * c3;
-        }
+        const StabilisationRates c(vp);  // 2c / rho of each pair's axis
+        for (int o = 0; o < pl.size(); ++o)
+            wdx[o] = pl.wl[o] * pl.dx[o], wdz[o] = pl.wl[o] * pl.dz[o], wc1[o] = pl.wl[o] * c.c1(pl.dz[o]),
+            wc3[o] = pl.wl[o] * c.c3(pl.dz[o]);
     }
     void operator()(std::int64_t k, std::int64_t ib, std::int64_t ie, const Plan* rp) const {
         const bool full = rp == &pl;  // the rows next to the top and bottom faces: per particle
@@ -369,15 +368,15 @@ void variational_force_list(const NeighbourList& nl, const VariationalParams& vp
                             std::span<double> a1, std::span<double> a3) {
     const auto n = static_cast<std::int64_t>(nl.start.size()) - 1;
     const bool any_banded = !nl.banded.empty();
+    const StabilisationRates c(vp);  // 2c / rho of each pair's axis
 #pragma omp parallel for schedule(static)
     for (std::int64_t p = 0; p < n; ++p) {
         double f1 = 0.0, f3 = 0.0;
         for (std::int64_t e = nl.start[p]; e < nl.start[p + 1]; ++e) {
             const std::int32_t j = nl.index[e];
             const double du1 = u1[j] - u1[p], du3 = u3[j] - u3[p];
-            double c1, c3;  // 2c / rho of the pair's axis
-            stabilisation_coefficients(vp, nl.dz[e], c1, c3);
-            const double wx = nl.wl[e] * nl.dx[e], wz = nl.wl[e] * nl.dz[e], wc1 = nl.wl[e] * c1, wc3 = nl.wl[e] * c3;
+            const double wx = nl.wl[e] * nl.dx[e], wz = nl.wl[e] * nl.dz[e];
+            const double wc1 = nl.wl[e] * c.c1(nl.dz[e]), wc3 = nl.wl[e] * c.c3(nl.dz[e]);
             if (any_banded && nl.banded[e])
                 variational_force_pair(g.cls[p], g.cls[j], du1, du3, wx, wz, wc1, wc3, y11[p], y13[p], y31[p], y33[p],
                                        y11[j], y13[j], y31[j], y33[j], f1, f3);

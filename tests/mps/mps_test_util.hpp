@@ -28,6 +28,7 @@ inline constexpr double limit_prediction = 0.02;
 inline void one_thread() { omp_set_num_threads(1); }
 
 inline Material steel() { return Material{7850.0, 282.7e9, 121.1e9, 282.7e9, 80.8e9}; }
+inline Material cfrp() { return Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9}; }  // cfrp_plate's
 // Isotropic lambda = mu (the spec's Fourier analysis): c_P = sqrt(3) c_S.
 inline Material lambda_equals_mu() { return Material{1000.0, 3e9, 1e9, 3e9, 1e9}; }
 

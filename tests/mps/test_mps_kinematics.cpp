@@ -70,7 +70,7 @@ ModelSettings settings(const Case& c, Kinematics k, std::int64_t n1 = 23, std::i
     s.boundary = c.boundary;
     s.kinematics = k;
     s.stabilisation = c.stabilisation;
-    if (c.stabilisation == Stabilisation::axis) s.material = wave::Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9};
+    if (c.stabilisation == Stabilisation::axis) s.material = cfrp();
     return s;
 }
 

@@ -281,15 +281,15 @@ TEST(MpsVariants, InteriorStabilityLimit) {
 // stays symmetric (times the volume fractions) and positive with its three rigid modes.
 TEST(MpsVariants, AxisModuliOnCfrp) {
     one_thread();
-    const wave::Material cfrp{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9};
-    ModelSettings s = variant_lattice(Variant::drp, 17, 17, cfrp);
+    const wave::Material m = cfrp();
+    ModelSettings s = variant_lattice(Variant::drp, 17, 17, m);
     const double kappa = variant_kappa(s);
     s.stabilisation = Stabilisation::axis;
     const AxisModuli am = axis_moduli(s);
     EXPECT_EQ(am.k11, kappa);
-    EXPECT_EQ(am.k13, 1.2 * cfrp.C55);
-    EXPECT_EQ(am.k31, 1.2 * cfrp.C55);
-    EXPECT_EQ(am.k33, 1.2 * cfrp.C33);
+    EXPECT_EQ(am.k13, 1.2 * m.C55);
+    EXPECT_EQ(am.k31, 1.2 * m.C55);
+    EXPECT_EQ(am.k33, 1.2 * m.C33);
     struct Row {
         double ppw;
         double s[3], p[3];  // x1, 45 degrees, x3 (%)
@@ -314,7 +314,7 @@ TEST(MpsVariants, AxisModuliOnCfrp) {
     std::printf("[ info ] drp CFRP interior limit: axis %.4f, isotropic %.4f l0 / c_P\n", lim_axis, lim_iso);
     EXPECT_GT(lim_axis, 0.99 * lim_iso);
     for (Boundary b : {Boundary::cell, Boundary::face}) {
-        ModelSettings ms = variant_lattice(Variant::drp, 20, 12, cfrp, b);
+        ModelSettings ms = variant_lattice(Variant::drp, 20, 12, m, b);
         ms.stabilisation = Stabilisation::axis;
         Operator op(ms);
         // v K (v the volume fractions: 1/2 on a face, 1/4 at a corner) is the energy's Hessian
@@ -340,7 +340,7 @@ TEST(MpsVariants, LinearisedOperatorSymmetricPositive) {
     one_thread();
     for (Kinematics kin : {Kinematics::small_strain, Kinematics::green_lagrange})
     for (Variant v : kVariants) {
-        for (const wave::Material& m : {steel(), wave::Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9}}) {
+        for (const wave::Material& m : {steel(), cfrp()}) {
             ModelSettings ms = variant_lattice(v, 20, 12, m);
             ms.kinematics = kin;
             Operator op(ms);
@@ -458,7 +458,7 @@ TEST(MpsFaceLattice, LinearisedOperatorSymmetricUnderTheMasses) {
     one_thread();
     for (Kinematics kin : {Kinematics::small_strain, Kinematics::green_lagrange})
     for (Variant v : kVariants) {
-        for (const wave::Material& m : {steel(), wave::Material{1600.0, 125.5e9, 8.0e9, 15.1e9, 6.5e9}}) {
+        for (const wave::Material& m : {steel(), cfrp()}) {
             ModelSettings ms = variant_lattice(v, 20, 12, m, Boundary::face);
             ms.kinematics = kin;
             Operator op(ms);
