@@ -224,17 +224,18 @@ bool supports_degree(int degree) { return range_function(degree) != nullptr; }
 void add_stiffness(const CellBatches& cb, const Orthotropic& c, const double* src, double* dst,
                    int threads) {
     const RangeFn fn = range_function(cb.degree);
-    const int n_colours = static_cast<int>(cb.colour_begin.size()) - 1;
-    // One parallel region; each colour split into contiguous runs of batches, a barrier between
-    // colours (the batches of one colour share no node, so no two threads add to one entry).
+    const int n_phases = static_cast<int>(cb.phase_begin.size()) - 1;
+    // One parallel region; each phase's chunks split into contiguous runs of chunks, one run a
+    // thread (its batches contiguous too), a barrier between the phases (the chunks of one phase
+    // share no node, so no two threads add to one entry).
 #pragma omp parallel num_threads(std::max(1, threads))
     {
         const auto t = static_cast<std::size_t>(omp_get_thread_num());
         const auto nt = static_cast<std::size_t>(omp_get_num_threads());
-        for (int colour = 0; colour < n_colours; ++colour) {
-            const std::size_t b0 = cb.colour_begin[colour], b1 = cb.colour_begin[colour + 1];
-            const std::size_t first = b0 + (b1 - b0) * t / nt, last = b0 + (b1 - b0) * (t + 1) / nt;
-            if (first < last) fn(cb, c, first, last, src, dst);
+        for (int phase = 0; phase < n_phases; ++phase) {
+            const std::size_t k0 = cb.phase_begin[phase], k1 = cb.phase_begin[phase + 1];
+            const std::size_t first = k0 + (k1 - k0) * t / nt, last = k0 + (k1 - k0) * (t + 1) / nt;
+            if (first < last) fn(cb, c, cb.chunk_begin[first], cb.chunk_begin[last], src, dst);
 #pragma omp barrier
         }
     }

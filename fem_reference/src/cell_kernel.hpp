@@ -31,9 +31,13 @@ struct Orthotropic {
     double c11 = 0.0, c13 = 0.0, c33 = 0.0, c55 = 0.0;
 };
 
-// The cells of one process in batches of kLanes, grouped in colours: two batches of one colour
-// share no node, so the threads may work on one colour's batches at once. Inside a batch the
-// cells may share nodes (a strip of neighbours): its scatter is lane by lane.
+// The cells of one process in batches of kLanes, in chunks of a few cell rows, the chunks in two
+// phases (even and odd chunks): two chunks of one phase share no node, so the threads work on one
+// phase's chunks at once, each chunk by one thread, its batches row by row (the rows of a chunk
+// share nodes: the nodes a batch adds to are still in cache from the batch before and the row
+// below). Inside a batch the cells may share nodes (a strip of neighbours): its scatter is lane
+// by lane. The order in which a node's contributions are summed is the batches' order, the same
+// on any number of threads.
 struct CellBatches {
     int degree = 0;
     int n_nodes = 0;                   // (p+1)^2 per component
@@ -42,7 +46,8 @@ struct CellBatches {
     std::vector<double> inv_hz;        // [batch][lane] 1 / hz
     std::vector<double> jxw;           // [batch][lane] |J| = hx hz (0 in an empty lane)
     std::vector<std::uint8_t> lanes;   // [batch] the used lanes, from lane 0
-    std::vector<std::size_t> colour_begin;  // colour c: batches [colour_begin[c], colour_begin[c+1])
+    std::vector<std::size_t> chunk_begin;   // chunk k: batches [chunk_begin[k], chunk_begin[k+1])
+    std::vector<std::size_t> phase_begin;   // phase q: chunks [phase_begin[q], phase_begin[q+1])
     std::vector<double> derivative;    // [a][k] = l_k'(x_a), (p+1)^2, Gauss-Lobatto x on [0, 1]
     std::vector<double> weight;        // p+1 Gauss-Lobatto weights on [0, 1]
 
@@ -53,7 +58,7 @@ struct CellBatches {
 [[nodiscard]] bool supports_degree(int degree);
 
 // dst += K src over all batches (src: local values including ghosts, as indexed; dst likewise).
-// Threads over the batches of each colour in turn.
+// Threads over the chunks of each phase in turn.
 void add_stiffness(const CellBatches& cells, const Orthotropic& c, const double* src, double* dst,
                    int threads);
 

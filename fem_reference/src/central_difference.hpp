@@ -13,12 +13,15 @@ struct StepSums {
 };
 
 // `prev_to_next` holds u^{n-1} on entry and u^{n+1} on return (in place: each entry is read once
-// and then written). `load` is f^n / f_scale (empty: no load). Threads over the entries.
-inline StepSums central_difference_update(std::span<const double> u, std::span<const double> ku,
+// and then written). `load` is f^n / f_scale (empty: no load). With `zero_ku`, K u^n is zeroed as
+// it is read (the next step's K u is added into it: ElasticOperator::vmult_into_zero), which
+// spares that step a pass over the vector. Threads over the entries.
+inline StepSums central_difference_update(std::span<const double> u, std::span<double> ku,
                                           std::span<const double> mass,
                                           std::span<const double> inv_mass,
                                           std::span<const double> load, double f_scale, double dt,
-                                          std::span<double> prev_to_next, int threads) {
+                                          std::span<double> prev_to_next, int threads,
+                                          bool zero_ku = false) {
     const std::size_t n = u.size();
     const double dt2 = dt * dt;
     const double kin = 0.125 / dt2;  // 1/2 m ((a - b) / (2 dt))^2 = m (a - b)^2 / (8 dt^2)
@@ -26,11 +29,13 @@ inline StepSums central_difference_update(std::span<const double> u, std::span<c
     double strain = 0.0, kinetic = 0.0;
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : strain, kinetic)
     for (std::size_t i = 0; i < n; ++i) {
-        const double force = (loaded ? f_scale * load[i] : 0.0) - ku[i];
+        const double k = ku[i];
+        if (zero_ku) ku[i] = 0.0;
+        const double force = (loaded ? f_scale * load[i] : 0.0) - k;
         const double prev = prev_to_next[i];
         const double next = 2.0 * u[i] - prev + dt2 * inv_mass[i] * force;
         prev_to_next[i] = next;
-        strain += u[i] * ku[i];
+        strain += u[i] * k;
         kinetic += mass[i] * (next - prev) * (next - prev);
     }
     return {0.5 * strain, kin * kinetic};

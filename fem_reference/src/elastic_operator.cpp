@@ -102,13 +102,18 @@ public:
         : cells_(std::move(cells)), c_(c), partitioner_(std::move(partitioner)), threads_(threads) {}
 
     void vmult(Vector& dst, const Vector& src) const override {
+        check(dst, "dst");
+        dst = 0.0;  // owned and ghost entries
+        vmult_into_zero(dst, src);
+    }
+
+    void vmult_into_zero(Vector& dst, const Vector& src) const override {
         check(src, "src");
         check(dst, "dst");
         // As MatrixFree::cell_loop: ghosts of src read (exchanged here if not set, and zeroed
-        // again after), dst's ghost contributions sent to their owners.
+        // again after), dst's ghost contributions sent to their owners (which zeroes them again).
         const bool ghosted = src.has_ghost_elements();
         if (!ghosted) src.update_ghost_values();
-        dst = 0.0;  // owned and ghost entries
         kernel::add_stiffness(cells_, c_, src.begin(), dst.begin(), threads_);
         dst.compress(dealii::VectorOperation::add);
         if (!ghosted) src.zero_out_ghost_values();
@@ -262,13 +267,17 @@ std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
             c_.i3 = rank_of(zs, c_.it->vertex(0)[1]);
         }
     }
-    // Batches: strips of up to W neighbours along x1 in one row (aligned at multiples of W).
-    // Colours: row parity x strip parity; two strips of one colour are a strip or a row apart,
-    // so they share no node.
+    // Batches: strips of up to W neighbours along x1 in one row (aligned at multiples of W), row
+    // by row. Chunks: R rows (i3 / R), R from the rows alone (so the batch order, hence every
+    // node's summation order, is the same on any number of threads): at most 8 rows, at least 32
+    // chunks where the rows allow. Phases: even and odd chunks; two chunks of one phase are R >= 1
+    // rows apart, so they share no node.
     std::sort(cells.begin(), cells.end(),
               [](const Cell& a, const Cell& b) { return a.i3 != b.i3 ? a.i3 < b.i3 : a.i1 < b.i1; });
+    const long rows = cells.empty() ? 0 : cells.back().i3 + 1;
+    const long R = std::clamp(rows / 32, 1L, 8L);
     struct Batch {
-        int colour;
+        long chunk;
         std::size_t first, count;
     };
     std::vector<Batch> batches;
@@ -277,12 +286,22 @@ std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
         while (e < cells.size() && e - k < static_cast<std::size_t>(W) && cells[e].i3 == cells[k].i3 &&
                cells[e].i1 / W == cells[k].i1 / W)
             ++e;
-        const int colour = static_cast<int>((cells[k].i3 & 1) * 2 + ((cells[k].i1 / W) & 1));
-        batches.push_back({colour, k, e - k});
+        batches.push_back({cells[k].i3 / R, k, e - k});
         k = e;
     }
-    std::stable_sort(batches.begin(), batches.end(),
-                     [](const Batch& a, const Batch& b) { return a.colour < b.colour; });
+    // Even chunks first, then odd ones, each chunk's batches in row order.
+    std::stable_sort(batches.begin(), batches.end(), [](const Batch& a, const Batch& b) {
+        return (a.chunk & 1) != (b.chunk & 1) ? (a.chunk & 1) < (b.chunk & 1) : a.chunk < b.chunk;
+    });
+    for (std::size_t b = 0; b < batches.size(); ++b) {
+        if (b == 0 || batches[b].chunk != batches[b - 1].chunk) {
+            if (b == 0 || (batches[b].chunk & 1) != (batches[b - 1].chunk & 1))
+                cb.phase_begin.push_back(cb.chunk_begin.size());
+            cb.chunk_begin.push_back(b);
+        }
+    }
+    while (cb.phase_begin.size() < 3) cb.phase_begin.push_back(cb.chunk_begin.size());
+    cb.chunk_begin.push_back(batches.size());
 
     const auto& partitioner = data.get_vector_partitioner();
     if (partitioner->locally_owned_size() + partitioner->n_ghost_indices() >
@@ -296,10 +315,6 @@ std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
     cb.inv_hz.assign(nb * W, 1.0 / hz);  // an empty lane: the last cell's, with zero weight
     cb.jxw.assign(nb * W, 0.0);
     cb.lanes.assign(nb, 0);
-    for (int colour = 0; colour <= 4; ++colour)
-        cb.colour_begin.push_back(static_cast<std::size_t>(
-            std::find_if(batches.begin(), batches.end(), [&](const Batch& x) { return x.colour >= colour; }) -
-            batches.begin()));
     std::vector<dealii::types::global_dof_index> dofs(fe.dofs_per_cell);
     for (std::size_t b = 0; b < nb; ++b) {
         const Batch& bt = batches[b];

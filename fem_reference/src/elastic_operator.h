@@ -20,6 +20,9 @@ public:
     // dst = K src. src's ghost values are read (updated by MatrixFree if not set); dst is
     // zeroed and compressed.
     virtual void vmult(Vector& dst, const Vector& src) const = 0;
+    // dst = K src where dst is zero on entry, owned and ghost entries (the time loop's update
+    // zeroes K u as it reads it): the same result as vmult without its pass that zeroes dst.
+    virtual void vmult_into_zero(Vector& dst, const Vector& src) const { vmult(dst, src); }
     // m_i = rho int phi_i on the Gauss-Lobatto points: the lumped (here exactly diagonal) mass.
     virtual void lumped_mass(Vector& m, double rho) const = 0;
 };

@@ -649,12 +649,13 @@ StableDt ElasticWaveProblem::estimate_stable_dt() const {
 }
 
 StepSums ElasticWaveProblem::step(double t, double dt) {
-    op_->vmult(ku_, u_);
+    // ku_ is zero here (as initialised, and the update below zeroes it as it reads it).
+    op_->vmult_into_zero(ku_, u_);
     const TimeFunction& tf = scene_.source.time_function;
     StepSums e = central_difference_update(
         owned(u_), owned(ku_), owned(mass_), owned(inv_mass_),
         traction_ ? owned(load_) : std::span<const double>{}, traction_ ? tf.value(t) : 0.0, dt,
-        owned(u_prev_), threads_);
+        owned(u_prev_), threads_, true);
     if (!traction_) {
         // The patch's u3 DoFs follow s(t) profile(x1): overwrite the computed u^{n+1} and
         // replace their kinetic energy with that of the prescribed motion.
@@ -894,6 +895,20 @@ KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads,
     };
     r.stiffness_relative = relative(y_own, y_ref);
     r.mass_relative = relative(own.mass(), ref.mass());
+    std::uint64_t h = 14695981039346656037ULL;  // FNV-1a over the entries' bits
+    for (std::size_t i = 0; i < y_own.locally_owned_size(); ++i) {
+        h ^= std::bit_cast<std::uint64_t>(y_own.local_element(i));
+        h *= 1099511628211ULL;
+    }
+    r.own_bits = h;
+    Vector y_zero;
+    own.matrix_free().initialize_dof_vector(y_zero);
+    own.op().vmult_into_zero(y_zero, x_own);
+    bool same = true;
+    for (std::size_t i = 0; i < y_own.locally_owned_size(); ++i)
+        same = same && std::bit_cast<std::uint64_t>(y_zero.local_element(i)) ==
+                           std::bit_cast<std::uint64_t>(y_own.local_element(i));
+    r.into_zero_identical = dl::Utilities::MPI::min(same ? 1 : 0, comm) == 1;
     return r;
 }
 
@@ -927,9 +942,10 @@ struct StepBenchmark::Impl {
     }
     void step() {
         if (stiffness != Stiffness::sparse) {
-            problem.op().vmult(ku, u);
+            problem.op().vmult_into_zero(ku, u);
             last = central_difference_update(owned(u), owned(ku), owned(problem.mass()),
-                                             owned(problem.inv_mass()), {}, 0.0, dt_, owned(prev), threads);
+                                             owned(problem.inv_mass()), {}, 0.0, dt_, owned(prev), threads,
+                                             true);
             u.swap(prev);
             u.update_ghost_values();
         } else {

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 
@@ -54,7 +55,8 @@ TEST(FemKernel, MatrixFreeEqualsSparseAndIsSymmetric) {
 // Tier: kernel identity (own_vs_dealii, within tiers::kernel). The project's cell-batched kernel
 // (cells in the SIMD lanes, run-time dispatch) equals deal.II's MatrixFree operator, its oracle:
 // K u on a random vector and the lumped mass, for every degree, on steel and on CFRP-like
-// (strongly orthotropic) stiffness, with 1 and 2 threads (the colouring of the batches). The mesh
+// (strongly orthotropic) stiffness, with 1 and 2 threads (the phases of the batches' chunks; K u
+// bit for bit the same on both, and vmult_into_zero bit for bit vmult's). The mesh
 // (20 x 10 cells) leaves the last batch of each row partly filled. Under mpirun -np 2 (as
 // FemCli.OwnKernelOnTwoRanks runs it) the same on a mesh split in two: ghosts read and sent. And
 // on the tensor-product mesh graded towards the patch edges (3 cells growing by 2 beside each edge:
@@ -76,10 +78,15 @@ TEST(FemKernel, OwnKernelEqualsDealii) {
             s.material.C33 = m.c33;
             s.material.C55 = m.c55;
             for (int layers : {0, 3}) {
+                std::uint64_t one_thread = 0;
                 for (int threads : {1, 2}) {
                     const wave::fem::KernelComparison c =
                         wave::fem::compare_own_kernel_with_dealii(s, threads, layers, 2.0);
                     ASSERT_TRUE(c.own_applies) << c.why_not;
+                    if (threads == 1) one_thread = c.own_bits;
+                    EXPECT_EQ(c.own_bits, one_thread)
+                        << m.name << " p = " << p << " layers " << layers << ": K u differs on 2 threads";
+                    EXPECT_TRUE(c.into_zero_identical) << m.name << " p = " << p << " layers " << layers;
                     EXPECT_LT(c.stiffness_relative, own_vs_dealii)
                         << m.name << " p = " << p << " layers " << layers << " threads " << threads;
                     EXPECT_LT(c.mass_relative, own_vs_dealii)

@@ -144,6 +144,9 @@ struct KernelComparison {
     std::string why_not;
     double stiffness_relative = 0.0;  // max |K_own u - K_dealii u| / max |K_dealii u|
     double mass_relative = 0.0;       // max |m_own - m_dealii| / max |m_dealii|
+    std::uint64_t own_bits = 0;       // a hash of the bits of K_own u (this rank's entries): the
+                                      // same on any number of threads (the batches' fixed order)
+    bool into_zero_identical = false;  // vmult_into_zero on a zero vector gives vmult's bits
 };
 [[nodiscard]] KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads = 1,
                                                              int edge_layers = 0,
