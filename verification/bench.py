@@ -285,8 +285,11 @@ def goals(data: dict) -> list[dict]:
     return [
         {"goal": "FEM p4 own kernel >= 4x SPECFEM2D per core", "value": fem.get("vs_specfem2d_per_core"),
          "target": 4.0, "also": bound_ratio("fem", 72.0), "also_name": "of its 72 B bound (>= 0.55)",
-         "why": "the 1-D derivatives are in their even-odd form since round 2 (1.26x); left: the step still "
-                "streams the central-difference update (72 B/DoF) and the scatter is lane by lane"},
+         "why": "since round 4 the batches run in chunks of cell rows, each row after the one below (the "
+                "scatter-adds hit cache; four colours, each a sweep over the mesh, before), and K u is added "
+                "into a vector the update zeroes (no pass zeroing it); the step is near the bandwidth of its "
+                "streams (its own traffic: 80 B/DoF), so what is left is less traffic: the update fused into "
+                "the cell sweep"},
         {"goal": "MPS drp step >= 2x the fused passes (same run)", "value": ratio(drp_after, drp_before),
          "target": 2.0, "also": bound_ratio("mps:list:0/variant:2/fused:1/composite:1", 96.0),
          "also_name": "of the 96 B bound",

@@ -35,7 +35,10 @@ double nonzeros_per_row(int p) {
     return 2.0 * (v + 2.0 * (p - 1) * e + (p - 1.0) * (p - 1.0) * c) / (p * p);
 }
 
-// What one DoF-update costs, counted for the code as it runs (not an optimum):
+// What one DoF-update costs, counted for the code as it ran when issue #34 fixed these figures as
+// its yardstick (72 B matrix-free; not an optimum). Since round 4 the update also zeroes Ku as it
+// reads it (8 B more written back) and no pass zeroes Ku before the kernel (which the 72 B left
+// out): the step's own traffic is 80 B, the yardstick stays 72 B:
 //  - update (central_difference.hpp): reads u, Ku, mass, 1/mass, u^{n-1}, writes u^{n+1}: 48 B;
 //    10 flops (2u - u_prev + dt^2 m^-1 f: 4; the energy sums the blow-up monitor needs: 6);
 //  - matrix-free K u: reads u, writes Ku (plus the write-allocate read): 24 B. Flops with the

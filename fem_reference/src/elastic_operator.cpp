@@ -242,10 +242,9 @@ std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
         zs.push_back(v0[1]);
         cells.push_back({0, 0, cx, cz, cell});
     }
-    // Positions: on a uniform mesh by division (as always: the batches, hence the summation
-    // order, of uniform meshes are unchanged); on a tensor-product mesh the rank of the cell's
-    // lower face among the owned cells' (a column no owned cell has is skipped, which keeps two
-    // strips of one colour apart: their cells are at least as far apart on the mesh).
+    // Positions: on a uniform mesh by division; on a tensor-product mesh the rank of the cell's
+    // lower face among the owned cells' (a row or column no owned cell has is skipped, which keeps
+    // two chunks of one phase apart: their cells are at least as far apart on the mesh).
     const auto faces = [](std::vector<double>& v) {
         std::sort(v.begin(), v.end());
         const double scale = v.empty() ? 1.0 : std::max(std::abs(v.front()), std::abs(v.back()));

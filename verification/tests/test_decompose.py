@@ -71,3 +71,28 @@ def test_bad_input_is_one_line_and_exit_2(args, expect, tmp_path):
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and expect in lines[0], err
+
+
+# Kernel tier: (f)'s split by frequency is orthogonal (Parseval: the squares of the parts add to the
+# square of the whole) and puts a tone well above the cut, and only it, above.
+def test_the_band_split_is_orthogonal_and_separates_a_high_tone():
+    import numpy as np
+    from verification.truth.decomposition import band_norms
+    dt = 1e-9
+    t = np.arange(2000) * dt
+    env = np.exp(-(((t - 1e-6) / 3e-7) ** 2))
+    low, high = np.sin(2 * np.pi * 1e6 * t) * env, 0.1 * np.sin(2 * np.pi * 50e6 * t) * env
+    lo, hi = band_norms(low + high, dt, 10e6)
+    assert abs(np.hypot(lo, hi) - np.linalg.norm(low + high)) <= 10 * tiers.KERNEL * np.linalg.norm(low + high)
+    assert abs(hi - np.linalg.norm(high)) <= 1e3 * tiers.KERNEL * np.linalg.norm(high)
+    assert abs(lo - np.linalg.norm(low)) <= 1e3 * tiers.KERNEL * np.linalg.norm(low)
+
+
+# Kernel tier: each receiver's error is its parts below and above (f)'s cut (10 particles per qP
+# wavelength along x3), in quadrature.
+def test_each_receivers_error_splits_into_its_bands(both):
+    import math
+    for rec, r in both["spring"]["receivers"].items():
+        b = r["bands"]
+        assert b["f_cut_hz"] > 0 and b["ppw"] == 10.0
+        assert abs(math.hypot(b["error_below"], b["error_above"]) - r["total"]) <= 1e3 * tiers.KERNEL * r["total"], rec

@@ -46,7 +46,7 @@ def test_non_converging_levels_fall_back_to_the_finest():
 def test_level_specs_default_and_raised():
     from verification.runs import config
     fem = [s.spacing for s in config.level_specs("scenes/steel_plate.toml", "fem")]
-    assert fem == [3.125e-4, 1.5625e-4, 2.5e-3 / 24]  # raised, on the graded mesh (its options below)
+    assert fem == [1.5625e-4, 2.5e-3 / 24, 2.5e-3 / 32]  # raised, on the graded mesh (its options below)
     cfem = [s.spacing for s in config.level_specs("scenes/cfrp_plate.toml", "fem")]
     assert cfem == [2.5e-4, 1.25e-4, 6.25e-5]  # raised once more: half, a quarter and an eighth
     # the default levels of a scene not raised, where no coarser level tiles the patch (2.5 mm

@@ -14,6 +14,10 @@ from verification.analysis.results import RunResults
 # (a): the leap-frog's error is second order in dt, so u(c) - u(0) = (16/15) (u(c) - u(c/4)).
 TIME_FACTOR = 16.0 / 15.0
 
+# (f): the error in the frequencies the lattice carries with fewer than this many particles per
+# wavelength of the qP wave along x3 (the direct wave to the receivers below the patch).
+BAND_PPW = 10.0
+
 
 class DecomposeError(ValueError):
     """Bad input to the decompose command (one line)."""
@@ -45,6 +49,32 @@ def _without(extra: tuple[str, ...], name: str) -> tuple[str, ...]:
 def _vector(run_: RunResults, rec: str, t: np.ndarray) -> np.ndarray:
     u1, u3 = metrics.resample(run_.receivers[rec], t)
     return np.concatenate([u1, u3])
+
+
+def band_norms(x: np.ndarray, dt: float, f_cut: float) -> tuple[float, float]:
+    """The 2-norms of the parts of x (the samples of a window, spacing dt, zero-padded to twice its
+    length) below and above f_cut: an orthogonal split (Parseval), so their squares add to
+    |x|^2."""
+    n = 2 * len(x)
+    X = np.fft.rfft(x, n)
+    w = np.full(len(X), 2.0)  # each positive frequency stands for its negative twin
+    w[0] = 1.0
+    if n % 2 == 0:
+        w[-1] = 1.0
+    p = w * np.abs(X) ** 2 / n
+    high = np.fft.rfftfreq(n, dt) >= f_cut
+    return float(np.sqrt(p[~high].sum())), float(np.sqrt(p[high].sum()))
+
+
+def band_split(err: np.ndarray, star: np.ndarray, dt: float, f_cut: float, norm: float) -> dict:
+    """(f) of a receiver: the error (u1 and u3 stacked, each len // 2 samples) and the truth below
+    and above f_cut, each relative to the truth's norm."""
+    m = len(err) // 2
+    e1, e3 = band_norms(err[:m], dt, f_cut), band_norms(err[m:], dt, f_cut)
+    s1, s3 = band_norms(star[:m], dt, f_cut), band_norms(star[m:], dt, f_cut)
+    return {"f_cut_hz": f_cut, "ppw": BAND_PPW,
+            "error_below": float(np.hypot(e1[0], e3[0]) / norm), "error_above": float(np.hypot(e1[1], e3[1]) / norm),
+            "truth_above": float(np.hypot(s1[1], s3[1]) / norm)}
 
 
 def lattice_offset(x: float, l0: float, boundary: str) -> float:
@@ -119,6 +149,8 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
         else:
             dist = float(sprung.attrs["patch_edge_width_l0"])
     receivers = {r["name"]: r for r in table.get("receivers", [])}
+    mat = table["material"]
+    f_cut = float(np.sqrt(float(mat["C33"]) / float(mat["rho"]))) / (BAND_PPW * l0)
     planes: dict[float, dict] = {}  # by depth: receivers at one depth share the plane wave
     out = {"scene": tr.scene, "variant": variant, "boundary": boundary, "stabilisation": stabilisation,
            "spacing": l0, "courant": courant,
@@ -140,6 +172,8 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
         dt_part = TIME_FACTOR * (u - _vector(fine_dt, rec, t))
         row["time"] = float(np.linalg.norm(dt_part) / norm)
         row["at_dt_to_0"] = float(np.linalg.norm(err - dt_part) / norm)
+        if len(t) > 1:
+            row["bands"] = band_split(err, star, float(t[1] - t[0]), f_cut, norm)
         if edge_run is not None:
             d = edge_sign * (_vector(edge_run, rec, t) - u)
             dd = float(d @ d)
@@ -160,7 +194,8 @@ def decompose(scene: str, spacing: float | None, extra: tuple[str, ...], threads
 
 
 HEADER = ["receiver", "truth", "error", "(a) moves with dt", "at dt → 0", "(d) edge part", "edge width excess",
-          "rest (after the edge part)", "(b+c) plane wave to its depth", "(e) sampling"]
+          "rest (after the edge part)", "(b+c) plane wave to its depth", "(e) sampling",
+          f"(f) error above {BAND_PPW:g} particles per qP wavelength (the truth's share there)"]
 
 
 def rows(d: dict) -> list[list[str]]:
@@ -173,5 +208,12 @@ def rows(d: dict) -> list[list[str]]:
         out.append([rec, f"{r['truth']} to {r['window_end_s'] * 1e6:.1f} µs", pct(r["total"]), pct(r["time"]),
                     pct(r["at_dt_to_0"]), pct(r.get("edge")),
                     f"{r['edge_width_excess_l0']:+.3f} l0" if "edge_width_excess_l0" in r else "–",
-                    pct(r.get("rest")), pct(pw.get("rel_l2")), r["sampling"]])
+                    pct(r.get("rest")), pct(pw.get("rel_l2")), r["sampling"], _bands(r.get("bands"))])
     return out
+
+
+def _bands(b: dict | None) -> str:
+    if not b:
+        return "–"
+    return (f"{100 * b['error_above']:.2f} % above {b['f_cut_hz'] / 1e6:.2f} MHz, {100 * b['error_below']:.2f} % "
+            f"below ({100 * b['truth_above']:.2f} %)")
