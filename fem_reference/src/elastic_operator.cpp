@@ -102,7 +102,6 @@ public:
         : cells_(std::move(cells)), c_(c), partitioner_(std::move(partitioner)), threads_(threads) {}
 
     void vmult(Vector& dst, const Vector& src) const override {
-        check(dst, "dst");
         dst = 0.0;  // owned and ghost entries
         vmult_into_zero(dst, src);
     }
@@ -292,14 +291,14 @@ std::unique_ptr<ElasticOperator> make_cell_batched_operator(int degree,
     std::stable_sort(batches.begin(), batches.end(), [](const Batch& a, const Batch& b) {
         return (a.chunk & 1) != (b.chunk & 1) ? (a.chunk & 1) < (b.chunk & 1) : a.chunk < b.chunk;
     });
+    std::size_t even_chunks = 0;
     for (std::size_t b = 0; b < batches.size(); ++b) {
         if (b == 0 || batches[b].chunk != batches[b - 1].chunk) {
-            if (b == 0 || (batches[b].chunk & 1) != (batches[b - 1].chunk & 1))
-                cb.phase_begin.push_back(cb.chunk_begin.size());
             cb.chunk_begin.push_back(b);
+            even_chunks += (batches[b].chunk & 1) == 0;
         }
     }
-    while (cb.phase_begin.size() < 3) cb.phase_begin.push_back(cb.chunk_begin.size());
+    cb.phase_begin = {0, even_chunks, cb.chunk_begin.size()};
     cb.chunk_begin.push_back(batches.size());
 
     const auto& partitioner = data.get_vector_partitioner();

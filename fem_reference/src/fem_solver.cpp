@@ -895,20 +895,19 @@ KernelComparison compare_own_kernel_with_dealii(const Scene& scene, int threads,
     };
     r.stiffness_relative = relative(y_own, y_ref);
     r.mass_relative = relative(own.mass(), ref.mass());
-    std::uint64_t h = 14695981039346656037ULL;  // FNV-1a over the entries' bits
-    for (std::size_t i = 0; i < y_own.locally_owned_size(); ++i) {
-        h ^= std::bit_cast<std::uint64_t>(y_own.local_element(i));
-        h *= 1099511628211ULL;
-    }
-    r.own_bits = h;
+    const auto bits = [](const Vector& v) {  // FNV-1a over this rank's entries' bits
+        std::uint64_t h = 14695981039346656037ULL;
+        for (std::size_t i = 0; i < v.locally_owned_size(); ++i) {
+            h ^= std::bit_cast<std::uint64_t>(v.local_element(i));
+            h *= 1099511628211ULL;
+        }
+        return h;
+    };
+    r.own_bits = bits(y_own);
     Vector y_zero;
     own.matrix_free().initialize_dof_vector(y_zero);
     own.op().vmult_into_zero(y_zero, x_own);
-    bool same = true;
-    for (std::size_t i = 0; i < y_own.locally_owned_size(); ++i)
-        same = same && std::bit_cast<std::uint64_t>(y_zero.local_element(i)) ==
-                           std::bit_cast<std::uint64_t>(y_own.local_element(i));
-    r.into_zero_identical = dl::Utilities::MPI::min(same ? 1 : 0, comm) == 1;
+    r.into_zero_identical = dl::Utilities::MPI::min(bits(y_zero) == r.own_bits ? 1 : 0, comm) == 1;
     return r;
 }
 
